@@ -1,0 +1,5 @@
+import sys
+
+from orni.cli import main
+
+sys.exit(main())
