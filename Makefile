@@ -1,0 +1,54 @@
+# orni -- the two README commands are `make run` (main job) and `make test`.
+# Both create / refresh the project venv first (tools/bootstrap.py: idempotent,
+# a second run rebuilds nothing and takes about a second).
+SHELL  := /bin/bash
+PYTHON ?= python3
+VENV   ?= .venv
+export ORNI_VENV := $(abspath $(VENV))
+# DDS discovery stays on loopback unless the caller chose otherwise.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+# `make run ARGS="config/scenarios/foo.yaml -o out"`; default: the embedded default scenario
+ARGS        ?=
+PYTEST_ARGS ?= -q -ra
+
+.PHONY: help venv run test bench check clean
+
+help:
+	@echo "make run    - set up the venv, then run the main job (orni run on the default scenario)"
+	@echo "make test   - set up the venv, then run the test suite"
+	@echo "make bench  - run the benchmarks (benchmarks/bench_*.py), printing figures"
+	@echo "make venv   - create / refresh .venv only (ROS 2 Kilted wheels, orni_msgs, ament index, ros2 shim)"
+	@echo "make check  - report whether .venv is complete and up to date (changes nothing)"
+	@echo "make clean  - delete .venv and colcon/pytest outputs"
+
+venv:
+	@$(PYTHON) tools/bootstrap.py
+
+check:
+	@$(PYTHON) tools/bootstrap.py --check
+
+run: venv
+	@if ! $(VENV)/bin/python -c "import orni.cli.run" 2>/dev/null; then \
+	  echo "make run: 'orni run' is not implemented yet (ROS 2 SIL graph issue); the venv is ready: try '$(VENV)/bin/ros2 run orni_sim plant'" >&2; \
+	  exit 2; \
+	fi
+	$(VENV)/bin/orni run $(ARGS)
+
+# Each run: its own ROS_DOMAIN_ID (tests/conftest.py claims a free one), loopback
+# discovery, and HOME/XDG dirs in a temp dir (rerun and ROS write there).
+test: venv
+	@tmp=$$(mktemp -d -t orni-make-test.XXXXXX); trap 'rm -rf "$$tmp"' EXIT; \
+	mkdir -p "$$tmp/.config" "$$tmp/.cache" "$$tmp/.local/share"; \
+	HOME="$$tmp" XDG_CONFIG_HOME="$$tmp/.config" XDG_CACHE_HOME="$$tmp/.cache" XDG_DATA_HOME="$$tmp/.local/share" \
+	  $(VENV)/bin/python -m pytest $(PYTEST_ARGS) tests
+
+bench: venv
+	@shopt -s nullglob; scripts=(benchmarks/bench_*.py); \
+	if [ -f benchmarks/run_all.py ]; then exec $(VENV)/bin/python benchmarks/run_all.py; fi; \
+	if [ $${#scripts[@]} -eq 0 ]; then echo "make bench: no benchmarks/bench_*.py yet" >&2; exit 0; fi; \
+	for s in "$${scripts[@]}"; do echo "== $$s"; $(VENV)/bin/python "$$s" || exit $$?; done
+
+clean:
+	rm -rf $(VENV) $(VENV).lock build install log .pytest_cache
+	find . -path ./.git -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,25 @@
+# PI controller, Cm_alpha x 0.5 (50 % modelling error), ABC on.  Thesis Figs 44-46.
+# The default scenario (orni run / orni sim default).
+# Schema: orni/scenario.py.  Run: orni sim pi_cma_half_abc
+description: "PI, Cm_alpha x 0.5 (50 % modelling error), ABC on"
+case: cma_half
+thesis:
+  figures: "Figs 44-46"
+  claim: "the ABC reduces the tracking error"
+  expect: abc_reduces
+controller:
+  mode: pi
+  adaptation: true
+failures:
+  - {t_s: 0.0, cm_alpha_scale: 0.5}        # from t = 0, as in the thesis
+duration_s: 30.0
+initial_condition:
+  type: trim
+rates:
+  physics_dt_s: 0.005
+  substeps: 1                 # control at 200 Hz
+pilot:
+  type: doublet               # reconstructed from Figs 40-75 (orni_control/core/pilot.py)
+  amplitude_radps: 0.1
+  start_s: 20.0
+  half_duration_s: 1.5

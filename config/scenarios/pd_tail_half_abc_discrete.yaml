@@ -1,0 +1,22 @@
+# PD controller, 50 % tail effectiveness, ABC on.  Thesis Figs 74-75.
+# Schema: orni/scenario.py.  Run: orni sim pd_tail_half_abc
+description: "PD, 50 % tail effectiveness, ABC on, DISCRETE ABC update (sensitivity, not the thesis reading)"
+case: sensitivity
+controller:
+  mode: pd
+  adaptation: true
+  overrides:
+    adaptive_bias: {update: discrete}   # u_ad += eta e_m every 5 ms step (200x the continuous integral)
+failures:
+  - {t_s: 0.0, tail_effectiveness: 0.5}        # from t = 0, as in the thesis
+duration_s: 30.0
+initial_condition:
+  type: trim
+rates:
+  physics_dt_s: 0.005
+  substeps: 1                 # control at 200 Hz
+pilot:
+  type: doublet               # reconstructed from Figs 40-75 (orni_control/core/pilot.py)
+  amplitude_radps: 0.1
+  start_s: 20.0
+  half_duration_s: 1.5

@@ -1,0 +1,48 @@
+"""Shared argument helpers for the model CLIs (finite-number parsing with one-line errors)."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+
+def finite(name, min_value=None, exclusive_min=False):
+    def parse(text):
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if min_value is not None and (x < min_value or (exclusive_min and x == min_value)):
+            raise argparse.ArgumentTypeError(f"must be {'>' if exclusive_min else '>='} {min_value}, got {text}")
+        return x
+    return parse
+
+
+def _plain(v):
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    try:
+        return float(v) if not isinstance(v, (bool, int, str)) else v
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def dump_json(d) -> str:
+    return json.dumps(_plain(d), indent=2, sort_keys=False)
+
+
+def print_table(d, indent=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            print(f"{indent}{k}:")
+            print_table(v, indent + "  ")
+        elif isinstance(v, (list, tuple)):
+            print(f"{indent}{k:32s} " + ", ".join(f"{x:.6g}" if isinstance(x, float) else str(x) for x in v))
+        elif isinstance(v, float):
+            print(f"{indent}{k:32s} {v:.6g}")
+        else:
+            print(f"{indent}{k:32s} {v}")

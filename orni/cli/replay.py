@@ -1,0 +1,68 @@
+"""``orni replay FILE.mcap [--rate X]``: republish a recording onto the ROS topics, with /clock.
+
+    orni replay run.mcap                    # real time
+    orni replay run.mcap --rate 5           # 5x real time; --rate 0: as fast as possible
+    orni replay run.mcap --to-rerun out.rrd # no ROS: write the rerun views offline instead
+
+(On a ROS 2 install, ``ros2 bag play run.mcap --clock`` plays the same file.)
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+HELP = "republish a recording onto ROS topics with /clock, or convert it to a rerun .rrd"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("file", help="recording (.mcap)")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0 = unthrottled; default 1)")
+    p.add_argument("--topics", nargs="*", help="only these topics (default: all)")
+    p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                   help="wait until every /orni topic has N subscribers before starting")
+    p.add_argument("--to-rerun", metavar="OUT.rrd", help="write the rerun views to OUT.rrd instead of publishing")
+    p.add_argument("--json", action="store_true", help="print what was done as JSON on stdout")
+
+
+def run(args) -> int:
+    from orni.recording.mcap_writer import RecordingError
+
+    if args.rate < 0:
+        raise RecordingError(f"--rate {args.rate}: must be >= 0")
+    if args.to_rerun:
+        from orni.recording.rerun_views import recording_to_rrd
+
+        res = recording_to_rrd(args.file, args.to_rerun)
+        if args.json:
+            print(json.dumps(res))
+        else:
+            print(f"wrote {res['rrd']} ({res['state_rows']} state rows, {res['status_rows']} status rows)",
+                  file=sys.stderr)
+        return 0
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from orni.recording.replay import replay
+
+    rclpy.init()
+    node = rclpy.create_node("orni_replay")
+    try:
+        st = replay(node, args.file, rate=args.rate, topics=set(args.topics) if args.topics else None,
+                    wait_subscribers=args.wait_subscribers)
+        # give reliable delivery a moment before the publishers go away
+        end = __import__("time").monotonic() + 0.5
+        while __import__("time").monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    except ExternalShutdownException:
+        return 130
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    if args.json:
+        print(json.dumps(st.as_dict()))
+    else:
+        print(f"replayed {st.messages} messages, {st.sim_span_s:.3f} s of recording in {st.wall_s:.3f} s "
+              f"({st.speed_x:.1f}x real time)", file=sys.stderr)
+    return 0

@@ -1,0 +1,38 @@
+"""``orni trim``: quasi-steady and periodic (limit-cycle) trim of the flapping aircraft."""
+from __future__ import annotations
+
+from orni.cli._modelargs import dump_json, print_table
+
+HELP = "trim: tail angle and state of the periodic (limit-cycle) trim near 15.65 ft/s"
+
+
+def add_arguments(p):
+    p.add_argument("--mode", choices=["airspeed", "level", "frequency"], default=None,
+                   help="periodic trim condition (default: yaml simulation.trim_mode)")
+    p.add_argument("--config", default=None, help="aircraft yaml (default: embedded slowhawk.yaml)")
+    p.add_argument("--json", action="store_true", help="print JSON on stdout")
+
+
+def run(args) -> int:
+    import math
+
+    from orni_sim.model.aircraft import load_aircraft
+    from orni_sim.model.tail import tail_loads
+    from orni_sim.model.trim import periodic_trim
+
+    ac = load_aircraft(args.config)
+    tr = periodic_trim(ac, mode=args.mode)
+    d = tr.as_dict()
+    qs = tr.quasi_steady
+    a_t = qs.alpha_rad + ac.tail.tail_angle_gain * qs.it_rad
+    d["quasi_steady"]["tail_alpha_t_rad"] = a_t
+    F, M = tail_loads((qs.u_fts, 0.0, qs.w_fts), qs.alpha_rad, 0.0, qs.it_rad, 0.0, ac.tail)
+    d["table10_comparison"] = {"condition": "quasi-steady trim", "tail_x_lbf": F[0], "table10_drag_lbf": -0.0401,
+                               "tail_z_lbf": F[2], "table10_lift_lbf": 0.0385,
+                               "tail_m_lbf_ft": M[1], "table10_m_lbf_ft": -0.4892}
+    d["it_deg"] = math.degrees(tr.it_rad)
+    if args.json:
+        print(dump_json(d))
+    else:
+        print_table(d)
+    return 0

@@ -1,0 +1,153 @@
+"""Run metrics from plain numpy time-series dicts (the orni.batch / MCAP-reader format).
+
+    m = compute_metrics(series, doublet_window_s=(20.0, 23.0))
+
+``series`` needs at least ``t_s``, ``q_radps``, ``q_model_radps``, ``alpha_rad``,
+``airspeed_fts`` (or ``u_fts``), ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``); uses
+``adaptive_bias_radps2`` and the saturation flags when present.  Thesis units, FRD.
+NaN samples (after a divergence) are ignored.
+
+Windows
+* doublet (tracking) window: from the doublet start to its end + ``settle_s`` (2 s by
+  default), i.e. 20-25 s for the thesis doublet -- the interval the thesis discusses
+  ("tracking error between 20 and 25 s").
+* the pre-doublet reference for the airspeed drop: the ``ref_s`` (1 s = 3.24 flap cycles)
+  just before the doublet.
+
+Keys carry their units.  ``rms_tracking_error_radps`` is the RMS of q - q_model over the
+doublet window, flapping ripple included; ``rms_tracking_error_cycleavg_radps`` first
+averages q - q_model over one flapping period (moving mean), which removes the 3.24 Hz
+ripple and leaves the tracking bias the thesis's Cm_alpha discussion is about.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+DEFAULT_FLAP_HZ = 3.24
+
+
+def _arr(series, *names):
+    for n in names:
+        if n in series:
+            return np.asarray(series[n], dtype=float)
+    return None
+
+
+def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving mean over n samples (edges shrink); NaN-safe only where x is finite."""
+    if n <= 1:
+        return x.copy()
+    c = np.cumsum(np.concatenate([[0.0], x]))
+    h = n // 2
+    N = len(x)
+    i = np.arange(N)
+    a = np.clip(i - h, 0, N)
+    b = np.clip(i - h + n, 0, N)
+    return (c[b] - c[a]) / (b - a)
+
+
+def _finite(x):
+    return x[np.isfinite(x)]
+
+
+def _f(x) -> "float | None":
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: float = 2.0,
+                    ref_s: float = 1.0, flap_freq_hz: float = DEFAULT_FLAP_HZ,
+                    diverged: "bool | None" = None, divergence_time_s: "float | None" = None) -> dict:
+    t = _arr(series, "t_s")
+    if t is None or len(t) < 2:
+        raise ValueError("series: needs 't_s' with at least 2 samples")
+    ok = np.isfinite(t)
+    q = _arr(series, "q_radps")
+    qm = _arr(series, "q_model_radps")
+    alpha = _arr(series, "alpha_rad")
+    V = _arr(series, "airspeed_fts", "u_fts")
+    u = _arr(series, "u_fts")
+    it = _arr(series, "tail_pitch_cmd_rad", "tail_pitch_rad")
+    uad = _arr(series, "adaptive_bias_radps2")
+    dt = float(np.median(np.diff(t[ok])))
+    t0, t1 = float(doublet_window_s[0]), float(doublet_window_s[1])
+    if not math.isfinite(t1):
+        t1 = t0
+    w_end = t1 + settle_s
+    m: dict = {"doublet_window_start_s": t0, "doublet_window_end_s": w_end}
+
+    err = q - qm
+    ncyc = max(1, int(round(1.0 / (flap_freq_hz * dt))))
+    valid = np.isfinite(err)
+    err_avg = np.full_like(err, np.nan)
+    if valid.any():
+        last = np.where(valid)[0][-1] + 1
+        err_avg[:last] = moving_mean(np.where(valid[:last], err[:last], 0.0), ncyc)
+    win = (t >= t0) & (t <= w_end)
+    ew = err[win]
+    ewf = _finite(ew)
+    complete = len(ewf) == len(ew) and len(ew) > 0
+    m["rms_tracking_error_radps"] = _f(math.sqrt(float(np.mean(ewf ** 2)))) if len(ewf) else None
+    m["max_abs_tracking_error_radps"] = _f(float(np.max(np.abs(ewf)))) if len(ewf) else None
+    ea = _finite(err_avg[win])
+    m["rms_tracking_error_cycleavg_radps"] = _f(math.sqrt(float(np.mean(ea ** 2)))) if len(ea) else None
+    m["max_abs_tracking_error_cycleavg_radps"] = _f(float(np.max(np.abs(ea)))) if len(ea) else None
+    m["doublet_window_complete"] = bool(complete)
+    pre = (t >= t0 - 5.0) & (t < t0)
+    ep = _finite(err[pre])
+    m["rms_tracking_error_pre_doublet_radps"] = _f(math.sqrt(float(np.mean(ep ** 2)))) if len(ep) else None
+
+    th = _arr(series, "theta_rad")
+    if th is not None:
+        pre_all = (t < t0) & np.isfinite(th)
+        if pre_all.sum() > 2 * ncyc:
+            tha = moving_mean(th[pre_all], ncyc)
+            base = float(np.mean(th[pre_all][:ncyc]))
+            m["theta_drift_pre_doublet_rad"] = float(np.max(np.abs(tha[ncyc:] - base)))
+        else:
+            m["theta_drift_pre_doublet_rad"] = None
+    af = _finite(alpha)
+    m["max_abs_alpha_rad"] = _f(float(np.max(np.abs(af)))) if len(af) else None
+    if V is not None:
+        ref = _finite(V[(t >= t0 - ref_s) & (t < t0)])
+        after = V[t >= t0]
+        after_avg = _finite(moving_mean(np.where(np.isfinite(after), after, np.nan), ncyc)) if len(after) else after
+        if len(ref) and len(after_avg):
+            m["airspeed_ref_fts"] = float(np.mean(ref))
+            m["airspeed_min_after_doublet_fts"] = float(np.min(after_avg))
+            m["airspeed_drop_fts"] = float(np.mean(ref) - np.min(after_avg))
+        else:
+            m["airspeed_ref_fts"] = m["airspeed_min_after_doublet_fts"] = m["airspeed_drop_fts"] = None
+    if u is not None:
+        uf = _finite(u)
+        m["u_min_fts"] = _f(float(np.min(uf))) if len(uf) else None
+        m["u_max_fts"] = _f(float(np.max(uf))) if len(uf) else None
+    if it is not None:
+        itf = _finite(it)
+        m["tail_pitch_min_rad"] = _f(float(np.min(itf))) if len(itf) else None
+        m["tail_pitch_max_rad"] = _f(float(np.max(itf))) if len(itf) else None
+        m["tail_pitch_range_rad"] = (m["tail_pitch_max_rad"] - m["tail_pitch_min_rad"]) if len(itf) else None
+        rate = _finite(np.diff(it) / dt)
+        m["tail_pitch_rate_max_abs_radps"] = _f(float(np.max(np.abs(rate)))) if len(rate) else None
+        m["tail_pitch_rate_rms_radps"] = _f(math.sqrt(float(np.mean(rate ** 2)))) if len(rate) else None
+    for flag in ("tail_pitch_saturated", "tail_pitch_rate_limited", "inverse_guard_active"):
+        a = _arr(series, flag)
+        if a is not None:
+            af_ = _finite(a)
+            m[f"{flag}_fraction"] = float(np.mean(af_ > 0.5)) if len(af_) else None
+    if uad is not None:
+        uf = _finite(uad)
+        m["adaptive_bias_min_radps2"] = _f(float(np.min(uf))) if len(uf) else None
+        m["adaptive_bias_max_radps2"] = _f(float(np.max(uf))) if len(uf) else None
+        m["adaptive_bias_final_radps2"] = _f(float(uf[-1])) if len(uf) else None
+        pre_u = _finite(uad[(t >= t0 - ref_s) & (t < t0)])
+        m["adaptive_bias_pre_doublet_radps2"] = _f(float(np.mean(pre_u))) if len(pre_u) else None
+    if diverged is None:
+        diverged = not bool(np.all(np.isfinite(q)))
+        if diverged and divergence_time_s is None:
+            bad = np.where(~np.isfinite(q))[0]
+            divergence_time_s = float(t[bad[0] - 1]) if len(bad) and bad[0] > 0 else None
+    m["diverged"] = bool(diverged)
+    m["divergence_time_s"] = _f(divergence_time_s) if divergence_time_s is not None else None
+    return m

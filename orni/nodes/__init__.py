@@ -1,0 +1,1 @@
+"""Thin rclpy nodes of the orchestration layer: recorder and viewer (they use orni.recording)."""

@@ -1,0 +1,305 @@
+"""Read an orni recording (MCAP, rosbag2 profile) into numpy time series.  No ROS needed.
+
+Decoding uses ``mcap`` + ``mcap_ros2`` with the schemas embedded in the file, so it reads any
+recording: ours, or one made by the real ``ros2 bag record`` of the orni topics (whose
+``log_time`` is wall time -- therefore every series is timed by the message's own stamp,
+``header.stamp`` or ``Clock.clock``, and falls back to ``log_time`` only for unstamped types).
+
+:func:`read_recording` returns a :class:`Recording`:
+
+* ``rec.topics[topic]`` -- a dict of 1-D numpy arrays, one per leaf field, keys flattened with
+  dots (``"position_enu_m.x"``, ``"failures.cm_alpha_scale"``), plus ``"t_s"`` (sim time, s,
+  from the stamp) and ``"log_time_ns"``; strings become object arrays;
+* ``rec.metadata[name]`` -- every MCAP metadata record (``orni``: scenario and parameters;
+  ``rosbag2``: serialized_metadata);
+* ``rec.counts[topic]`` -- messages per topic.
+
+Every failure is a :class:`RecordingError` with one line naming the file and what is wrong.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from orni.recording.mcap_writer import RecordingError
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class Recording:
+    path: Path
+    topics: dict = field(default_factory=dict)      # topic -> {field: np.ndarray}
+    types: dict = field(default_factory=dict)       # topic -> "pkg/msg/Type"
+    counts: dict = field(default_factory=dict)      # topic -> int
+    metadata: dict = field(default_factory=dict)    # record name -> {key: str}
+    profile: str = ""
+
+    def series(self, topic: str) -> dict:
+        try:
+            return self.topics[topic]
+        except KeyError:
+            raise RecordingError(
+                f"{self.path}: topic {topic} missing (recorded: {', '.join(sorted(self.topics)) or 'none'})") from None
+
+    def vec(self, topic: str, name: str, axes: str = "xyz") -> np.ndarray:
+        """Stack ``name.x``, ``name.y``, ``name.z`` (or other ``axes``) into an (N, len(axes)) array."""
+        s = self.series(topic)
+        return np.stack([s[f"{name}.{a}"] for a in axes], axis=1)
+
+
+def check_mcap_file(path: "str | Path") -> Path:
+    """Raise a one-line RecordingError unless ``path`` exists and starts and ends with the MCAP magic."""
+    p = Path(path)
+    if not p.exists():
+        raise RecordingError(f"{p}: file not found")
+    if p.is_dir():
+        mcaps = sorted(p.glob("*.mcap"))
+        if len(mcaps) == 1:  # a rosbag2 bag directory with one file
+            return check_mcap_file(mcaps[0])
+        raise RecordingError(f"{p}: is a directory (give the .mcap file)")
+    size = p.stat().st_size
+    with open(p, "rb") as f:
+        head = f.read(8)
+        if head != MCAP_MAGIC:
+            raise RecordingError(f"{p}: not an MCAP file (bad magic bytes)")
+        if size < 16:
+            raise RecordingError(f"{p}: truncated MCAP file ({size} bytes); try 'orni mcap recover {p}'")
+        f.seek(size - 8)
+        tail = f.read(8)
+    if tail != MCAP_MAGIC:
+        raise RecordingError(
+            f"{p}: truncated or unfinished MCAP file (no footer: the writer did not finish); "
+            f"try 'orni mcap recover {p}'")
+    return p
+
+
+def _flatten_fields(msg, prefix: str = ""):
+    """Yield (dotted_name, getter-path) pairs for leaves of a decoded message (cached per type)."""
+    out = []
+    slots = getattr(msg, "__slots__", None)
+    names = list(slots) if slots else [k for k in vars(msg) if not k.startswith("_")]
+    for n in names:
+        v = getattr(msg, n)
+        key = f"{prefix}{n}"
+        if hasattr(v, "__slots__") or (hasattr(v, "__dict__") and not isinstance(v, (int, float, str, bytes))):
+            out.extend(_flatten_fields(v, key + "."))
+        else:
+            out.append(key)
+    return out
+
+
+def _getter(path: str):
+    parts = path.split(".")
+
+    def get(m):
+        for p in parts:
+            m = getattr(m, p)
+        return m
+    return get
+
+
+def _stamp_ns(msg) -> "int | None":
+    h = getattr(msg, "header", None)
+    st = getattr(h, "stamp", None) if h is not None else getattr(msg, "clock", None)
+    if st is None:
+        return None
+    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+
+
+def read_recording(path: "str | Path", topics: "Iterable[str] | None" = None,
+                   require: Iterable[str] = ()) -> Recording:
+    """Decode ``path`` into numpy series.  ``topics``: only these (default all); ``require``: must be present."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    p = check_mcap_file(path)
+    want = set(topics) if topics is not None else None
+    rec = Recording(path=p)
+    rows: dict[str, list] = {}
+    getters: dict[str, list] = {}
+    stamps: dict[str, list] = {}
+    logs: dict[str, list] = {}
+    try:
+        with open(p, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            header = reader.get_header()
+            rec.profile = header.profile
+            summary = reader.get_summary()
+            if summary is None:
+                raise RecordingError(f"{p}: MCAP file has no summary (unfinished?); try 'orni mcap recover {p}'")
+            for ch in summary.channels.values():
+                sch = summary.schemas.get(ch.schema_id)
+                if want is None or ch.topic in want:
+                    rec.types[ch.topic] = sch.name if sch else ""
+                    rec.counts[ch.topic] = 0
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                    topics=None if want is None else sorted(want)):
+                t = channel.topic
+                if t not in getters:
+                    names = _flatten_fields(decoded)
+                    getters[t] = [(n, _getter(n)) for n in names]
+                    rows[t] = []
+                    stamps[t] = []
+                    logs[t] = []
+                rows[t].append([g(decoded) for _, g in getters[t]])
+                s = _stamp_ns(decoded)
+                stamps[t].append(message.log_time if s is None else s)
+                logs[t].append(message.log_time)
+                rec.counts[t] = rec.counts.get(t, 0) + 1
+            for m in reader.iter_metadata():
+                rec.metadata[m.name] = dict(m.metadata)
+    except RecordingError:
+        raise
+    except (McapError, EOFError, ValueError, KeyError, OSError, RuntimeError, TypeError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise RecordingError(f"{p}: cannot read MCAP ({type(exc).__name__}: {msg}); "
+                             f"try 'orni mcap recover {p}'") from None
+    for t, names_get in getters.items():
+        cols = list(zip(*rows[t])) if rows[t] else [[] for _ in names_get]
+        d = {}
+        for (n, _), col in zip(names_get, cols):
+            first = col[0] if len(col) else 0.0
+            if isinstance(first, bool):
+                d[n] = np.asarray(col, dtype=bool)
+            elif isinstance(first, int):
+                d[n] = np.asarray(col, dtype=np.int64) if all(abs(c) < 2**63 for c in col) else np.asarray(col, dtype=np.uint64)
+            elif isinstance(first, float):
+                d[n] = np.asarray(col, dtype=np.float64)
+            else:
+                d[n] = np.asarray(col, dtype=object)
+        st = np.asarray(stamps[t], dtype=np.int64)
+        d["stamp_ns"] = st
+        d["t_s"] = st.astype(np.float64) * 1e-9
+        d["log_time_ns"] = np.asarray(logs[t], dtype=np.int64)
+        rec.topics[t] = d
+    missing = [t for t in require if rec.counts.get(t, 0) == 0]
+    if missing:
+        have = ", ".join(f"{t}({n})" for t, n in sorted(rec.counts.items())) or "none"
+        raise RecordingError(f"{p}: required topic {missing[0]} missing or empty (recorded: {have})")
+    return rec
+
+
+def orni_metadata(rec: Recording) -> dict:
+    """The embedded ``orni`` record, with YAML values parsed where they parse (scenario, parameters)."""
+    import yaml
+
+    out = {}
+    for k, v in rec.metadata.get("orni", {}).items():
+        if k.endswith("_yaml"):
+            try:
+                out[k[:-5]] = yaml.safe_load(v)
+                continue
+            except yaml.YAMLError:
+                pass
+        out[k] = v
+    return out
+
+
+def file_size(path: "str | Path") -> int:
+    return os.stat(path).st_size
+
+
+# --------------------------------------------------------------------------------------------
+# The orni.batch series dict from a recording
+# --------------------------------------------------------------------------------------------
+# the project's one converter's constants, applied the way frames.ros_to_model applies them
+# (multiplication), so these series equal what the SIL controller reconstructs
+from orni_sim.frames import FT_TO_M as FT_M  # noqa: E402
+from orni_sim.frames import M_TO_FT, NM_TO_LBFFT  # noqa: E402
+
+STATE_TOPIC = "/orni/state"
+STATUS_TOPIC = "/orni/controller_status"
+
+
+FLU_NEG_STATUS = {"q_cmd_radps": "pitch_rate_cmd_flu_radps", "q_model_radps": "pitch_rate_model_flu_radps",
+                  "qdot_model_radps2": "pitch_accel_model_flu_radps2", "tracking_error_radps": "tracking_error_flu_radps",
+                  "pid_output_radps2": "pid_output_flu_radps2", "adaptive_bias_radps2": "adaptive_bias_flu_radps2",
+                  "pseudo_control_radps2": "pseudo_control_flu_radps2",
+                  "modelling_error_radps2": "modelling_error_flu_radps2"}
+SAME_STATUS = {"tail_pitch_cmd_rad": "tail_pitch_cmd_rad", "tail_roll_cmd_rad": "tail_roll_cmd_rad",
+               "sideslip_error_rad": "sideslip_error_rad"}
+FLAG_STATUS = ["tail_pitch_saturated", "tail_pitch_rate_limited", "tail_roll_saturated", "inverse_guard_active",
+               "adaptive_bias_limited"]
+STATUS_KEYS = list(FLU_NEG_STATUS) + list(SAME_STATUS) + ["control_effectiveness_lbf_ft_per_rad"] + FLAG_STATUS
+
+
+def state_to_thesis(s: dict) -> dict:
+    """State fields (flattened topic names, SI, FLU/ENU) -> thesis-unit FRD/NED series (orni.batch keys).
+
+    The array form of ``orni_sim.frames.ros_to_model`` (same constants, same operations): FLU y
+    and z flip sign into FRD, NED x/y are ENU y/x, lengths * M_TO_FT, moments * NM_TO_LBFFT.
+    """
+    f = lambda k: np.asarray(s[k], dtype=np.float64)  # noqa: E731
+    out = {}
+    out["t_s"] = f("sim_time_s") if "sim_time_s" in s else np.asarray(s["t_s"], dtype=np.float64).copy()
+    out["u_fts"] = f("velocity_body_flu_mps.x") * M_TO_FT
+    out["v_fts"] = -f("velocity_body_flu_mps.y") * M_TO_FT
+    out["w_fts"] = -f("velocity_body_flu_mps.z") * M_TO_FT
+    out["airspeed_fts"] = f("airspeed_mps") * M_TO_FT
+    out["alpha_rad"] = f("alpha_rad")
+    out["beta_rad"] = f("beta_rad")
+    out["phi_rad"] = f("euler_ned_frd_rad.x")
+    out["theta_rad"] = f("euler_ned_frd_rad.y")
+    out["psi_rad"] = f("euler_ned_frd_rad.z")
+    out["p_radps"] = f("angular_velocity_body_flu_radps.x")
+    out["q_radps"] = -f("angular_velocity_body_flu_radps.y")
+    out["r_radps"] = -f("angular_velocity_body_flu_radps.z")
+    out["qdot_radps2"] = -f("angular_acceleration_body_flu_radps2.y")
+    out["x_ned_ft"] = f("position_enu_m.y") * M_TO_FT
+    out["y_ned_ft"] = f("position_enu_m.x") * M_TO_FT
+    out["z_ned_ft"] = -f("position_enu_m.z") * M_TO_FT
+    out["flap_angle_rad"] = f("flap_angle_rad")
+    out["wing_moment_lbf_ft"] = -(f("wrench_port_wing_flu.torque.y") + f("wrench_starboard_wing_flu.torque.y")) * NM_TO_LBFFT
+    out["tail_moment_lbf_ft"] = -f("wrench_tail_flu.torque.y") * NM_TO_LBFFT
+    out["tail_pitch_rad"] = f("tail_pitch_applied_rad")
+    out["tail_roll_rad"] = f("tail_roll_applied_rad")
+    out["cm_alpha_scale"] = f("failures.cm_alpha_scale")
+    out["tail_effectiveness"] = f("failures.tail_effectiveness")
+    return out
+
+
+def status_to_thesis(st: dict) -> dict:
+    """ControllerStatus fields (flattened, FLU sign) -> thesis-unit series (orni.batch keys), plus ``t_s``."""
+    out = {"t_s": np.asarray(st["t_s"], dtype=np.float64)}
+    for k, src in FLU_NEG_STATUS.items():
+        out[k] = -np.asarray(st[src], dtype=np.float64)
+    for k, src in SAME_STATUS.items():
+        out[k] = np.asarray(st[src], dtype=np.float64)
+    out["control_effectiveness_lbf_ft_per_rad"] = np.asarray(st["control_effectiveness_nm_per_rad"],
+                                                             dtype=np.float64) * NM_TO_LBFFT
+    for k in FLAG_STATUS:
+        out[k] = np.asarray(st[k], dtype=np.float64)
+    return out
+
+
+def to_series(rec: Recording) -> dict:
+    """The ``orni.batch`` series dict (thesis units, body FRD, world NED; keys of
+    ``orni.batch.SERIES_UNITS``) from a recording, one sample per recorded State.
+
+    Controller values come from the ControllerStatus with the same ``step`` as the State
+    (NaN where none was recorded).
+    """
+    s = rec.series(STATE_TOPIC)
+    n = len(s["t_s"])
+    out = state_to_thesis(s)
+    for k in STATUS_KEYS:
+        out[k] = np.full(n, np.nan)
+    st = rec.topics.get(STATUS_TOPIC)
+    if st is not None and len(st["t_s"]):
+        conv = status_to_thesis(st)
+        steps = np.asarray(s["step"], dtype=np.int64)
+        ssteps = np.asarray(st["step"], dtype=np.int64)
+        order = np.argsort(ssteps, kind="stable")
+        srt = ssteps[order]
+        pos = np.searchsorted(srt, steps, side="right") - 1   # last status per step wins
+        ok = (pos >= 0) & (srt[np.clip(pos, 0, None)] == steps)
+        idx = order[np.clip(pos, 0, None)][ok]
+        for k in STATUS_KEYS:
+            out[k][ok] = conv[k][idx]
+    return out

@@ -1,0 +1,126 @@
+"""Republish a recording onto ROS topics, with ``/clock`` (for people without ``ros2 bag play``).
+
+Messages go out raw (the recorded CDR bytes, no decode/encode) in ``log_time`` order, paced so
+that ``rate`` s of recording take 1 s of wall time (``rate <= 0``: as fast as possible).  If the
+recording has no ``/clock``, one is synthesized from each message's ``log_time``.
+Publishers offer the recorded reliability/durability (from ``offered_qos_profiles``), depth 1000.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+
+from orni.recording.mcap_writer import RecordingError
+
+
+@dataclass
+class ReplayStats:
+    messages: int = 0
+    per_topic: dict = field(default_factory=dict)
+    sim_span_s: float = 0.0
+    wall_s: float = 0.0
+
+    @property
+    def speed_x(self) -> float:
+        return self.sim_span_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+    def as_dict(self) -> dict:
+        return {"messages": self.messages, "per_topic": dict(self.per_topic), "sim_span_s": self.sim_span_s,
+                "wall_s": self.wall_s, "speed_x_real_time": self.speed_x}
+
+
+def _msg_class(type_name: str):
+    pkg, ns, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+    except (ImportError, AttributeError):
+        raise RecordingError(f"type {type_name}: not importable here (is {pkg} built and on PYTHONPATH?)") from None
+
+
+def _qos_for(channel, depth: int):
+    import yaml
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    rel, dur = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+    try:
+        profiles = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "") or "[]") or []
+        if profiles:
+            p = profiles[0]
+            if str(p.get("reliability")) in ("best_effort", "2"):
+                rel = ReliabilityPolicy.BEST_EFFORT
+            if str(p.get("durability")) in ("transient_local", "1"):
+                dur = DurabilityPolicy.TRANSIENT_LOCAL
+    except yaml.YAMLError:
+        pass
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=rel, durability=dur)
+
+
+def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0, wait_timeout_s: float = 30.0,
+           depth: int = 1000, should_stop=lambda: False) -> ReplayStats:
+    """Publish ``path`` through ``node`` (an rclpy Node); returns what was sent."""
+    import rclpy
+    from mcap.reader import make_reader
+    from rosgraph_msgs.msg import Clock
+
+    from orni.recording.mcap_reader import check_mcap_file
+
+    p = check_mcap_file(path)
+    stats = ReplayStats()
+    with open(p, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        if summary is None:
+            raise RecordingError(f"{p}: no summary section; try 'orni mcap recover {p}'")
+        pubs = {}
+        for cid, ch in summary.channels.items():
+            if topics is not None and ch.topic not in topics:
+                continue
+            sch = summary.schemas.get(ch.schema_id)
+            if sch is None or ch.message_encoding != "cdr":
+                continue
+            pubs[cid] = (ch.topic, node.create_publisher(_msg_class(sch.name), ch.topic, _qos_for(ch, depth)))
+            stats.per_topic[ch.topic] = 0
+        if not pubs:
+            raise RecordingError(f"{p}: no CDR topics to replay")
+        has_clock = any(t == "/clock" for t, _ in pubs.values())
+        clock_pub = None if has_clock else node.create_publisher(Clock, "/clock", 10)
+        if wait_subscribers > 0:
+            watch = [pb for t, pb in pubs.values() if t.startswith("/orni/")] or [pb for _, pb in pubs.values()]
+            end = time.monotonic() + wait_timeout_s
+            while any(pb.get_subscription_count() < wait_subscribers for pb in watch):
+                rclpy.spin_once(node, timeout_sec=0.02)
+                if time.monotonic() > end:
+                    raise RecordingError(f"replay: no subscriber within {wait_timeout_s:.0f} s")
+            time.sleep(0.3)
+        t0_log = None
+        t_last = None
+        w0 = time.monotonic()
+        clk = Clock()
+        # our files (and rosbag2's) are written in time order: reading in file order is then the
+        # same sequence and ~40% cheaper than the library's log-time merge
+        cis = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        ordered = all(a.message_end_time <= b.message_start_time for a, b in zip(cis, cis[1:]))
+        for _schema, channel, message in reader.iter_messages(log_time_order=not ordered):
+            if channel.id not in pubs:
+                continue
+            if should_stop():
+                break
+            if t0_log is None:
+                t0_log = message.log_time
+            if rate > 0:
+                due = w0 + (message.log_time - t0_log) * 1e-9 / rate
+                d = due - time.monotonic()
+                if d > 0:
+                    time.sleep(d)
+            if clock_pub is not None and message.log_time != t_last:
+                clk.clock.sec, clk.clock.nanosec = divmod(message.log_time, 1_000_000_000)
+                clock_pub.publish(clk)
+            topic, pub = pubs[channel.id]
+            pub.publish(message.data)
+            stats.per_topic[topic] += 1
+            stats.messages += 1
+            t_last = message.log_time
+        stats.wall_s = time.monotonic() - w0
+        stats.sim_span_s = 0.0 if t0_log is None else (t_last - t0_log) * 1e-9
+    return stats

@@ -1,0 +1,182 @@
+"""Thesis-style figures and the campaign report, from plain numpy time-series dicts.
+
+    from orni.report import plot_run
+    plot_run(series, "run.png", title="PI, 50 % Cm_alpha error, ABC on")
+
+``series`` is the dict orni.batch produces (and the MCAP reader reproduces): thesis units,
+body FRD; keys ``t_s``, ``u_fts``, ``alpha_rad``, ``theta_rad``, ``q_radps``,
+``q_model_radps``, ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``), ``adaptive_bias_radps2``
+(optional: ``q_cmd_radps``).  The layout follows the thesis's Figs 40-75: u, alpha,
+theta, q against q_model (2 x 2), then the tail input and the ABC ("ANN") output, over
+10-30 s.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+PLOT_WINDOW_S = (10.0, 30.0)
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _get(series, *names):
+    for n in names:
+        if n in series:
+            return np.asarray(series[n], dtype=float)
+    return None
+
+
+def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WINDOW_S,
+             note: str = "", dpi: int = 80) -> Path:
+    """Write one PNG in the thesis layout; returns the path."""
+    plt = _mpl()
+    t = _get(series, "t_s")
+    sel = (t >= t_range[0] - 1e-9) & (t <= t_range[1] + 1e-9)
+    ts = t[sel]
+    fig, axes = plt.subplots(3, 2, figsize=(10, 8.2), sharex=True)
+    panels = [
+        (axes[0, 0], [("u_fts", "u", "C0")], "forward velocity u (ft/s)"),
+        (axes[0, 1], [("alpha_rad", "alpha", "C0")], "alpha (rad)"),
+        (axes[1, 0], [("theta_rad", "theta", "C0")], "theta (rad)"),
+        (axes[1, 1], [("q_radps", "actual", "C0"), ("q_model_radps", "model", "C3"),
+                      ("q_cmd_radps", "command", "0.6")], "q (rad/s)"),
+        (axes[2, 0], [("tail_pitch_cmd_rad", "i_t command", "C2")], "tail input i_t (rad)"),
+        (axes[2, 1], [("adaptive_bias_radps2", "u_ad", "C4")], "ABC output u_ad (rad/s^2)"),
+    ]
+    for ax, lines, ylabel in panels:
+        for key, label, color in lines:
+            y = _get(series, key)
+            if y is None and key == "tail_pitch_cmd_rad":
+                y = _get(series, "tail_pitch_rad")
+            if y is None:
+                continue
+            ls = "--" if key == "q_cmd_radps" else "-"
+            lw = 0.8 if key in ("q_radps", "u_fts", "alpha_rad", "tail_pitch_cmd_rad") else 1.3
+            ax.plot(ts, y[sel], ls, color=color, lw=lw, label=label)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, lw=0.3)
+        ax.set_xlim(*t_range)
+        if len(lines) > 1:
+            ax.legend(loc="upper right", fontsize=8)
+    for ax in axes[2]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=10)
+    fig.tight_layout()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=dpi)
+    plt.close(fig)
+    return p
+
+
+def fmt(x, nd=4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        if not np.isfinite(x):
+            return "-"
+        return f"{x:.{nd}f}"
+    return str(x)
+
+
+# ---------------------------------------------------------------------------------------------
+# campaign report
+_TABLE_METRICS = [
+    ("rms_tracking_error_radps", "RMS q-q_m (rad/s)", 4),
+    ("rms_tracking_error_cycleavg_radps", "cycle-avg RMS (rad/s)", 4),
+    ("max_abs_tracking_error_radps", "max abs q-q_m (rad/s)", 3),
+    ("max_abs_alpha_rad", "max abs alpha (rad)", 3),
+    ("airspeed_drop_fts", "V drop (ft/s)", 2),
+    ("tail_pitch_range_rad", "i_t range (rad)", 2),
+    ("tail_pitch_rate_max_abs_radps", "max i_t rate (rad/s)", 1),
+    ("tail_pitch_saturated_fraction", "i_t saturated (frac)", 3),
+]
+
+
+def _cell_pair(runs, a, b, key, nd):
+    ma = runs[a]["metrics"].get(key) if a in runs else None
+    mb = runs[b]["metrics"].get(key) if b and b in runs else None
+    return f"{fmt(ma, nd)} / {fmt(mb, nd)}"
+
+
+def _div(runs, n):
+    if not n or n not in runs:
+        return "-"
+    r = runs[n]
+    return f"t = {r['divergence_time_s']:.2f} s" if r["diverged"] else "no"
+
+
+def _abc_range(runs, n):
+    if not n or n not in runs:
+        return "-"
+    m = runs[n]["metrics"]
+    return f"{fmt(m.get('adaptive_bias_min_radps2'), 2)} .. {fmt(m.get('adaptive_bias_max_radps2'), 2)}"
+
+
+def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" = None) -> Path:
+    """Markdown report: the judged table (case x without/with ABC x metrics), then one figure per run."""
+    from orni import campaign as C
+
+    out = Path(out_dir)
+    runs = summary["runs"]
+    rows = summary["rows"]
+    L = ["# Thesis campaign: our numbers beside Chapter 6", "",
+         f"{len(runs)} closed-loop runs (model-in-the-loop, `orni campaign`), {summary['jobs']} worker processes, "
+         f"wall time {summary['wall_time_s']:.1f} s.  Doublet window for the metrics: "
+         "doublet start to end + 2 s (20-25 s).  Thesis units (ft/s, rad, rad/s).  Cells are "
+         "**without ABC / with ABC**.", "",
+         "Thresholds (orni/campaign.py): *tracks* = not diverged and cycle-averaged RMS of q - q_model "
+         f"< {C.TRACK_FRACTION:.0%} of the doublet amplitude; *visible error* = cycle-averaged RMS "
+         f">= {C.VISIBLE_ERROR_RATIO:.2f} x nominal; *ABC reduces* = raw RMS lower with ABC by >= "
+         f"{C.ABC_REDUCES_MARGIN:.0%}; *u_ad away from 0 early* = mean |u_ad| in the second before the doublet "
+         f"> {C.ABC_EARLY_RADPS2} rad/s^2; *no trim* = diverged or cycle-averaged theta drift > "
+         f"{C.NO_TRIM_THETA_DRIFT_RAD} rad before the doublet.", ""]
+    head = ["mode", "case"] + [h for _, h, _ in _TABLE_METRICS] + ["ABC output range (rad/s^2)", "diverged",
+                                                                    "thesis claim", "our finding", "reproduced?"]
+    L.append("| " + " | ".join(head) + " |")
+    L.append("|" + "---|" * len(head))
+    for row in rows:
+        a, b = row["without"], row["with"]
+        cells = [row["mode"], row["case"]]
+        cells += [_cell_pair(runs, a, b, k, nd) for k, _, nd in _TABLE_METRICS]
+        cells.append(f"- / {_abc_range(runs, b)}" if b else "-")
+        cells.append(f"{_div(runs, a)} / {_div(runs, b)}")
+        cells.append(row["claim"])
+        cells.append("; ".join(f"{name}: {fmt(v) if v is not None else 'n/a'}" for name, v in row["verdicts"]))
+        rep = row["reproduced"]
+        cells.append("**yes**" if rep else ("**NO**" if rep is not None else "n/a"))
+        L.append("| " + " | ".join(cells) + " |")
+    L.append("")
+    extra = [n for n in runs if n not in {r["without"] for r in rows} | {r["with"] for r in rows}]
+    if extra:
+        L += ["Runs beyond the thesis matrix:", ""]
+        for n in extra:
+            m = runs[n]["metrics"]
+            L.append(f"- `{n}` ({runs[n]['scenario']['description']}): RMS q-q_m "
+                     f"{fmt(m.get('rms_tracking_error_radps'))} rad/s, cycle-avg {fmt(m.get('rms_tracking_error_cycleavg_radps'))}"
+                     f", ABC {_abc_range(runs, n)}, diverged {_div(runs, n)}")
+        L.append("")
+    if discussion:
+        L += [discussion.strip(), ""]
+    L += ["## Performance", "", "| run | wall time (s) | real-time factor |", "|---|---|---|"]
+    for n, r in runs.items():
+        L.append(f"| {n} | {r['run_wall_time_s']:.2f} | {r['real_time_factor']:.1f} |")
+    L += ["", "## Figures (thesis layout: u, alpha, theta, q vs q_model, tail input, ABC output; 10-30 s)", ""]
+    for n, r in runs.items():
+        if r.get("png"):
+            L += [f"### {n}", "", f"{r['scenario']['description']}.  Thesis: {r['scenario'].get('thesis', {}).get('figures', '-')}.", "",
+                  f"![{n}]({Path(r['png']).name})", ""]
+    p = out / "report.md"
+    p.write_text("\n".join(L) + "\n", encoding="utf-8")
+    return p

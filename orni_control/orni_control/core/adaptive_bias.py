@@ -1,0 +1,89 @@
+"""Adaptive Bias Corrector (ABC), thesis section 5.5, eq 82-83.
+
+    du_ad/dt = eta * e_m,      e_m = v - dq/dt_measured     (rad/s^2)
+
+``e_m`` is the modelling error: the pseudo-control ``v`` the inverse was asked for minus
+the pitch acceleration the aircraft actually produced.  The thesis does not say
+whether eq 82 is discrete or continuous; MODEL_NOTES section 9 shows that only the
+continuous integral reproduces the size of its "ANN input" plots (a per-step discrete
+update u_ad += eta e_m would be 1/dt = 200 times larger at 200 Hz).  We integrate it
+by forward Euler at the control step: u_ad[k+1] = u_ad[k] + dt * du_ad/dt.
+
+Optional robustness extras, ALL OFF by default so that the thesis runs reproduce:
+
+* dead-zone ``dead_zone_radps2`` (> 0 enables): e_m inside +-d adapts nothing; outside
+  it the excess (|e_m| - d) sign(e_m) is used (continuous dead-zone).
+* sigma-modification ``sigma_per_s`` (> 0 enables): du_ad/dt = eta e_m - sigma u_ad.
+* projection ``limit_radps2`` (> 0 enables): u_ad is kept in [-limit, +limit]; a step
+  that would leave the set is clipped (flag ``limited``).
+* ``update: discrete`` -- the other reading of eq 82, u_ad += eta e_m at every control step
+  (for the sensitivity runs in the campaign; not the thesis default).
+* anti-windup ``anti_windup`` (bool): while the tail command is saturated (angle or
+  rate), adaptation that would push further into the saturation is frozen.
+"""
+from __future__ import annotations
+
+
+class AdaptiveBiasCorrector:
+    """Continuous-integral ABC with optional dead-zone, sigma-mod, projection, anti-windup."""
+
+    def __init__(self, learning_rate: float, dt_s: float, enabled: bool = True, *,
+                 dead_zone_radps2: float = 0.0, sigma_per_s: float = 0.0,
+                 limit_radps2: float = 0.0, anti_windup: bool = False, update: str = "continuous"):
+        if update not in ("continuous", "discrete"):
+            raise ValueError(f"update must be continuous or discrete, got {update!r}")
+        #: "continuous" (default): u_ad += dt * eta * e_m;  "discrete": u_ad += eta * e_m every step
+        #: (the other reading of eq 82, 1/dt = 200x stronger at 200 Hz; for sensitivity studies only)
+        self.step_gain = float(dt_s) if update == "continuous" else 1.0
+        self.eta = float(learning_rate)
+        self.dt_s = float(dt_s)
+        self.enabled = bool(enabled)
+        self.dead_zone = float(dead_zone_radps2)
+        self.sigma = float(sigma_per_s)
+        self.limit = float(limit_radps2)
+        self.anti_windup = bool(anti_windup)
+        self.u_ad_radps2 = 0.0
+        self.limited = False
+
+    def reset(self, u0_radps2: float = 0.0) -> None:
+        self.u_ad_radps2 = float(u0_radps2)
+        self.limited = False
+
+    @property
+    def output_radps2(self) -> float:
+        """Current bias u_ad (rad/s^2); 0 when disabled."""
+        return self.u_ad_radps2 if self.enabled else 0.0
+
+    def adapt(self, e_m_radps2: float, saturation_sign: int = 0) -> float:
+        """Advance u_ad one control step with modelling error e_m (rad/s^2); return the new u_ad.
+
+        saturation_sign: +1 if the tail command is saturated at its upper limit (more u_ad
+        would push it further), -1 at the lower limit, 0 if free (used only with anti_windup).
+        Sign convention: more u_ad -> more commanded nose-up acceleration -> larger i_t demand
+        when dM/di_t > 0; the facade passes the sign already mapped to u_ad's direction.
+        """
+        self.limited = False
+        if not self.enabled:
+            return 0.0
+        e = e_m_radps2
+        if self.dead_zone > 0.0:
+            if abs(e) <= self.dead_zone:
+                e = 0.0
+            else:
+                e = e - self.dead_zone if e > 0.0 else e + self.dead_zone
+        rate = self.eta * e
+        if self.sigma > 0.0:
+            rate = rate - self.sigma * self.u_ad_radps2
+        if self.anti_windup and saturation_sign != 0 and rate * saturation_sign > 0.0:
+            rate = 0.0
+            self.limited = True
+        u = self.u_ad_radps2 + self.step_gain * rate
+        if self.limit > 0.0:
+            if u > self.limit:
+                u = self.limit
+                self.limited = True
+            elif u < -self.limit:
+                u = -self.limit
+                self.limited = True
+        self.u_ad_radps2 = u
+        return u

@@ -1,0 +1,54 @@
+"""Lateral loop: PI on the tail roll angle holding sideslip beta -> 0 (thesis section 5.7.3).
+
+    err = beta_ref - beta (rad),   tail_roll = Kp err + Ki integral(err) dt + Kr r
+
+clipped to +-roll_limit_rad (flag ``saturated``; the integrator is frozen while
+saturated in the direction of the error: clamping anti-windup).  The thesis auto-tuned
+this PI in Simulink and gives no gains; the (signed) gains come from
+config/control_*.yaml, where the tuning procedure and the measured response are recorded.
+"""
+from __future__ import annotations
+
+
+class LateralPI:
+    def __init__(self, kp: float, ki_per_s: float, dt_s: float, roll_limit_rad: float,
+                 enabled: bool = True, beta_ref_rad: float = 0.0, kr_s: float = 0.0):
+        self.kr = float(kr_s)  # optional yaw-rate damping (rad of tail roll per rad/s of r)
+        self.kp = float(kp)
+        self.ki = float(ki_per_s)
+        self.dt_s = float(dt_s)
+        self.limit = float(roll_limit_rad)
+        self.enabled = bool(enabled)
+        self.beta_ref_rad = float(beta_ref_rad)
+        self.integral_rad_s = 0.0
+        self.saturated = False
+        self.error_rad = 0.0
+
+    def reset(self) -> None:
+        self.integral_rad_s = 0.0
+        self.saturated = False
+        self.error_rad = 0.0
+
+    def update(self, beta_rad: float, r_radps: float = 0.0) -> float:
+        """Return the tail roll command (rad) for measured sideslip beta (rad) and yaw rate r (rad/s)."""
+        err = self.beta_ref_rad - beta_rad
+        self.error_rad = err
+        if not self.enabled:
+            self.saturated = False
+            return 0.0
+        integ = self.integral_rad_s + err * self.dt_s
+        u = self.kp * err + self.ki * integ + self.kr * r_radps
+        if u > self.limit:
+            self.saturated = True
+            if err < 0.0:  # error pulls back inside: keep integrating
+                self.integral_rad_s = integ
+            u = self.limit
+        elif u < -self.limit:
+            self.saturated = True
+            if err > 0.0:
+                self.integral_rad_s = integ
+            u = -self.limit
+        else:
+            self.saturated = False
+            self.integral_rad_s = integ
+        return u

@@ -1,0 +1,384 @@
+"""MRAC facade: reference model + PI/PD + Adaptive Bias Corrector + dynamic inverse + lateral PI.
+
+    from orni_control.core.mrac import MRAC, load_controller_config, ControllerInput
+    ctrl = MRAC(load_controller_config("pi"), aircraft, dt_s=0.005)
+    cmd = ctrl.update(inp, q_cmd_radps)    # ControllerCommand: tail_pitch_rad, tail_roll_rad, status
+
+Thesis units, body FRD (nose-up q positive), thesis Chapter 5:
+
+    q_m, dq_m/dt = reference_model(q_cmd)               (rad/s, rad/s^2)
+    e   = q_m - q                                        (rad/s)
+    u_pid = PI(e) or PD(e)                                (rad/s^2)
+    e_m = (dq_m/dt + u_pid)[k-1] - dq/dt_measured[k]     (rad/s^2; default error_signal "desired")
+       or  v[k-1] - dq/dt_measured[k]                      (error_signal "pseudo_control")
+    u_ad += dt * eta * e_m                                 (ABC, continuous integral)
+    v   = dq_m/dt + u_pid + u_ad                           (pseudo-control, rad/s^2)
+    i_t = inverse(v, state, live wing moments)             (rad, nominal tail model)
+    tail_roll = lateral PI(beta)                           (rad)
+
+Modelling error (``adaptive_bias.error_signal``).  Eq 83 defines e_m as the difference
+between the commanded and the achieved pitch acceleration; section 5.7.1 says the error
+the ABC adapts on compares "the signal from the PI controller" with the aircraft's
+response.  Two readings:
+
+* ``desired`` (default): e_m = (dq_m/dt + u_pid) - dq/dt, the acceleration asked for
+  BEFORE the adaptive correction minus the one achieved.  If the inverse delivers
+  dq/dt = v - d (a constant inversion error d), e_m = d - u_ad and u_ad -> d: the ABC is a
+  bias estimator that removes the error (time constant 1/eta = 50 s at eta = 0.02).
+* ``pseudo_control``: e_m = v - dq/dt with v including u_ad.  Then e_m = d whatever u_ad
+  is, so u_ad ramps at eta d without bound (the PI has to fight it); kept for comparison.
+
+The pseudo-control in force over the last step is v[k-1]; the plant's published pitch
+acceleration at sample k is the response to it.
+
+``feedback: false`` (scenario ``controller.feedback``) drops u_pid: the thesis's
+"open loop" (inverse only, section 12.3).
+
+The input is a :class:`ControllerInput` built by :func:`controller_input_from_model`
+from whatever ``orni_sim.frames.ros_to_model()`` reconstructs from a State message, so
+the batch runner and the SIL mrac node feed the controller identical numbers.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from orni_sim.configio import Validator, load_yaml
+from orni_sim.errors import ConfigError
+
+from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
+from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
+from orni_control.core.lateral import LateralPI
+from orni_control.core.pid import DERIVATIVE_SOURCES, PDController, PIController, pi_gains
+from orni_control.core.reference_model import ReferenceModel, omega_from_rise_time
+
+MODES = ("pi", "pd")
+
+
+# ---------------------------------------------------------------------------------------------
+# configuration
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Resolved controller configuration (thesis units).  See config/control_pi.yaml."""
+    mode: str
+    source: str
+    rise_time_s: float
+    omega_m_radps: float
+    # PI (Table 15)
+    pi_zeta: float
+    pi_omega_n_radps: float
+    pi_kp_per_s: float
+    pi_ki_per_s2: float
+    pi_anti_windup: bool
+    # PD (Table 16)
+    pd_kp_per_s: float
+    pd_kd: float
+    pd_derivative_source: str
+    pd_derivative_cutoff_hz: float
+    # ABC
+    adaptation: bool
+    learning_rate: float
+    abc_dead_zone_radps2: float
+    abc_sigma_per_s: float
+    abc_limit_radps2: float
+    abc_anti_windup: bool
+    abc_error_signal: str
+    abc_update: str
+    # pseudo-control structure
+    feedback: bool
+    # dynamic inverse
+    inverse: InverseConfig
+    # lateral
+    lateral_enabled: bool
+    lateral_kp: float
+    lateral_ki_per_s: float
+    lateral_roll_limit_rad: float
+    lateral_kr_s: float = 0.0
+
+    @property
+    def kp(self) -> float:
+        return self.pi_kp_per_s if self.mode == "pi" else self.pd_kp_per_s
+
+    def as_dict(self) -> dict:
+        d = {}
+        for f in fields(self):
+            val = getattr(self, f.name)
+            d[f.name] = val.as_dict() if hasattr(val, "as_dict") else val
+        return d
+
+
+def controller_config_path(mode_or_path: "str | Path") -> Path:
+    from orni_sim.resources import config_file
+
+    s = str(mode_or_path)
+    if s in MODES:
+        return config_file(f"control_{s}.yaml")
+    p = Path(s)
+    if not p.suffix and "/" not in s:
+        p = config_file(s if s.endswith(".yaml") else f"{s}.yaml")
+    elif "/" not in s and not p.is_file():
+        p = config_file(s)
+    if not p.is_file():
+        raise ConfigError(f"controller config {s}: file not found")
+    return p
+
+
+def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict | None" = None,
+                           *, adaptation: "bool | None" = None, feedback: "bool | None" = None) -> ControllerConfig:
+    """Load config/control_<mode>.yaml (or a path), deep-merge ``overrides``, validate.
+
+    ``adaptation`` / ``feedback`` (when not None) override the file's values (the scenario
+    decides them).  ConfigError (one line, naming the key) on any bad value.
+    """
+    path = controller_config_path(mode_or_path)
+    raw = load_yaml(path)
+    src = str(path)
+    if overrides:
+        from orni.scenario import deep_merge  # noqa: WPS433  (orni is above; only for the merge helper)
+        raw = deep_merge(raw, overrides)
+        src = f"{path} (+ scenario overrides)"
+    return config_from_mapping(raw, src, adaptation=adaptation, feedback=feedback)
+
+
+def config_from_mapping(raw: dict, source: str = "controller config", *,
+                        adaptation: "bool | None" = None, feedback: "bool | None" = None) -> ControllerConfig:
+    v = Validator(raw, source=source)
+    mode = v.choice("mode", list(MODES))
+    tr = v.number("reference_model.rise_time_s", min=0.0, exclusive_min=True, max=10.0)
+    wm = omega_from_rise_time(tr)
+
+    zeta = v.number("pi.zeta", 0.9, min=0.0, exclusive_min=True, max=10.0)
+    wn = v.number("pi.omega_n_radps", 5.77, min=0.0, exclusive_min=True, max=1000.0)
+    kp0, ki0 = pi_gains(zeta, wn)
+    pi_kp = v.number("pi.kp_per_s", kp0, min=0.0) if v.has("pi.kp_per_s") else kp0
+    pi_ki = v.number("pi.ki_per_s2", ki0, min=0.0) if v.has("pi.ki_per_s2") else ki0
+    pi_aw = v.boolean("pi.anti_windup", False)
+
+    pd_kp = v.number("pd.kp_per_s", 10.0, min=0.0)
+    pd_kd = v.number("pd.kd", 1.27, min=0.0)
+    pd_src = v.choice("pd.derivative_source", list(DERIVATIVE_SOURCES), "measured_accel")
+    pd_fc = v.number("pd.derivative_cutoff_hz", 0.0, min=0.0, max=1e4)
+    if mode == "pi":
+        v.mapping("pi")
+    else:
+        v.mapping("pd")
+
+    adapt = v.boolean("adaptive_bias.enabled", True)
+    eta = v.number("adaptive_bias.learning_rate", 0.02, min=0.0, max=1e3)
+    dz = v.number("adaptive_bias.dead_zone_radps2", 0.0, min=0.0)
+    sigma = v.number("adaptive_bias.sigma_per_s", 0.0, min=0.0)
+    lim = v.number("adaptive_bias.projection_limit_radps2", 0.0, min=0.0)
+    aw = v.boolean("adaptive_bias.anti_windup", False)
+    abc_upd = v.choice("adaptive_bias.update", ["continuous", "discrete"], "continuous")
+    esig = v.choice("adaptive_bias.error_signal", ["desired", "pseudo_control"], "desired")
+    fb = v.boolean("feedback", True)
+
+    inv = InverseConfig(
+        tail_pitch_min_rad=v.number("inverse.tail_pitch_min_rad", -1.57, min=-3.2, max=3.2),
+        tail_pitch_max_rad=v.number("inverse.tail_pitch_max_rad", 1.57, min=-3.2, max=3.2),
+        tail_pitch_rate_max_radps=v.number("inverse.tail_pitch_rate_max_radps", 0.0, min=0.0),
+        effectiveness_floor_lbf_ft_per_rad=v.number("inverse.effectiveness_floor_lbf_ft_per_rad", 0.05,
+                                                    min=0.0, exclusive_min=True),
+        newton_iterations=v.integer("inverse.newton_iterations", 2, min=1, max=20),
+        include_inertia_coupling=v.boolean("inverse.include_inertia_coupling", True),
+        inertia_model=v.choice("inverse.inertia_model", ["auto", "rigid", "multibody"], "auto"),
+        predict_half_step=v.boolean("inverse.predict_half_step", False),
+    )
+    if not inv.tail_pitch_max_rad > inv.tail_pitch_min_rad:
+        raise ConfigError(f"{source}: 'inverse.tail_pitch_max_rad': must be > inverse.tail_pitch_min_rad")
+
+    lat_en = v.boolean("lateral.enabled", True)
+    lat_kp = v.number("lateral.kp", 0.0, min=-1e3, max=1e3)
+    lat_ki = v.number("lateral.ki_per_s", 0.0, min=-1e3, max=1e3)
+    lat_lim = v.number("lateral.roll_limit_rad", 0.5, min=0.0, max=3.2)
+    lat_kr = v.number("lateral.yaw_rate_gain_s", 0.0, min=-1e3, max=1e3)
+    v.no_unknown_keys(allow=("notes",))
+    if adaptation is not None:
+        adapt = bool(adaptation)
+    if feedback is not None:
+        fb = bool(feedback)
+    return ControllerConfig(
+        mode=mode, source=source, rise_time_s=tr, omega_m_radps=wm,
+        pi_zeta=zeta, pi_omega_n_radps=wn, pi_kp_per_s=pi_kp, pi_ki_per_s2=pi_ki, pi_anti_windup=pi_aw,
+        pd_kp_per_s=pd_kp, pd_kd=pd_kd, pd_derivative_source=pd_src, pd_derivative_cutoff_hz=pd_fc,
+        adaptation=adapt, learning_rate=eta, abc_dead_zone_radps2=dz, abc_sigma_per_s=sigma,
+        abc_limit_radps2=lim, abc_anti_windup=aw, abc_error_signal=esig, abc_update=abc_upd, feedback=fb, inverse=inv,
+        lateral_enabled=lat_en, lateral_kp=lat_kp, lateral_ki_per_s=lat_ki, lateral_roll_limit_rad=lat_lim, lateral_kr_s=lat_kr)
+
+
+# ---------------------------------------------------------------------------------------------
+# input / output
+def _vec3(x) -> tuple:
+    return (float(x[0]), float(x[1]), float(x[2]))
+
+
+@dataclass(frozen=True)
+class ControllerInput:
+    """What the controller reads each step.  Thesis units, body FRD, nose-up q > 0."""
+    step: int
+    t_s: float
+    vel_body_fts: tuple            # (u, v, w) ft/s
+    omega_body_radps: tuple        # (p, q, r) rad/s
+    omega_dot_body_radps2: tuple   # (pdot, qdot, rdot) rad/s^2 (measured / published by the plant)
+    euler_rad: tuple               # (phi, theta, psi) rad
+    airspeed_fts: float
+    alpha_rad: float
+    beta_rad: float
+    flap_angle_rad: float
+    flap_rate_radps: float
+    flap_phase_rad: float
+    flap_freq_hz: float
+    moment_port_lbf_ft: tuple      # port wing moment about the body cg, FRD (lbf ft)
+    moment_stbd_lbf_ft: tuple      # starboard wing moment about the body cg, FRD (lbf ft)
+    moment_tail_lbf_ft: tuple      # tail moment about the body cg, FRD (lbf ft)
+    tail_pitch_rad: float          # applied i_t during the last step (rad)
+    tail_roll_rad: float           # applied tail roll during the last step (rad)
+
+
+_VEC_FIELDS = {"vel_body_fts", "omega_body_radps", "omega_dot_body_radps2", "euler_rad",
+               "moment_port_lbf_ft", "moment_stbd_lbf_ft", "moment_tail_lbf_ft"}
+
+
+def controller_input_from_model(obj: Any) -> ControllerInput:
+    """Build a ControllerInput from a PlantOutput-like object or mapping (thesis units, FRD).
+
+    Used on the result of ``orni_sim.frames.ros_to_model()`` by both the batch runner and the
+    SIL mrac node.  Missing fields raise ConfigError naming the field.
+    """
+    get = obj.get if isinstance(obj, dict) else (lambda k, d=None: getattr(obj, k, d))
+    kw = {}
+    for f in fields(ControllerInput):
+        val = get(f.name, None)
+        if val is None:
+            raise ConfigError(f"controller input: missing field '{f.name}'")
+        if f.name in _VEC_FIELDS:
+            kw[f.name] = _vec3(val)
+        elif f.name == "step":
+            kw[f.name] = int(val)
+        else:
+            kw[f.name] = float(val)
+    return ControllerInput(**kw)
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """Every orni_msgs/ControllerStatus field, thesis units (FRD: nose-up +); the node converts."""
+    step: int
+    t_s: float
+    mode: str
+    adaptation_enabled: bool
+    q_cmd_radps: float
+    q_model_radps: float
+    qdot_model_radps2: float
+    q_radps: float
+    u_pid_radps2: float
+    u_ad_radps2: float
+    v_radps2: float
+    tracking_error_radps: float
+    modelling_error_radps2: float
+    control_effectiveness_lbf_ft_per_rad: float
+    tail_pitch_cmd_rad: float
+    tail_roll_cmd_rad: float
+    sideslip_error_rad: float
+    tail_pitch_saturated: bool
+    tail_pitch_rate_limited: bool
+    tail_roll_saturated: bool
+    inverse_guard_active: bool
+    adaptive_bias_limited: bool
+
+
+@dataclass(frozen=True)
+class ControllerCommand:
+    tail_pitch_rad: float
+    tail_roll_rad: float
+    status: ControllerStatus
+
+
+# ---------------------------------------------------------------------------------------------
+class MRAC:
+    """The pitch-rate MRAC with lateral sideslip hold.  Deterministic: same inputs -> same outputs."""
+
+    def __init__(self, config: ControllerConfig, aircraft, dt_s: float):
+        self.config = config
+        self.aircraft = aircraft
+        self.dt_s = float(dt_s)
+        c = config
+        self.ref = ReferenceModel(c.omega_m_radps, self.dt_s)
+        if c.mode == "pi":
+            self.pid = PIController(c.pi_kp_per_s, c.pi_ki_per_s2, self.dt_s)
+        else:
+            self.pid = PDController(c.pd_kp_per_s, c.pd_kd, self.dt_s, c.pd_derivative_source,
+                                    c.pd_derivative_cutoff_hz)
+        self.abc = AdaptiveBiasCorrector(c.learning_rate, self.dt_s, c.adaptation,
+                                         dead_zone_radps2=c.abc_dead_zone_radps2, sigma_per_s=c.abc_sigma_per_s,
+                                         limit_radps2=c.abc_limit_radps2, anti_windup=c.abc_anti_windup,
+                                         update=c.abc_update)
+        self.inverse = DynamicInverse(aircraft, c.inverse, self.dt_s)
+        self.lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, self.dt_s, c.lateral_roll_limit_rad,
+                                 enabled=c.lateral_enabled, kr_s=c.lateral_kr_s)
+        self._desired_error = c.abc_error_signal == "desired"
+        self.reset()
+
+    def reset(self) -> None:
+        self.ref.reset()
+        self.pid.reset()
+        self.abc.reset()
+        self.lateral.reset()
+        self.inverse.reset()
+        self.v_prev = None
+        self.u_ad_prev = 0.0
+        self.it_prev = None
+        self.sat_sign_uad = 0
+
+    def update(self, inp: ControllerInput, q_cmd_radps: float) -> ControllerCommand:
+        c = self.config
+        q = inp.omega_body_radps[1]
+        qdot_meas = inp.omega_dot_body_radps2[1]
+        if self.it_prev is None:
+            self.it_prev = inp.tail_pitch_rad
+        # Adaptive Bias Corrector: modelling error of the pseudo-control in force over the last step
+        if self.v_prev is None:
+            e_m = 0.0
+        elif self._desired_error:
+            e_m = self.v_prev - self.u_ad_prev - qdot_meas
+        else:
+            e_m = self.v_prev - qdot_meas
+        self.abc.adapt(e_m, self.sat_sign_uad)
+        u_ad = self.abc.output_radps2
+        # reference model and PI/PD
+        q_m, qdot_m = self.ref.update(q_cmd_radps)
+        e = q_m - q
+        if c.feedback:
+            u_pid = self.pid.update(e, qdot_m, qdot_meas)
+        else:
+            u_pid = 0.0
+        v = qdot_m + u_pid + u_ad
+        # dynamic inverse
+        sol = self.inverse.solve(inp, v, self.it_prev)
+        it_cmd = sol.tail_pitch_rad
+        sat_dir = sol.saturation_direction
+        if sat_dir != 0 and sol.effectiveness_lbf_ft_per_rad != 0.0:
+            self.sat_sign_uad = sat_dir if sol.effectiveness_lbf_ft_per_rad > 0.0 else -sat_dir
+        else:
+            self.sat_sign_uad = 0
+        if c.mode == "pi" and c.pi_anti_windup:
+            self.pid.freeze = sat_dir != 0
+        # lateral
+        roll_cmd = self.lateral.update(inp.beta_rad, inp.omega_body_radps[2])
+        self.v_prev = v
+        self.u_ad_prev = u_ad
+        self.it_prev = it_cmd
+        status = ControllerStatus(
+            step=inp.step, t_s=inp.t_s, mode=c.mode, adaptation_enabled=self.abc.enabled,
+            q_cmd_radps=float(q_cmd_radps), q_model_radps=q_m, qdot_model_radps2=qdot_m, q_radps=q,
+            u_pid_radps2=u_pid, u_ad_radps2=u_ad, v_radps2=v, tracking_error_radps=e,
+            modelling_error_radps2=e_m,
+            control_effectiveness_lbf_ft_per_rad=sol.effectiveness_lbf_ft_per_rad,
+            tail_pitch_cmd_rad=it_cmd, tail_roll_cmd_rad=roll_cmd,
+            sideslip_error_rad=self.lateral.error_rad,
+            tail_pitch_saturated=sol.saturated, tail_pitch_rate_limited=sol.rate_limited,
+            tail_roll_saturated=self.lateral.saturated, inverse_guard_active=sol.guard_active,
+            adaptive_bias_limited=self.abc.limited)
+        return ControllerCommand(float(it_cmd), float(roll_cmd), status)

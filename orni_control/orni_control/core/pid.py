@@ -1,0 +1,110 @@
+"""PI (thesis Table 15) and PD (Table 16) on the pitch-rate tracking error.
+
+Tracking error ``e = q_m - q`` (rad/s), output ``u_pid`` is a pitch-acceleration
+correction (rad/s^2) added to the pseudo-control ``v = dq_m/dt + u_pid + u_ad``.
+
+PI (section 5.3, eq 79-80)::
+
+    u = Kp e + Ki  integral(e) dt,     Kp = 2 zeta w_n,  Ki = w_n^2
+
+With an ideal inverse the plant is an integrator (dq/dt = v) and the error obeys
+``e'' + Kp e' + Ki e = 0`` -- the second-order dynamics with damping zeta and natural
+frequency w_n the thesis designs for (zeta = 0.9, w_n = 5.77 rad/s -> Kp = 10.39,
+Ki = 33.29; Table 15 prints 10.38 and 33.25, i.e. w_n = 5.766 rounded to 5.77).
+The integral is backward Euler: I[k] = I[k-1] + e[k] dt.
+
+PD (section 5.6, eq 79a)::
+
+    u = Kp e + Kd de/dt,   Kp = 10, Kd = 1.27
+
+With an ideal inverse, ``(1 + Kd) e' = -Kp e``: a first-order error decay at
+Kp / (1 + Kd) = 4.41 rad/s (the thesis: "the system behaved like a first order system").
+
+How de/dt is formed matters (MODEL_NOTES section 9): the flapping puts a 3.24 Hz ripple
+on q, and in discrete time a raw derivative with Kd > 1 and a one-step delay is
+unstable: the loop ``dq[k+1] ~ v[k] = ... - Kd dq[k]`` has an eigenvalue of -Kd = -1.27
+(an alternating divergence at the Nyquist rate).  ``derivative_source`` selects:
+
+* ``"measured_accel"`` (default): de/dt = dq_m/dt - dq/dt_measured, using the reference
+  model's exact derivative and the body angular acceleration the plant publishes
+  (State.angular_acceleration_body_flu_radps2); no differencing at all.
+* ``"difference"``: de/dt = (e[k] - e[k-1]) / dt (a backward difference).
+* ``"implicit"``: the ideal-inverse algebraic solution, i.e. de/dt = dq_m/dt - v with
+  v solved from v = dq_m/dt + Kp e + Kd (dq_m/dt - v)  ->  u = Kp e / (1 + Kd).
+
+For the first two the derivative then passes a first-order low-pass filter with cutoff
+``derivative_cutoff_hz`` (0 = unfiltered), discretised exactly (ZOH):
+y[k] = b y[k-1] + (1 - b) x[k], b = exp(-2 pi f_c dt).  With the one-step delay the
+filtered loop is stable while b > (Kd - 1)/(Kd + 1), i.e. f_c < ~68 Hz at dt = 5 ms.
+"""
+from __future__ import annotations
+
+import math
+
+DERIVATIVE_SOURCES = ("measured_accel", "difference", "implicit")
+
+
+def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
+    """(Kp [1/s], Ki [1/s^2]) from damping ratio zeta and natural frequency w_n (rad/s)."""
+    return 2.0 * zeta * omega_n_radps, omega_n_radps * omega_n_radps
+
+
+class PIController:
+    """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2."""
+
+    def __init__(self, kp_per_s: float, ki_per_s2: float, dt_s: float):
+        self.kp = float(kp_per_s)
+        self.ki = float(ki_per_s2)
+        self.dt_s = float(dt_s)
+        self.integral_rad = 0.0
+        self.freeze = False  # set by the facade for integrator anti-windup (off by default)
+
+    def reset(self) -> None:
+        self.integral_rad = 0.0
+
+    def update(self, e_radps: float, edot_hint_radps2: float = 0.0, v_ff_radps2: float = 0.0) -> float:
+        """Return u_pid (rad/s^2).  The extra arguments are ignored (same call shape as PD)."""
+        if not self.freeze:
+            self.integral_rad = self.integral_rad + e_radps * self.dt_s
+        return self.kp * e_radps + self.ki * self.integral_rad
+
+
+class PDController:
+    """u = Kp e + Kd de/dt, de/dt formed per ``derivative_source`` (see module docstring)."""
+
+    def __init__(self, kp_per_s: float, kd: float, dt_s: float,
+                 derivative_source: str = "measured_accel", derivative_cutoff_hz: float = 0.0):
+        if derivative_source not in DERIVATIVE_SOURCES:
+            raise ValueError(f"derivative_source must be one of {DERIVATIVE_SOURCES}, got {derivative_source!r}")
+        self.kp = float(kp_per_s)
+        self.kd = float(kd)
+        self.dt_s = float(dt_s)
+        self.source = derivative_source
+        self.cutoff_hz = float(derivative_cutoff_hz)
+        self.b = math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt_s) if self.cutoff_hz > 0.0 else 0.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.e_prev = None
+        self.edot_filt_radps2 = None
+
+    def update(self, e_radps: float, qdot_m_radps2: float = 0.0, qdot_meas_radps2: float = 0.0) -> float:
+        """Return u_pid (rad/s^2).
+
+        e_radps: tracking error q_m - q (rad/s); qdot_m_radps2: reference-model derivative;
+        qdot_meas_radps2: measured body pitch acceleration (rad/s^2, FRD, nose-up +).
+        """
+        if self.source == "implicit":
+            self.edot_filt_radps2 = 0.0
+            return self.kp * e_radps / (1.0 + self.kd)
+        if self.source == "measured_accel":
+            x = qdot_m_radps2 - qdot_meas_radps2
+        else:  # difference
+            x = 0.0 if self.e_prev is None else (e_radps - self.e_prev) / self.dt_s
+            self.e_prev = e_radps
+        if self.edot_filt_radps2 is None:
+            y = x
+        else:
+            y = self.b * self.edot_filt_radps2 + (1.0 - self.b) * x
+        self.edot_filt_radps2 = y
+        return self.kp * e_radps + self.kd * y

@@ -1,0 +1,157 @@
+"""Pilot pitch-rate commands (thesis sign: nose-up positive, rad/s).  Pure classes.
+
+Every pilot has ``command(t_s) -> q_cmd_radps``.
+
+* :class:`Doublet` -- +A for ``half_duration_s`` starting at ``start_s``, then -A for
+  ``half_duration_s``, then 0.  Thesis reconstruction (MODEL_NOTES section 8, Figs 40-75):
+  amplitude 0.1 rad/s, start near t = 20 s, about 3 s in all, theta rises by about
+  0.15 rad and returns.  A rate of 0.1 rad/s held 1.5 s gives 0.15 rad, so the default
+  is start 20.0 s, halves of 1.5 s (nose-up first), back to zero at 23.0 s.
+* :class:`Step` -- 0 before ``start_s``, ``amplitude_radps`` after.
+* :class:`Ramp` -- 0 before ``start_s``, rising at ``slope_radps2`` until ``end_s``, held after.
+* :class:`TimeSeries` -- piecewise-linear (or zero-order-hold) interpolation of a CSV file
+  with columns ``t_s, q_cmd_radps`` (header line required; times strictly increasing;
+  held constant outside the table).
+* :class:`Zero` -- always 0 (trim hold).
+
+Times are compared as ``t >= start`` so each edge lands on a well-defined control step.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from orni_sim.errors import ConfigError
+
+
+class Zero:
+    kind = "none"
+
+    def command(self, t_s: float) -> float:
+        return 0.0
+
+    def window_s(self) -> tuple[float, float]:
+        return (0.0, 0.0)
+
+
+class Doublet:
+    kind = "doublet"
+
+    def __init__(self, amplitude_radps: float = 0.1, start_s: float = 20.0, half_duration_s: float = 1.5):
+        self.amplitude_radps = float(amplitude_radps)
+        self.start_s = float(start_s)
+        self.half_duration_s = float(half_duration_s)
+
+    def command(self, t_s: float) -> float:
+        t1 = self.start_s + self.half_duration_s
+        t2 = t1 + self.half_duration_s
+        if t_s < self.start_s or t_s >= t2:
+            return 0.0
+        return self.amplitude_radps if t_s < t1 else -self.amplitude_radps
+
+    def window_s(self) -> tuple[float, float]:
+        """(start, end) of the command activity (s)."""
+        return (self.start_s, self.start_s + 2.0 * self.half_duration_s)
+
+
+class Step:
+    kind = "step"
+
+    def __init__(self, amplitude_radps: float, start_s: float):
+        self.amplitude_radps = float(amplitude_radps)
+        self.start_s = float(start_s)
+
+    def command(self, t_s: float) -> float:
+        return self.amplitude_radps if t_s >= self.start_s else 0.0
+
+    def window_s(self) -> tuple[float, float]:
+        return (self.start_s, math.inf)
+
+
+class Ramp:
+    kind = "ramp"
+
+    def __init__(self, slope_radps2: float, start_s: float, end_s: float):
+        if not end_s > start_s:
+            raise ValueError("ramp end_s must be > start_s")
+        self.slope_radps2 = float(slope_radps2)
+        self.start_s = float(start_s)
+        self.end_s = float(end_s)
+
+    def command(self, t_s: float) -> float:
+        if t_s < self.start_s:
+            return 0.0
+        return self.slope_radps2 * (min(t_s, self.end_s) - self.start_s)
+
+    def window_s(self) -> tuple[float, float]:
+        return (self.start_s, math.inf)
+
+
+class TimeSeries:
+    kind = "csv"
+
+    def __init__(self, t_s, q_cmd_radps, interpolation: str = "linear", source: str = "time series"):
+        if interpolation not in ("linear", "hold"):
+            raise ConfigError(f"{source}: 'interpolation': {interpolation!r} is not one of linear, hold")
+        self.t = [float(x) for x in t_s]
+        self.q = [float(x) for x in q_cmd_radps]
+        if len(self.t) == 0 or len(self.t) != len(self.q):
+            raise ConfigError(f"{source}: needs at least one row of t_s, q_cmd_radps")
+        for i in range(1, len(self.t)):
+            if not self.t[i] > self.t[i - 1]:
+                raise ConfigError(f"{source}: row {i + 2}: 't_s' must be strictly increasing")
+        self.interpolation = interpolation
+
+    @classmethod
+    def from_csv(cls, path: "str | Path", interpolation: str = "linear") -> "TimeSeries":
+        """Read ``t_s,q_cmd_radps`` rows (header required).  ConfigError (one line) on any bad cell."""
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"{p}: file not found")
+        try:
+            with p.open(newline="", encoding="utf-8") as fh:
+                rows = list(csv.reader(fh))
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise ConfigError(f"{p}: cannot read CSV: {exc}") from None
+        rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip())]
+        if not rows:
+            raise ConfigError(f"{p}: empty CSV; expected header 't_s,q_cmd_radps'")
+        header = [h.strip() for h in rows[0]]
+        if header[:2] != ["t_s", "q_cmd_radps"]:
+            raise ConfigError(f"{p}: line 1: header must be 't_s,q_cmd_radps', got {','.join(header)!r}")
+        ts, qs = [], []
+        for n, row in enumerate(rows[1:], start=2):
+            if len(row) < 2:
+                raise ConfigError(f"{p}: line {n}: expected 2 columns t_s,q_cmd_radps")
+            for col, cell in zip(("t_s", "q_cmd_radps"), row[:2]):
+                try:
+                    x = float(cell)
+                except ValueError:
+                    raise ConfigError(f"{p}: line {n}: '{col}': not a number: {cell.strip()!r}") from None
+                if math.isnan(x) or math.isinf(x):
+                    raise ConfigError(f"{p}: line {n}: '{col}': must be finite, got {cell.strip()!r}")
+                (ts if col == "t_s" else qs).append(x)
+        return cls(ts, qs, interpolation, source=str(p))
+
+    def command(self, t_s: float) -> float:
+        t, q = self.t, self.q
+        if t_s <= t[0]:
+            return q[0]
+        if t_s >= t[-1]:
+            return q[-1]
+        # binary search for t[i] <= t_s < t[i+1]
+        lo, hi = 0, len(t) - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if t[mid] <= t_s:
+                lo = mid
+            else:
+                hi = mid
+        if self.interpolation == "hold":
+            return q[lo]
+        w = (t_s - t[lo]) / (t[hi] - t[lo])
+        return q[lo] + w * (q[hi] - q[lo])
+
+    def window_s(self) -> tuple[float, float]:
+        return (self.t[0], self.t[-1])

@@ -1,0 +1,59 @@
+"""First-order reference model (model follower), thesis section 5.2, eq 76-78.
+
+    dq_m/dt = w_m (q_cmd - q_m),    w_m = 2.2 / t_r   (t_r = 0.275 s  ->  w_m = 8 rad/s)
+
+Discretised EXACTLY for a command held constant over each control step (zero-order hold):
+
+    q_m[k+1] = a q_m[k] + (1 - a) q_cmd[k],    a = exp(-w_m dt)
+
+so the sampled step response equals the continuous one, 1 - exp(-t w_m), at every
+sample.  The derivative dq_m/dt = w_m (q_cmd[k] - q_m[k]) at the sample instant is fed
+forward (never obtained by differencing a noisy signal).  Pure arithmetic on floats:
+bit-reproducible.
+"""
+from __future__ import annotations
+
+import math
+
+#: rise-time factor of a first-order lag (10 % -> 90 %): t_r = 2.2 / w_m  (eq 78)
+RISE_TIME_FACTOR = 2.2
+
+
+def omega_from_rise_time(rise_time_s: float) -> float:
+    """Reference-model bandwidth w_m (rad/s) from the 10-90 % rise time t_r (s): w_m = 2.2 / t_r."""
+    if not rise_time_s > 0.0:
+        raise ValueError(f"rise_time_s must be > 0, got {rise_time_s!r}")
+    return RISE_TIME_FACTOR / rise_time_s
+
+
+class ReferenceModel:
+    """First-order model follower on the pitch rate (rad/s), exact ZOH discretisation.
+
+    ``update(q_cmd_radps)`` returns ``(q_m_radps, qdot_m_radps2)`` at the current sample
+    and then advances the state by one control step ``dt_s``.
+    """
+
+    def __init__(self, omega_radps: float, dt_s: float, q0_radps: float = 0.0):
+        if not omega_radps > 0.0:
+            raise ValueError(f"omega_radps must be > 0, got {omega_radps!r}")
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        self.omega_radps = float(omega_radps)
+        self.dt_s = float(dt_s)
+        self.a = math.exp(-self.omega_radps * self.dt_s)
+        self.q_m_radps = float(q0_radps)
+
+    @property
+    def time_constant_s(self) -> float:
+        """tau = 1 / w_m (s)."""
+        return 1.0 / self.omega_radps
+
+    def reset(self, q0_radps: float = 0.0) -> None:
+        self.q_m_radps = float(q0_radps)
+
+    def update(self, q_cmd_radps: float) -> tuple[float, float]:
+        """Return (q_m, dq_m/dt) at this sample (rad/s, rad/s^2), then step the state."""
+        q_m = self.q_m_radps
+        qdot_m = self.omega_radps * (q_cmd_radps - q_m)
+        self.q_m_radps = self.a * q_m + (1.0 - self.a) * q_cmd_radps
+        return q_m, qdot_m

@@ -1,0 +1,192 @@
+"""The ONE converter between the model and ROS.
+
+Model (thesis): body FRD (x fwd, y starboard, z down), world NED, ft, lbf, lbf ft, quaternion (w,x,y,z).
+ROS (REP-103):  body FLU (x fwd, y left, z up),       world ENU, m,  N,   N m,    quaternion (x,y,z,w).
+
+Vectors:   FRD -> FLU: (x, -y, -z);  NED -> ENU: (y, x, -z).  Both are involutions (self-inverse).
+Attitude:  q_enu_flu = q_enu_ned * q_ned_frd * q_frd_flu  with q_enu_ned = (0, 1/sqrt2, 1/sqrt2, 0)
+           (w,x,y,z) and q_frd_flu = (0, 1, 0, 0).
+Angles that keep the thesis sign on the wire (alpha, beta, flap angle, tail angles, Euler angles in
+``euler_ned_frd_rad``) pass unchanged.
+
+``plant_output_to_ros(out) -> dict`` keys are exactly the orni_msgs/msg/State.msg field names
+(nested values as plain floats / tuples); ``ros_to_model(d) -> PlantOutput`` is the inverse
+(``ros_to_controller_input`` is the same function: the controller side builds its input from it).
+"""
+from __future__ import annotations
+
+import math
+
+FT_TO_M = 0.3048
+M_TO_FT = 1.0 / FT_TO_M
+LBF_TO_N = 4.4482216152605
+N_TO_LBF = 1.0 / LBF_TO_N
+LBFFT_TO_NM = LBF_TO_N * FT_TO_M
+NM_TO_LBFFT = 1.0 / LBFFT_TO_NM
+
+_S2 = math.sqrt(0.5)
+Q_ENU_NED = (0.0, _S2, _S2, 0.0)    # (w,x,y,z)
+Q_FRD_FLU = (0.0, 1.0, 0.0, 0.0)    # (w,x,y,z); FLU->FRD is the same rotation (180 deg about x)
+
+
+def _qmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def _qconj(q):
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+# -- vectors -----------------------------------------------------------------
+def frd_to_flu(v):
+    """Body vector FRD -> FLU (any unit; the unit is not changed)."""
+    return (float(v[0]), -float(v[1]), -float(v[2]))
+
+
+flu_to_frd = frd_to_flu
+
+
+def ned_to_enu(v):
+    """World vector NED -> ENU (unit unchanged)."""
+    return (float(v[1]), float(v[0]), -float(v[2]))
+
+
+enu_to_ned = ned_to_enu
+
+
+def _scale(v, k):
+    return tuple(float(c) * k for c in v)
+
+
+def pos_ned_ft_to_enu_m(p):
+    return _scale(ned_to_enu(p), FT_TO_M)
+
+
+def pos_enu_m_to_ned_ft(p):
+    return _scale(enu_to_ned(p), M_TO_FT)
+
+
+def vel_frd_fts_to_flu_mps(v):
+    return _scale(frd_to_flu(v), FT_TO_M)
+
+
+def vel_flu_mps_to_frd_fts(v):
+    return _scale(flu_to_frd(v), M_TO_FT)
+
+
+def force_frd_lbf_to_flu_n(f):
+    return _scale(frd_to_flu(f), LBF_TO_N)
+
+
+def force_flu_n_to_frd_lbf(f):
+    return _scale(flu_to_frd(f), N_TO_LBF)
+
+
+def moment_frd_lbfft_to_flu_nm(m):
+    return _scale(frd_to_flu(m), LBFFT_TO_NM)
+
+
+def moment_flu_nm_to_frd_lbfft(m):
+    return _scale(flu_to_frd(m), NM_TO_LBFFT)
+
+
+def wrench_frd_to_flu(force_lbf, moment_lbf_ft):
+    """((fx,fy,fz) N, (tx,ty,tz) N m) in FLU from an FRD force (lbf) and moment (lbf ft)."""
+    return (force_frd_lbf_to_flu_n(force_lbf), moment_frd_lbfft_to_flu_nm(moment_lbf_ft))
+
+
+def wrench_flu_to_frd(wrench):
+    f, t = wrench
+    return force_flu_n_to_frd_lbf(f), moment_flu_nm_to_frd_lbfft(t)
+
+
+# -- attitude ------------------------------------------------------------------
+def quat_ned_frd_to_enu_flu(q_wxyz):
+    """Model quaternion (w,x,y,z) body-FRD->NED  ->  ROS quaternion (x,y,z,w) body-FLU->ENU."""
+    q = _qmul(_qmul(Q_ENU_NED, tuple(float(c) for c in q_wxyz)), Q_FRD_FLU)
+    if q[0] < 0:
+        q = tuple(-c for c in q)
+    return (q[1], q[2], q[3], q[0])
+
+
+def quat_enu_flu_to_ned_frd(q_xyzw):
+    """ROS quaternion (x,y,z,w) body-FLU->ENU  ->  model quaternion (w,x,y,z) body-FRD->NED."""
+    x, y, z, w = (float(c) for c in q_xyzw)
+    q = _qmul(_qmul(_qconj(Q_ENU_NED), (w, x, y, z)), _qconj(Q_FRD_FLU))
+    if q[0] < 0:
+        q = tuple(-c for c in q)
+    return q
+
+
+def _rot(q, v):
+    w, x, y, z = q
+    R = ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+    return tuple(R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2] for i in range(3))
+
+
+# -- whole messages ------------------------------------------------------------
+def plant_output_to_ros(out) -> dict:
+    """PlantOutput (thesis units, FRD/NED) -> dict named like orni_msgs/msg/State (SI, FLU/ENU)."""
+    vel_ned = _rot(out.quat_ned_frd, out.vel_body_fts)
+    return {
+        "step": int(out.step),
+        "sim_time_s": float(out.t_s),
+        "position_enu_m": pos_ned_ft_to_enu_m(out.pos_ned_ft),
+        "orientation_enu_flu": quat_ned_frd_to_enu_flu(out.quat_ned_frd),
+        "euler_ned_frd_rad": tuple(float(c) for c in out.euler_rad),
+        "velocity_body_flu_mps": vel_frd_fts_to_flu_mps(out.vel_body_fts),
+        "velocity_world_enu_mps": _scale(ned_to_enu(vel_ned), FT_TO_M),
+        "angular_velocity_body_flu_radps": frd_to_flu(out.omega_body_radps),
+        "angular_acceleration_body_flu_radps2": frd_to_flu(out.omega_dot_body_radps2),
+        "airspeed_mps": float(out.airspeed_fts) * FT_TO_M,
+        "alpha_rad": float(out.alpha_rad),
+        "beta_rad": float(out.beta_rad),
+        "flap_angle_rad": float(out.flap_angle_rad),
+        "flap_rate_radps": float(out.flap_rate_radps),
+        "flap_phase_rad": float(out.flap_phase_rad),
+        "flap_frequency_hz": float(out.flap_freq_hz),
+        "wrench_port_wing_flu": wrench_frd_to_flu(out.force_port_lbf, out.moment_port_lbf_ft),
+        "wrench_starboard_wing_flu": wrench_frd_to_flu(out.force_stbd_lbf, out.moment_stbd_lbf_ft),
+        "wrench_tail_flu": wrench_frd_to_flu(out.force_tail_lbf, out.moment_tail_lbf_ft),
+        "tail_pitch_applied_rad": float(out.tail_pitch_rad),
+        "tail_roll_applied_rad": float(out.tail_roll_rad),
+        "failures": {"cm_alpha_scale": float(out.cm_alpha_scale),
+                     "tail_effectiveness": float(out.tail_effectiveness)},
+    }
+
+
+def ros_to_model(d: dict):
+    """Inverse of :func:`plant_output_to_ros`: a State-like dict (SI, FLU/ENU) -> PlantOutput (thesis units)."""
+    from orni_sim.model.plant import PlantOutput
+
+    fp, mp = wrench_flu_to_frd(d["wrench_port_wing_flu"])
+    fs, ms = wrench_flu_to_frd(d["wrench_starboard_wing_flu"])
+    ft, mt = wrench_flu_to_frd(d["wrench_tail_flu"])
+    fail = d.get("failures", {}) or {}
+    return PlantOutput(
+        step=int(d["step"]), t_s=float(d["sim_time_s"]),
+        pos_ned_ft=pos_enu_m_to_ned_ft(d["position_enu_m"]),
+        quat_ned_frd=quat_enu_flu_to_ned_frd(d["orientation_enu_flu"]),
+        euler_rad=tuple(float(c) for c in d["euler_ned_frd_rad"]),
+        vel_body_fts=vel_flu_mps_to_frd_fts(d["velocity_body_flu_mps"]),
+        omega_body_radps=flu_to_frd(d["angular_velocity_body_flu_radps"]),
+        omega_dot_body_radps2=flu_to_frd(d["angular_acceleration_body_flu_radps2"]),
+        airspeed_fts=float(d["airspeed_mps"]) * M_TO_FT,
+        alpha_rad=float(d["alpha_rad"]), beta_rad=float(d["beta_rad"]),
+        flap_angle_rad=float(d["flap_angle_rad"]), flap_rate_radps=float(d["flap_rate_radps"]),
+        flap_phase_rad=float(d["flap_phase_rad"]), flap_freq_hz=float(d["flap_frequency_hz"]),
+        force_port_lbf=fp, moment_port_lbf_ft=mp, force_stbd_lbf=fs, moment_stbd_lbf_ft=ms,
+        force_tail_lbf=ft, moment_tail_lbf_ft=mt,
+        tail_pitch_rad=float(d["tail_pitch_applied_rad"]), tail_roll_rad=float(d["tail_roll_applied_rad"]),
+        cm_alpha_scale=float(fail.get("cm_alpha_scale", 1.0)),
+        tail_effectiveness=float(fail.get("tail_effectiveness", 1.0)))
+
+
+ros_to_controller_input = ros_to_model

@@ -1,0 +1,224 @@
+"""Aircraft parameters: load and validate ``config/slowhawk.yaml`` into a frozen dataclass.
+
+Thesis US-customary units (ft, slug, lbf, s, rad), body FRD.  Angles given in the yaml in
+degrees (``*_deg``) are converted to rad here (``*_rad`` attributes).
+
+    ac = load_aircraft()            # embedded config/slowhawk.yaml
+    ac = load_aircraft("my.yaml")   # ConfigError (one line, naming the key) on bad input
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from orni_sim.configio import Validator, load_yaml
+from orni_sim.errors import ConfigError
+
+LBM_PER_SLUG = 32.174  #: lbm per slug (standard gravity in ft/s^2)
+
+
+@dataclass(frozen=True)
+class AirParams:
+    density_slug_ft3: float
+    kinematic_viscosity_ft2_s: float
+    gravity_fts2: float
+
+
+@dataclass(frozen=True)
+class WingParams:
+    chords_ft: tuple            # mean chord of each section, root -> tip (ft)
+    semi_span_ft: float
+    surface_area_ft2: float
+    aspect_ratio: float
+    alpha0_rad: float
+    eta_s: float
+    cmac: float
+    stall_angle_rad: float
+    crossflow_drag_coeff: float
+    flap_amplitude_rad: float   # Gamma
+    flap_axis_pitch_rad: float  # theta_a
+    chord_pitch_rad: float      # theta_w
+    dynamic_twist_deg_per_ft: float  # Beta0 (deg/ft, as Appendix A)
+    flap_frequency_hz: float
+    moment_wings: float         # total wing moment = moment_wings x Appendix A dM_t
+    pitch_rate_in_aero: bool
+
+    @property
+    def n_sections(self) -> int:
+        return len(self.chords_ft)
+
+    @property
+    def dy_ft(self) -> float:
+        """Section width (ft): semi-span / n."""
+        return self.semi_span_ft / self.n_sections
+
+    @property
+    def ys_ft(self) -> tuple:
+        """Section centres along the semi-span (ft): (i - 1/2) dy."""
+        dy = self.dy_ft
+        return tuple((i + 0.5) * dy for i in range(self.n_sections))
+
+
+@dataclass(frozen=True)
+class TailParams:
+    ref_area_ft2: float
+    ref_chord_ft: float
+    cx0: float
+    cx_alpha2: float
+    cy_alpha_beta: float
+    cz0: float
+    cz_alpha: float
+    cz_beta: float
+    cm0: float
+    cm0_scale: float
+    cm_alpha: float
+    cm_alpha_v_per_fts: float
+    cm_beta: float
+    cm_beta2: float
+    cn_beta: float
+    moment_scale: float
+    yaw_arm_ft: float
+    cm_form: str
+    tail_angle_gain: float
+    density_slug_ft3: float     # copied from air so tail_loads() needs only TailParams
+
+
+@dataclass(frozen=True)
+class MassParams:
+    body_slug: float
+    wing_slug: float
+    body_inertia_slug_ft2: tuple     # 3x3 nested tuple, body FRD, about body cg
+    wing_inertia_slug_ft2: tuple     # 3x3 nested tuple, wing axes, about wing cg
+    hinge_port_ft: tuple
+    hinge_stbd_ft: tuple
+    wing_cg_port_ft: tuple
+    wing_cg_stbd_ft: tuple
+    inertia_unit: str
+
+    @property
+    def total_slug(self) -> float:
+        return self.body_slug + 2.0 * self.wing_slug
+
+
+@dataclass(frozen=True)
+class SimParams:
+    physics_dt_s: float
+    substeps: int
+    trim_airspeed_fts: float
+    trim_mode: str = "airspeed"
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    air: AirParams
+    wing: WingParams
+    tail: TailParams
+    mass: MassParams
+    sim: SimParams
+    source: str = "config/slowhawk.yaml"
+
+    def replace(self, **sections: Any) -> "Aircraft":
+        """Copy with whole sections or dotted fields replaced, e.g. ``ac.replace(**{"mass.wing_cg_port_ft": (0, 0, .1)})``."""
+        groups = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key, val in sections.items():
+            if "." in key:
+                grp, field = key.split(".", 1)
+                groups[grp] = dataclasses.replace(groups[grp], **{field: val})
+            else:
+                groups[key] = val
+        return Aircraft(**groups)
+
+
+def _diag(v) -> tuple:
+    return tuple(tuple(float(v[i]) if i == j else 0.0 for j in range(3)) for i in range(3))
+
+
+def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
+    """Validate a parsed yaml mapping; ConfigError names the first bad key."""
+    v = Validator(dict(raw), source=source)
+    air = AirParams(
+        density_slug_ft3=v.number("air.density_slug_ft3", min=0.0, exclusive_min=True, max=0.01),
+        kinematic_viscosity_ft2_s=v.number("air.kinematic_viscosity_ft2_s", min=0.0, exclusive_min=True, max=1.0),
+        gravity_fts2=v.number("air.gravity_fts2", min=0.0, max=100.0),
+    )
+    chords = v.vector("wing.chords_ft", len(v.raw("wing.chords_ft")) if isinstance(v.raw("wing.chords_ft"), list) else 12,
+                      min=0.0, exclusive_min=True, max=10.0)
+    if not 1 <= len(chords) <= 200:
+        raise ConfigError(f"{source}: 'wing.chords_ft': needs 1..200 sections, got {len(chords)}")
+    d2r = math.pi / 180.0
+    wing = WingParams(
+        chords_ft=tuple(chords),
+        semi_span_ft=v.number("wing.semi_span_ft", min=0.0, exclusive_min=True, max=50.0),
+        surface_area_ft2=v.number("wing.surface_area_ft2", min=0.0, exclusive_min=True, max=100.0),
+        aspect_ratio=v.number("wing.aspect_ratio", min=0.0, exclusive_min=True, max=100.0),
+        alpha0_rad=v.number("wing.alpha0_deg", min=-20.0, max=20.0) * d2r,
+        eta_s=v.number("wing.eta_s", min=0.0, max=1.0),
+        cmac=v.number("wing.cmac", min=-1.0, max=1.0),
+        stall_angle_rad=v.number("wing.stall_angle_deg", min=0.0, exclusive_min=True, max=90.0) * d2r,
+        crossflow_drag_coeff=v.number("wing.crossflow_drag_coeff", min=0.0, max=5.0),
+        flap_amplitude_rad=v.number("wing.flap_amplitude_deg", min=0.0, max=80.0) * d2r,
+        flap_axis_pitch_rad=v.number("wing.flap_axis_pitch_deg", min=-45.0, max=45.0) * d2r,
+        chord_pitch_rad=v.number("wing.chord_pitch_deg", min=-45.0, max=45.0) * d2r,
+        dynamic_twist_deg_per_ft=v.number("wing.dynamic_twist_deg_per_ft", min=-100.0, max=100.0),
+        flap_frequency_hz=v.number("wing.flap_frequency_hz", min=0.0, max=50.0),
+        moment_wings=v.number("wing.moment_wings", min=0.0, max=2.0),
+        pitch_rate_in_aero=v.boolean("wing.pitch_rate_in_aero", False),
+    )
+    tail = TailParams(
+        ref_area_ft2=v.number("tail.ref_area_ft2", min=0.0, exclusive_min=True, max=100.0),
+        ref_chord_ft=v.number("tail.ref_chord_ft", min=0.0, exclusive_min=True, max=100.0),
+        cx0=v.number("tail.cx0", min=-10, max=10),
+        cx_alpha2=v.number("tail.cx_alpha2", min=-10, max=10),
+        cy_alpha_beta=v.number("tail.cy_alpha_beta", min=-10, max=10),
+        cz0=v.number("tail.cz0", min=-10, max=10),
+        cz_alpha=v.number("tail.cz_alpha", min=-10, max=10),
+        cz_beta=v.number("tail.cz_beta", min=-10, max=10),
+        cm0=v.number("tail.cm0", min=-10, max=10),
+        cm0_scale=v.number("tail.cm0_scale", min=-100, max=100),
+        cm_alpha=v.number("tail.cm_alpha", min=-100, max=100),
+        cm_alpha_v_per_fts=v.number("tail.cm_alpha_v_per_fts", min=-10, max=10),
+        cm_beta=v.number("tail.cm_beta", min=-10, max=10),
+        cm_beta2=v.number("tail.cm_beta2", min=-10, max=10),
+        cn_beta=v.number("tail.cn_beta", min=-10, max=10),
+        moment_scale=v.number("tail.moment_scale", min=0.0, max=100.0),
+        yaw_arm_ft=v.number("tail.yaw_arm_ft", min=-20.0, max=20.0),
+        cm_form=v.choice("tail.cm_form", ["original", "changed"]),
+        tail_angle_gain=v.number("tail.tail_angle_gain", min=0.0, max=2.0),
+        density_slug_ft3=air.density_slug_ft3,
+    )
+    unit = v.choice("mass.inertia_unit", ["slug_ft2", "lbm_ft2"])
+    iscale = 1.0 if unit == "slug_ft2" else 1.0 / LBM_PER_SLUG
+    bi = v.vector("mass.body_inertia", 3, min=0.0, exclusive_min=True, max=100.0)
+    wi = v.vector("mass.wing_inertia", 3, min=0.0, max=100.0)
+    vec = dict(min=-10.0, max=10.0)
+    mass = MassParams(
+        body_slug=v.number("mass.body_lbm", min=0.0, exclusive_min=True, max=1000.0) / LBM_PER_SLUG,
+        wing_slug=v.number("mass.wing_lbm", min=0.0, max=1000.0) / LBM_PER_SLUG,
+        body_inertia_slug_ft2=_diag([x * iscale for x in bi]),
+        wing_inertia_slug_ft2=_diag([x * iscale for x in wi]),
+        hinge_port_ft=tuple(v.vector("mass.hinge_port_ft", 3, **vec)),
+        hinge_stbd_ft=tuple(v.vector("mass.hinge_stbd_ft", 3, **vec)),
+        wing_cg_port_ft=tuple(v.vector("mass.wing_cg_port_ft", 3, **vec)),
+        wing_cg_stbd_ft=tuple(v.vector("mass.wing_cg_stbd_ft", 3, **vec)),
+        inertia_unit=unit,
+    )
+    sim = SimParams(
+        physics_dt_s=v.number("simulation.physics_dt_s", min=1e-5, max=0.1),
+        substeps=v.integer("simulation.substeps", min=1, max=1000),
+        trim_airspeed_fts=v.number("simulation.trim_airspeed_fts", min=1.0, max=100.0),
+        trim_mode=v.choice("simulation.trim_mode", ["airspeed", "level", "frequency"]),
+    )
+    v.no_unknown_keys()
+    return Aircraft(air=air, wing=wing, tail=tail, mass=mass, sim=sim, source=source)
+
+
+def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
+    """Load and validate the aircraft yaml (default: the embedded ``config/slowhawk.yaml``)."""
+    if path is None:
+        from orni_sim.resources import config_file
+        path = config_file("slowhawk.yaml")
+    raw = load_yaml(path)
+    return aircraft_from_mapping(raw, source=str(path))

@@ -1,0 +1,227 @@
+"""The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4.
+
+Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  Pure numpy (no rclpy).
+
+    plant = Plant(load_aircraft())                 # physics step / substeps from the yaml `simulation:`
+    out = plant.reset()                            # periodic trim (cached), or reset(state=PlantState(...))
+    out = plant.step(tail_pitch_rad, tail_roll_rad)  # ONE control step = substeps RK4 physics steps
+
+State x (14): pos_ned_ft[3], quat_ned_frd[4] (w,x,y,z), vel_body_fts[3], omega_body_radps[3], flap_phase_rad.
+The tail command is held constant over the control step (zero-order hold).  The quaternion is
+renormalised after every physics step.  Everything is deterministic (no randomness, fixed order of
+floating-point operations): the same inputs give bit-identical outputs.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from orni_sim.errors import OrniError
+from orni_sim.model.aircraft import Aircraft
+from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
+
+TWO_PI = 2.0 * math.pi
+_TRIM_CACHE: dict = {}   # (Aircraft, physics_dt_s) -> TrimResult; trim is deterministic, so caching is safe
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """An initial state for :meth:`Plant.reset` (thesis units, FRD/NED)."""
+    pos_ned_ft: tuple = (0.0, 0.0, 0.0)
+    quat_ned_frd: Optional[tuple] = None      # (w,x,y,z); if None, euler_rad is used
+    euler_rad: tuple = (0.0, 0.0, 0.0)         # (phi, theta, psi)
+    vel_body_fts: tuple = (15.65, 0.0, 0.0)
+    omega_body_radps: tuple = (0.0, 0.0, 0.0)
+    flap_phase_rad: float = 0.0
+    t_s: float = 0.0
+    tail_pitch_rad: float = 0.0
+    tail_roll_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """Plant state and loads after a control step (thesis units, body FRD, world NED; moments about cg)."""
+    step: int
+    t_s: float
+    pos_ned_ft: tuple
+    quat_ned_frd: tuple
+    euler_rad: tuple
+    vel_body_fts: tuple
+    omega_body_radps: tuple
+    omega_dot_body_radps2: tuple
+    airspeed_fts: float
+    alpha_rad: float
+    beta_rad: float
+    flap_angle_rad: float
+    flap_rate_radps: float
+    flap_phase_rad: float
+    flap_freq_hz: float
+    force_port_lbf: tuple
+    moment_port_lbf_ft: tuple
+    force_stbd_lbf: tuple
+    moment_stbd_lbf_ft: tuple
+    force_tail_lbf: tuple
+    moment_tail_lbf_ft: tuple
+    tail_pitch_rad: float
+    tail_roll_rad: float
+    cm_alpha_scale: float
+    tail_effectiveness: float
+    vel_dot_body_fts2: tuple = (0.0, 0.0, 0.0)
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+class Plant:
+    """Fixed-step RK4 plant.  ``aero``, ``gravity``, ``flapping`` switch parts off (invariant tests)."""
+
+    def __init__(self, aircraft: Aircraft, physics_dt_s: "float | None" = None, substeps: "int | None" = None,
+                 *, aero: bool = True, gravity: bool = True, flapping: bool = True,
+                 flap_freq_hz: "float | None" = None):
+        self.ac = aircraft
+        dt = aircraft.sim.physics_dt_s if physics_dt_s is None else physics_dt_s
+        ns = aircraft.sim.substeps if substeps is None else substeps
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or not 0 < dt <= 0.1:
+            raise OrniError(f"physics_dt_s: must be a number in (0, 0.1] s, got {dt!r}")
+        if isinstance(ns, bool) or not isinstance(ns, int) or ns < 1:
+            raise OrniError(f"substeps: must be an integer >= 1, got {ns!r}")
+        self.dt = float(dt)
+        self.substeps = int(ns)
+        self.control_dt_s = self.dt * self.substeps
+        self.aero = bool(aero)
+        self.gravity = bool(gravity)
+        self.flapping = bool(flapping)
+        f = aircraft.wing.flap_frequency_hz if flap_freq_hz is None else float(flap_freq_hz)
+        self.flap_freq_hz = f if flapping else 0.0
+        self.dyn = FastDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping)
+        self._cm_alpha_scale = 1.0
+        self._tail_effectiveness = 1.0
+        self._trim_cache = None
+        self.x = np.zeros(14)
+        self.x[3] = 1.0
+        self.k = 0
+        self.t = 0.0
+        self._cmd = (0.0, 0.0)
+        self._last: "PlantOutput | None" = None
+
+    # -- failures ----------------------------------------------------------
+    def set_failures(self, cm_alpha_scale=None, tail_effectiveness=None):
+        """Set the plant-side failure scales (None leaves a value unchanged)."""
+        for name, val in (("cm_alpha_scale", cm_alpha_scale), ("tail_effectiveness", tail_effectiveness)):
+            if val is None:
+                continue
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise OrniError(f"{name}: must be a finite number, got {val!r}")
+            if abs(val) > 10:
+                raise OrniError(f"{name}: {val!r} out of range [-10, 10]")
+        if cm_alpha_scale is not None:
+            self._cm_alpha_scale = float(cm_alpha_scale)
+        if tail_effectiveness is not None:
+            self._tail_effectiveness = float(tail_effectiveness)
+
+    @property
+    def failures(self) -> dict:
+        return {"cm_alpha_scale": self._cm_alpha_scale, "tail_effectiveness": self._tail_effectiveness}
+
+    # -- trim --------------------------------------------------------------
+    @property
+    def trim(self):
+        """The periodic trim (computed once per Plant, deterministic); a trim.TrimResult."""
+        if self._trim_cache is None:
+            from orni_sim.model.trim import periodic_trim
+            key = (self.ac, self.dt)
+            if key not in _TRIM_CACHE:
+                _TRIM_CACHE[key] = periodic_trim(self.ac, physics_dt_s=self.dt)
+            self._trim_cache = _TRIM_CACHE[key]
+        return self._trim_cache
+
+    # -- reset / step ------------------------------------------------------
+    def reset(self, state=None) -> PlantOutput:
+        """Reset to ``state`` (PlantState, PlantOutput or mapping) or, if None, to the periodic trim."""
+        if state is None:
+            tr = self.trim
+            state = tr.state
+            if self.flapping and tr.kind == "periodic":
+                self.flap_freq_hz = tr.cycle_means["flap_freq_hz"]
+        if isinstance(state, dict):
+            state = PlantState(**state)
+        q = getattr(state, "quat_ned_frd", None)
+        if q is None:
+            q = quat_from_euler(*state.euler_rad)
+        x = np.zeros(14)
+        x[0:3] = state.pos_ned_ft
+        n = math.sqrt(sum(c * c for c in q))
+        x[3:7] = [c / n for c in q]
+        x[7:10] = state.vel_body_fts
+        x[10:13] = state.omega_body_radps
+        x[13] = getattr(state, "flap_phase_rad", 0.0) if self.flapping else 0.0
+        if not np.all(np.isfinite(x)):
+            raise OrniError("reset: state contains a non-finite value")
+        self.x = x
+        self.t = float(getattr(state, "t_s", 0.0))
+        self.k = 0
+        self._cmd = (float(getattr(state, "tail_pitch_rad", 0.0)), float(getattr(state, "tail_roll_rad", 0.0)))
+        self._last = self._output()
+        return self._last
+
+    def step(self, tail_pitch_rad: float, tail_roll_rad: float) -> PlantOutput:
+        """Advance one control step with the tail command held; return the new output."""
+        it = float(tail_pitch_rad)
+        tr = float(tail_roll_rad)
+        if not (math.isfinite(it) and math.isfinite(tr)):
+            raise OrniError(f"step: tail command must be finite, got ({tail_pitch_rad!r}, {tail_roll_rad!r})")
+        self._cmd = (it, tr)
+        params = self._params()
+        x = self.dyn.integrate(self.x, self.dt, self.substeps, params)
+        self.x = x
+        self.k += 1
+        self.t = self.t + self.control_dt_s
+        self._last = self._output()
+        return self._last
+
+    def _params(self):
+        return (self._cmd[0], self._cmd[1], self._cm_alpha_scale, self._tail_effectiveness,
+                TWO_PI * self.flap_freq_hz)
+
+    @property
+    def output(self) -> "PlantOutput | None":
+        return self._last
+
+    @property
+    def state_vector(self) -> np.ndarray:
+        return self.x.copy()
+
+    def _output(self) -> PlantOutput:
+        x = self.x
+        params = self._params()
+        d = self.dyn.evaluate(x, params)
+        om = params[4]
+        phase = float(x[13])
+        G = self.ac.wing.flap_amplitude_rad if self.flapping else 0.0
+        q = tuple(float(c) for c in x[3:7])
+        return PlantOutput(
+            step=self.k, t_s=self.t,
+            pos_ned_ft=tuple(float(c) for c in x[0:3]), quat_ned_frd=q, euler_rad=quat_to_euler(q),
+            vel_body_fts=tuple(float(c) for c in x[7:10]), omega_body_radps=tuple(float(c) for c in x[10:13]),
+            omega_dot_body_radps2=d["omega_dot"], vel_dot_body_fts2=d["vel_dot"],
+            airspeed_fts=d["V"], alpha_rad=d["alpha"], beta_rad=d["beta"],
+            flap_angle_rad=G * math.cos(phase), flap_rate_radps=-G * om * math.sin(phase),
+            flap_phase_rad=phase % TWO_PI, flap_freq_hz=self.flap_freq_hz,
+            force_port_lbf=d["F_port"], moment_port_lbf_ft=d["M_port"],
+            force_stbd_lbf=d["F_stbd"], moment_stbd_lbf_ft=d["M_stbd"],
+            force_tail_lbf=d["F_tail"], moment_tail_lbf_ft=d["M_tail"],
+            tail_pitch_rad=self._cmd[0], tail_roll_rad=self._cmd[1],
+            cm_alpha_scale=self._cm_alpha_scale, tail_effectiveness=self._tail_effectiveness)
+
+    # -- convenience --------------------------------------------------------
+    def run_open_loop(self, duration_s: float, tail_pitch_rad: float, tail_roll_rad: float = 0.0):
+        """Hold a tail command for ``duration_s``; returns the list of outputs (including the current one)."""
+        n = int(round(duration_s / self.control_dt_s))
+        outs = [self._last if self._last is not None else self._output()]
+        for _ in range(n):
+            outs.append(self.step(tail_pitch_rad, tail_roll_rad))
+        return outs

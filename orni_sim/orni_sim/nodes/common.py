@@ -1,0 +1,153 @@
+"""Entry-point plumbing shared by every orni rclpy node.
+
+``run_node(prog, factory)`` is the whole ``main()`` of a node:
+
+* ``ensure_ros_env()`` first (DDS discovery on loopback, AMENT_PREFIX_PATH);
+* ``rclpy.init`` with the process arguments (``--ros-args -p``, ``--params-file``);
+* builds the node with ``factory()``; an :class:`~orni_sim.errors.OrniError`
+  (e.g. a bad parameter) becomes ONE line ``<prog>: error: <msg>`` and exit 2;
+* spins until Ctrl-C (SIGINT -> KeyboardInterrupt) or SIGTERM
+  (-> ExternalShutdownException), then destroys the node and exits 0.
+
+``declare_parameters(node, specs)`` declares every parameter with dynamic typing
+(so ``-p rate_hz:=100`` is accepted for a float), rejects overrides of names the
+node does not declare, and returns a :class:`~orni_sim.configio.Validator` over
+the resolved values, so nodes validate parameters exactly like config files.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Any, Callable, Iterable
+
+from orni_sim.configio import Validator
+from orni_sim.env import ensure_ros_env
+from orni_sim.errors import ConfigError, OrniError
+
+#: parameter names every rclpy node accepts without declaring them itself
+_BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
+_BUILTIN_PREFIXES = ("qos_overrides.",)
+
+
+def _one_line(text: Any) -> str:
+    return " ".join(str(text).split())
+
+
+def declare_parameters(node, specs: "Iterable[tuple[str, Any, str]]") -> Validator:
+    """Declare ``(name, default, description-with-unit)`` parameters; return a Validator.
+
+    The Validator's source is ``parameters``, so errors read
+    ``parameters: 'mode': 'xyz' is not one of pi, pd``.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    specs = list(specs)
+    names = [s[0] for s in specs]
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    for name in overrides:
+        if name in names or name in _BUILTIN_PARAMS or name.startswith(_BUILTIN_PREFIXES):
+            continue
+        raise ConfigError(f"parameters: '{name}': unknown parameter for this node "
+                          f"(known: {', '.join(names)})")
+    values: dict = {}
+    for name, default, description in specs:
+        desc = ParameterDescriptor(description=description, dynamic_typing=True)
+        try:
+            param = node.declare_parameter(name, default, desc)
+        except Exception as exc:  # noqa: BLE001 -- rclpy ParameterException & co.
+            raise ConfigError(f"parameters: '{name}': {_one_line(exc)}") from None
+        val = param.value
+        if isinstance(val, (list, tuple)) or type(val).__name__ == "array":
+            val = list(val)
+        values[name] = val
+    return Validator(values, source="parameters")
+
+
+def format_params(values: "dict[str, Any]") -> str:
+    """``k=v`` pairs on one line, in declaration order (bools as true/false)."""
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return repr(v) if (v == "" or " " in v) else v
+        return repr(v)
+    return " ".join(f"{k}={fmt(v)}" for k, v in values.items())
+
+
+_STOP_REQUESTED = []
+
+
+def _quiet_exit(signum, frame):  # noqa: ARG001
+    _STOP_REQUESTED.append(signum)
+    raise SystemExit(0)
+
+
+def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
+    # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
+    # takes ~0.1 s) means a quiet exit 0, not a traceback or a -15.
+    signal.signal(signal.SIGINT, _quiet_exit)
+    signal.signal(signal.SIGTERM, _quiet_exit)
+    ensure_ros_env()
+    args = list(sys.argv if argv is None else argv)
+    try:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+        from rclpy.utilities import remove_ros_args
+    except ImportError:
+        if _STOP_REQUESTED:  # the SystemExit surfaced as a failed C-extension import
+            return 0
+        raise
+
+    # rclpy.init chains to the handlers in place: give it Python's defaults, so that
+    # SIGINT -> KeyboardInterrupt and SIGTERM -> ExternalShutdownException as usual.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 -- RCLError etc. for malformed --ros-args
+        msg = _one_line(exc).split(", at /")[0]  # drop rcl's C source locations
+        print(f"{prog}: error: bad ROS arguments: {msg}", file=sys.stderr)
+        return 2
+    node = None
+    executor = None
+    status = 0
+    try:
+        # the executor exists before the node logs anything, so a signal that
+        # arrives right after start-up never interrupts its construction
+        executor = SingleThreadedExecutor()
+        extra = remove_ros_args(args=args)[1:]
+        if extra:
+            raise OrniError(f"unexpected argument {extra[0]!r} (node parameters go after "
+                            f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")
+        node = factory()
+        executor.add_node(node)
+        executor.spin()
+    except OrniError as err:
+        if not rclpy.ok():  # a signal shut the context down during start-up
+            status = 0
+        else:
+            print(f"{prog}: error: {err}", file=sys.stderr)
+            status = err.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = 0
+    except Exception:  # noqa: BLE001
+        # SIGTERM shuts the context down from the signal handler; an executor that was
+        # just building its wait set then raises RCLError("context is not valid").
+        # That is the same clean shutdown; anything else is a real bug: re-raise.
+        if rclpy.ok():
+            raise
+        status = 0
+    finally:
+        if executor is not None:
+            try:
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:  # noqa: BLE001 -- shutting down anyway
+                pass
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 -- shutting down anyway
+                pass
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,25 @@
+"""ROS package ``orni_sim`` (ament_python): the plant model and its nodes."""
+from setuptools import find_packages, setup
+
+package_name = "orni_sim"
+
+#: `ros2 run orni_sim <exe>` executables: name -> module:function.
+#: Adding an executable is one line here (then `make venv` or `colcon build`).
+EXECUTABLES = {
+    "plant": "orni_sim.nodes.plant_node:main",
+}
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    description="Slow Hawk ornithopter plant: pure numpy flight model and thin rclpy nodes",
+    license="Apache-2.0",
+    packages=find_packages(include=[package_name, package_name + ".*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    entry_points={"console_scripts": [f"{k} = {v}" for k, v in EXECUTABLES.items()]},
+)

@@ -1,0 +1,139 @@
+"""pytest set-up shared by the whole suite (foundation, issue 2).
+
+Runs before any test module is imported:
+
+* ``ROS_DOMAIN_ID``: every pytest RUN gets its own, in 1..101.  The id is held
+  by an exclusive ``flock`` on ``$TMPDIR/orni-ros-domain-<id>.lock`` for the
+  whole run, so two runs on this machine (two engineers, CI beside a developer)
+  never share a domain and cannot hear each other.  A value set by the user is
+  deliberately overridden (``ORNI_TEST_DOMAIN_ID`` forces one).
+* ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set: DDS stays on loopback.
+* ``HOME`` and the XDG dirs point at a fresh temp dir (rerun writes analytics to
+  ``~/.config/rerun``; ROS writes ``~/.ros/log``), removed at the end.
+* ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.env.ensure_ros_env``).
+
+Fixtures: ``repo_root``, ``venv_prefix``, ``venv_python``, ``ros2_exe``,
+``ros_env`` (a copy of the environment for subprocesses; fails -- never skips --
+with the command that repairs the venv when ROS or orni_msgs is not importable).
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+for _p in (REPO_ROOT, REPO_ROOT / "orni_sim", REPO_ROOT / "orni_control"):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+_DOMAIN_LOCK = None  # keeps the flock'd file open for the whole run
+
+
+def _claim_domain_id() -> int:
+    global _DOMAIN_LOCK
+    forced = os.environ.get("ORNI_TEST_DOMAIN_ID")
+    if forced:
+        return int(forced)
+    lockdir = Path(tempfile.gettempdir())
+    start = os.getpid() % 101
+    for k in range(101):
+        dom = 1 + (start + k) % 101
+        fh = open(lockdir / f"orni-ros-domain-{dom}.lock", "w")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        _DOMAIN_LOCK = fh
+        return dom
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..101 (101 concurrent pytest runs?)")
+
+
+def _setup_env() -> Path:
+    os.environ["ROS_DOMAIN_ID"] = str(_claim_domain_id())
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    home = Path(tempfile.mkdtemp(prefix="orni-test-home-"))
+    os.environ["HOME"] = str(home)
+    for var, sub in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache"),
+                     ("XDG_DATA_HOME", ".local/share"), ("XDG_STATE_HOME", ".local/state")):
+        (home / sub).mkdir(parents=True, exist_ok=True)
+        os.environ[var] = str(home / sub)
+    os.environ["ROS_LOG_DIR"] = str(home / ".ros" / "log")
+    os.environ["PYTHONUNBUFFERED"] = "1"
+    from orni_sim.env import ensure_ros_env
+    ensure_ros_env()
+    return home
+
+
+_TEST_HOME = _setup_env()
+
+
+def pytest_report_header(config):
+    return (f"orni: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} "
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
+            f"HOME={_TEST_HOME} python={sys.executable}")
+
+
+def pytest_unconfigure(config):
+    shutil.rmtree(_TEST_HOME, ignore_errors=True)
+
+
+# -----------------------------------------------------------------------------
+# fixtures
+# -----------------------------------------------------------------------------
+def _venv_prefix() -> Path:
+    """The prefix holding the ament index: the running venv, else <repo>/.venv."""
+    if (Path(sys.prefix) / "share" / "ament_index" / "resource_index").is_dir():
+        return Path(sys.prefix)
+    return Path(os.environ.get("ORNI_VENV", REPO_ROOT / ".venv"))
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def venv_prefix() -> Path:
+    p = _venv_prefix()
+    if not (p / "bin" / "python").exists():
+        pytest.fail(f"the orni venv {p} is missing; create it with: make venv", pytrace=False)
+    return p
+
+
+@pytest.fixture(scope="session")
+def venv_python(venv_prefix) -> Path:
+    return venv_prefix / "bin" / "python"
+
+
+@pytest.fixture(scope="session")
+def ros2_exe(venv_prefix) -> Path:
+    p = venv_prefix / "bin" / "ros2"
+    if not p.is_file():
+        pytest.fail(f"{p} is missing; install it with: make venv", pytrace=False)
+    return p
+
+
+@pytest.fixture(scope="session")
+def ros_env(venv_prefix) -> dict:
+    """Environment for ROS subprocesses: this run's domain, loopback, temp HOME, venv first on PATH."""
+    try:
+        import rclpy  # noqa: F401
+        import orni_msgs.msg  # noqa: F401
+    except ImportError as exc:
+        pytest.fail(f"ROS 2 / orni_msgs not importable with {sys.executable} ({exc}); "
+                    f"run the tests with: make test  (or repair the venv with: make venv)", pytrace=False)
+    env = dict(os.environ)
+    env["PATH"] = os.pathsep.join([str(venv_prefix / "bin"), env.get("PATH", "")])
+    parts = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if str(venv_prefix) not in parts:
+        env["AMENT_PREFIX_PATH"] = os.pathsep.join(parts + [str(venv_prefix)])
+    return env

@@ -1,0 +1,273 @@
+"""`ros2 run` on the pip-only machine: executables resolve through the ament index
+as ros2run does, nodes answer --ros-args, stop cleanly, and bad input is refused
+with one clear line."""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+EXECUTABLES = {"orni_sim": ["plant"], "orni_control": ["mrac", "pilot"]}
+
+
+def _start(cmd, env, ready="foundation stub", timeout_s=20.0):
+    """Start a node; return (proc, output so far) once its log shows ``ready``."""
+    proc = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=env)
+    out = ""
+    deadline = time.monotonic() + timeout_s
+    while ready not in out:
+        line = proc.stdout.readline()
+        if not line:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                break
+            continue
+        out += line
+    if ready not in out:
+        proc.kill()
+        rest, _ = proc.communicate()
+        raise AssertionError(f"{cmd} did not become ready (exit {proc.returncode}):\n{out}{rest}")
+    return proc, out
+
+
+def _stop(proc, sig):
+    proc.send_signal(sig)
+    rest, _ = proc.communicate(timeout=15)
+    return proc.returncode, rest
+
+
+def _run(cmd, env, timeout=30, **kw):
+    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=env, timeout=timeout, **kw)
+
+
+def _nonblank(text):
+    return [ln for ln in text.splitlines() if ln.strip()]
+
+
+# -----------------------------------------------------------------------------
+# resolution exactly as ros2run does it
+# -----------------------------------------------------------------------------
+@pytest.mark.parametrize("pkg,exe", [(p, e) for p, es in EXECUTABLES.items() for e in es])
+def test_executables_resolve_through_ament_index(ros_env, venv_prefix, pkg, exe):
+    from ament_index_python.packages import get_package_prefix, get_packages_with_prefixes
+
+    prefix = Path(get_package_prefix(pkg))
+    assert prefix.resolve() == venv_prefix.resolve()
+    path = prefix / "lib" / pkg / exe
+    assert path.is_file() and os.access(path, os.X_OK), path
+    assert path.read_text().splitlines()[0] == f"#!{venv_prefix / 'bin' / 'python'}"
+    pkgs = get_packages_with_prefixes()
+    for name in ("orni", "orni_sim", "orni_control", "orni_msgs"):
+        assert name in pkgs, f"{name} not registered in the ament index"
+    assert (prefix / "share" / pkg / "package.xml").is_file()
+
+
+def test_console_script_names_match_setup_py(repo_root, venv_prefix):
+    """lib/<pkg>/ holds exactly the executables that <pkg>/setup.py declares (one-line additions)."""
+    import ast
+
+    for pkg, exes in {**EXECUTABLES, "orni": []}.items():
+        tree = ast.parse(((repo_root / pkg) if pkg != "orni" else repo_root).joinpath("setup.py").read_text())
+        declared = None
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "EXECUTABLES" for t in node.targets):
+                declared = ast.literal_eval(node.value)
+        assert declared is not None, f"{pkg}/setup.py has no EXECUTABLES dict"
+        libdir = venv_prefix / "lib" / pkg
+        installed = sorted(p.name for p in libdir.iterdir() if os.access(p, os.X_OK)) if libdir.is_dir() else []
+        assert installed == sorted(declared)
+        assert set(exes) <= set(declared)
+    assert (venv_prefix / "bin" / "orni").is_file()  # the CLI stays on PATH
+    assert not (venv_prefix / "bin" / "plant").exists()  # node executables live in lib/<pkg>/ only
+
+
+# -----------------------------------------------------------------------------
+# ros2 run: start, parameters, clean stop
+# -----------------------------------------------------------------------------
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_plant_answers_ros_args_and_stops_cleanly(ros2_exe, ros_env, sig):
+    proc, out = _start([ros2_exe, "run", "orni_sim", "plant", "--ros-args",
+                        "-p", "physics_dt_s:=0.0025", "-p", "substeps:=2", "-p", "timing:=realtime"], ros_env)
+    assert "physics_dt_s=0.0025" in out and "substeps=2" in out and "timing=realtime" in out
+    assert "control_rate_hz=200.0" in out  # derived: 1 / (2 * 0.0025 s)
+    time.sleep(0.2)
+    rc, rest = _stop(proc, sig)
+    assert rc == 0, f"exit {rc} after {sig.name}:\n{out}{rest}"
+    assert "Traceback" not in out + rest
+
+
+def test_plant_params_file(ros2_exe, ros_env, tmp_path):
+    pf = tmp_path / "plant.yaml"
+    pf.write_text("plant:\n  ros__parameters:\n    duration_s: 12.5\n    cm_alpha_scale: -0.5\n")
+    proc, out = _start([ros2_exe, "run", "orni_sim", "plant", "--ros-args", "--params-file", pf], ros_env)
+    rc, rest = _stop(proc, signal.SIGINT)
+    assert rc == 0
+    assert "duration_s=12.5" in out and "cm_alpha_scale=-0.5" in out
+
+
+@pytest.mark.parametrize("mode", ["pi", "pd"])
+def test_mrac_modes(ros2_exe, ros_env, mode):
+    proc, out = _start([ros2_exe, "run", "orni_control", "mrac", "--ros-args", "-p", f"mode:={mode}",
+                        "-p", "adaptation:=false"], ros_env)
+    rc, rest = _stop(proc, signal.SIGTERM)
+    assert rc == 0, out + rest
+    assert f"mode={mode}" in out and "adaptation=false" in out
+
+
+def test_pilot_starts_and_stops(ros2_exe, ros_env):
+    proc, out = _start([ros2_exe, "run", "orni_control", "pilot", "--ros-args", "-p", "amplitude_radps:=0.2",
+                        "-p", "rate_hz:=100"], ros_env)
+    rc, rest = _stop(proc, signal.SIGINT)
+    assert rc == 0
+    assert "amplitude_radps=0.2" in out and "rate_hz=100.0" in out  # int accepted for a float parameter
+
+
+def test_prefix_option(ros2_exe, ros_env):
+    """--prefix goes before the executable, as in ros2run."""
+    r = _run([ros2_exe, "run", "--prefix", "env ORNI_PREFIX_SEEN=1 printenv ORNI_PREFIX_SEEN", "orni_sim", "plant"],
+             ros_env)
+    # `printenv NAME path...` prints the value and ignores the rest -> proves the prefix ran first
+    assert r.stdout.strip().splitlines()[0] == "1", r.stdout + r.stderr
+
+
+# -----------------------------------------------------------------------------
+# bad input: one clear line, non-zero exit
+# -----------------------------------------------------------------------------
+def test_unknown_executable(ros2_exe, ros_env):
+    r = _run([ros2_exe, "run", "orni_sim", "nosuch"], ros_env)
+    assert r.returncode != 0
+    lines = _nonblank(r.stderr)
+    assert len(lines) == 1 and "No executable found" in lines[0] and "nosuch" in lines[0], r.stderr
+
+
+def test_unknown_package(ros2_exe, ros_env):
+    r = _run([ros2_exe, "run", "nosuch_pkg", "plant"], ros_env)
+    assert r.returncode != 0
+    assert _nonblank(r.stderr) == ["ros2: Package 'nosuch_pkg' not found"]
+
+
+def test_bad_mode_names_allowed_values(ros2_exe, ros_env):
+    r = _run([ros2_exe, "run", "orni_control", "mrac", "--ros-args", "-p", "mode:=xyz"], ros_env)
+    assert r.returncode != 0
+    errs = [ln for ln in _nonblank(r.stderr) if "error" in ln]
+    assert len(errs) == 1, r.stderr
+    assert "'mode'" in errs[0] and "xyz" in errs[0] and "pi, pd" in errs[0]
+    assert "Traceback" not in r.stderr + r.stdout
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["orni_sim", "plant", "--ros-args", "-p", "substeps:=0"], "'substeps'"),
+    (["orni_sim", "plant", "--ros-args", "-p", "physics_dt_s:=fast"], "'physics_dt_s'"),
+    (["orni_sim", "plant", "--ros-args", "-p", "nosuch:=1"], "'nosuch': unknown parameter"),
+    (["orni_control", "mrac", "--ros-args", "-p", "adaptation:=maybe"], "'adaptation'"),
+    (["orni_control", "pilot", "--ros-args", "-p", "command:=csv"], "'csv_file'"),
+    (["orni_control", "mrac", "stray"], "unexpected argument 'stray'"),
+])
+def test_bad_parameters(ros2_exe, ros_env, args, needle):
+    r = _run([ros2_exe, "run", *args], ros_env)
+    assert r.returncode == 2, r.stdout + r.stderr
+    errs = [ln for ln in _nonblank(r.stderr) if ": error: " in ln]
+    assert len(errs) == 1 and needle in errs[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_other_verbs_need_full_ros(ros2_exe, ros_env):
+    r = _run([ros2_exe, "topic", "list"], ros_env)
+    assert r.returncode != 0
+    lines = _nonblank(r.stderr)
+    assert len(lines) == 1 and "full ROS 2 install" in lines[0]
+
+
+# -----------------------------------------------------------------------------
+# never shadow a real ros2; environment defaults
+# -----------------------------------------------------------------------------
+def test_real_ros2_on_path_wins(ros2_exe, ros_env, tmp_path):
+    fake = tmp_path / "realros" / "ros2"
+    fake.parent.mkdir()
+    fake.write_text("#!/bin/sh\necho REAL-ROS2 \"$@\"\n")
+    fake.chmod(0o755)
+    env = dict(ros_env)
+    env["PATH"] = os.pathsep.join([str(ros2_exe.parent), str(fake.parent), env["PATH"]])  # shim first
+    r = _run([ros2_exe, "run", "orni_sim", "plant"], env)
+    assert r.returncode == 0 and r.stdout.strip() == "REAL-ROS2 run orni_sim plant"
+
+
+def test_shim_is_not_mistaken_for_a_real_ros2(ros2_exe, ros_env, repo_root):
+    """Both the source shim and the installed copy on PATH: neither execs the other."""
+    env = dict(ros_env)
+    env["PATH"] = os.pathsep.join([str(repo_root / "tools"), str(ros2_exe.parent), env["PATH"]])
+    r = _run([repo_root / "tools" / "ros2", "run", "orni_sim", "nosuch"], env)
+    assert r.returncode != 0 and "No executable found" in r.stderr
+
+
+def test_shim_sets_loopback_discovery(ros2_exe, ros_env):
+    env = {k: v for k, v in ros_env.items() if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")}
+    r = _run([ros2_exe, "run", "--prefix", "printenv ROS_AUTOMATIC_DISCOVERY_RANGE AMENT_PREFIX_PATH",
+              "orni_sim", "plant"], env)
+    out = r.stdout.split()
+    assert out[0] == "LOCALHOST" and str(ros2_exe.parent.parent) in out[1].split(os.pathsep), r.stdout + r.stderr
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"  # a user's choice is kept
+    r = _run([ros2_exe, "run", "--prefix", "printenv ROS_AUTOMATIC_DISCOVERY_RANGE", "orni_sim", "plant"], env)
+    assert r.stdout.split()[0] == "SUBNET"
+
+
+# -----------------------------------------------------------------------------
+# missing / broken venv: the message names the repairing command
+# -----------------------------------------------------------------------------
+def _fake_checkout(tmp_path, repo_root):
+    root = tmp_path / "checkout"
+    (root / "tools").mkdir(parents=True)
+    shutil.copy2(repo_root / "tools" / "ros2", root / "tools" / "ros2")
+    return root
+
+
+def _plain_env(ros_env):
+    """The environment of a shell outside the venv: no venv on PATH, system python3."""
+    env = {k: v for k, v in ros_env.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH", "ORNI_VENV")}
+    env["PATH"] = os.pathsep.join(p for p in env["PATH"].split(os.pathsep) if ".venv" not in p)
+    return env
+
+
+def test_missing_venv_says_how_to_create_it(tmp_path, repo_root, ros_env):
+    root = _fake_checkout(tmp_path, repo_root)
+    r = _run(["python3", root / "tools" / "ros2", "run", "orni_sim", "plant"], _plain_env(ros_env))
+    assert r.returncode != 0
+    lines = _nonblank(r.stderr)
+    assert len(lines) == 1 and "missing" in lines[0] and "make venv" in lines[0], r.stderr
+
+
+def test_broken_venv_says_how_to_repair_it(tmp_path, repo_root, ros_env):
+    root = _fake_checkout(tmp_path, repo_root)
+    (root / ".venv" / "bin").mkdir(parents=True)
+    (root / ".venv" / "bin" / "python").symlink_to(tmp_path / "gone" / "python3.11")  # dangling
+    r = _run(["python3", root / "tools" / "ros2", "run", "orni_sim", "plant"], _plain_env(ros_env))
+    assert r.returncode != 0
+    lines = _nonblank(r.stderr)
+    assert len(lines) == 1 and "broken" in lines[0] and "make venv" in lines[0], r.stderr
+
+
+def test_bootstrap_check_reports_missing_and_broken(tmp_path, repo_root, ros_env):
+    env = _plain_env(ros_env)
+    env["ORNI_VENV"] = str(tmp_path / "novenv")
+    r = _run(["python3", repo_root / "tools" / "bootstrap.py", "--check"], env)
+    assert r.returncode == 1
+    assert "missing" in r.stderr and "make venv" in r.stderr
+    broken = tmp_path / "broken"
+    (broken / "bin").mkdir(parents=True)
+    (broken / "bin" / "python").symlink_to("/nonexistent/python3.11")
+    env["ORNI_VENV"] = str(broken)
+    r = _run(["python3", repo_root / "tools" / "bootstrap.py", "--check"], env)
+    assert r.returncode == 1 and "broken" in r.stderr and "make venv" in r.stderr, r.stderr
+
+
+def test_bootstrap_check_passes_on_the_real_venv(repo_root, venv_prefix, ros_env):
+    env = _plain_env(ros_env)
+    env["ORNI_VENV"] = str(venv_prefix)
+    r = _run(["python3", repo_root / "tools" / "bootstrap.py", "--check"], env, timeout=120)
+    assert r.returncode == 0, r.stderr

@@ -1,0 +1,139 @@
+"""Multibody dynamics: invariants (momentum, angular momentum), free fall, step halving, determinism."""
+import math
+
+import numpy as np
+import pytest
+
+from orni_sim.env import ensure_ros_env
+from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.kinematics import quat_to_dcm
+from orni_sim.model.multibody import MultiBody, pitch_inertia_terms
+from orni_sim.model.plant import Plant, PlantState
+
+ensure_ros_env()
+AC = load_aircraft()
+AC_RHO = AC.replace(**{"mass.wing_cg_port_ft": (0.05, -0.6, 0.03), "mass.wing_cg_stbd_ft": (-0.02, 0.5, -0.04)})
+OM = 2 * math.pi * 3.24
+
+
+def _momenta(ac, x, om):
+    mb = MultiBody(ac)
+    G = ac.wing.flap_amplitude_rad
+    gam, gd = G * math.cos(x[13]), -G * om * math.sin(x[13])
+    R = np.array(quat_to_dcm(tuple(x[3:7])))
+    return mb.momentum(np.array(x[0:3]), R, np.array(x[7:10]), np.array(x[10:13]), gam, gd)
+
+
+def test_fast_equations_match_general_solve():
+    rng = np.random.default_rng(1)
+    for ac in (AC, AC_RHO):
+        fd, mb = FastDynamics(ac), MultiBody(ac)
+        for _ in range(5):
+            v, w = rng.normal(size=3) * 5, rng.normal(size=3)
+            g, gd, gdd = rng.normal(), rng.normal() * 10, rng.normal() * 100
+            F, M = rng.normal(size=3), rng.normal(size=3)
+            a1 = fd.accelerations(tuple(v), tuple(w), g, gd, gdd, tuple(F), tuple(M))
+            a2 = mb.accelerations(v, w, g, gd, gdd, F, M)
+            assert np.allclose(np.concatenate(a1), np.concatenate(a2), rtol=1e-11, atol=1e-11)
+
+
+@pytest.mark.parametrize("ac", [AC, AC_RHO], ids=["rho0", "rho_offset"])
+def test_momentum_and_angular_momentum_conserved(ac):
+    errs = []
+    for dt in (0.005, 0.0025):
+        fd = FastDynamics(ac, aero=False, gravity=False, flapping=True)
+        x = np.array([1.0, -2.0, 0.5, 1, 0, 0, 0, 3.0, 1.0, -2.0, 0.3, -0.5, 0.7, 0.4])
+        x[3:7] = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
+        P0, H0 = _momenta(ac, x, OM)
+        y = fd.integrate(x, dt, int(round(2.0 / dt)), (0.0, 0.0, 1.0, 1.0, OM))
+        P1, H1 = _momenta(ac, y, OM)
+        errs.append((np.linalg.norm(P1 - P0) / np.linalg.norm(P0), np.linalg.norm(H1 - H0) / np.linalg.norm(H0)))
+        # the body really moves differently from a rigid body: rates change while flapping
+        assert np.linalg.norm(y[10:13] - x[10:13]) > 1e-3 or ac is AC
+    (p5, h5), (p25, h25) = errs
+    assert p5 < 1e-6 and h5 < 1e-6, errs
+    # the residual drift is integrator error: it shrinks ~16x with half the step (RK4)
+    assert h25 < h5 / 8 or h5 < 1e-12, errs
+    assert p25 < p5 / 8 or p5 < 1e-12, errs
+
+
+def test_free_fall_gives_g():
+    for ac, flap in ((AC, False), (AC, True), (AC_RHO, True)):
+        p = Plant(ac, aero=False, flapping=flap)
+        p.reset(PlantState(vel_body_fts=(0.0, 0.0, 0.0)))
+        x0 = p.state_vector
+        P0, _ = _momenta(ac, x0, p.flap_freq_hz * 2 * math.pi)
+        for _ in range(200):
+            p.step(0.0, 0.0)
+        x = p.state_vector
+        P1, _ = _momenta(ac, x, p.flap_freq_hz * 2 * math.pi)
+        M = ac.mass.total_slug
+        a_cg = (P1 - P0) / M / 1.0          # system cg acceleration over 1 s (NED)
+        assert abs(a_cg[2] - 32.174) < 1e-6 and abs(a_cg[0]) < 1e-6 and abs(a_cg[1]) < 1e-6, a_cg
+        if not flap:
+            assert abs(x[2] - 0.5 * 32.174) < 1e-9 and abs(x[9] - 32.174) < 1e-9
+
+
+def _traj(dt, ns, seconds=5.0):
+    p = Plant(AC, physics_dt_s=dt, substeps=ns)
+    out = p.reset()
+    it = p.trim.it_rad
+    rows = []
+    for _ in range(int(round(seconds / p.control_dt_s))):
+        out = p.step(it, 0.0)
+        rows.append([out.vel_body_fts[0], out.vel_body_fts[2], out.omega_body_radps[1], out.euler_rad[1]])
+    return np.array(rows)
+
+
+def test_halving_step_changes_5s_trajectory_below_0p1pct():
+    a = _traj(0.005, 1)
+    b = _traj(0.0025, 2)
+    rel = np.linalg.norm(a - b) / np.linalg.norm(b)
+    assert rel < 1e-3, rel
+    # and the per-signal worst case is small against each signal's scale
+    assert np.abs(a[:, 0] - b[:, 0]).max() < 0.05 and np.abs(a[:, 3] - b[:, 3]).max() < 0.005
+
+
+def test_deterministic_bit_identical():
+    def run():
+        p = Plant(AC)
+        p.reset()
+        p.set_failures(cm_alpha_scale=0.5)
+        outs = [p.step(0.1 + 0.05 * math.sin(0.01 * k), 0.01) for k in range(300)]
+        return np.array([[*o.vel_body_fts, *o.omega_body_radps, *o.quat_ned_frd, *o.pos_ned_ft, *o.force_port_lbf,
+                          *o.moment_tail_lbf_ft, *o.omega_dot_body_radps2] for o in outs])
+    a, b = run(), run()
+    assert a.tobytes() == b.tobytes()
+
+
+def test_pitch_inertia_terms_predict_qdot():
+    p = Plant(AC)
+    p.reset()
+    for k in range(37):
+        out = p.step(p.trim.it_rad + 0.02, 0.0)
+    I_eff, other = pitch_inertia_terms(AC, out)
+    My = out.moment_port_lbf_ft[1] + out.moment_stbd_lbf_ft[1] + out.moment_tail_lbf_ft[1]
+    qdot = (My + other) / I_eff
+    assert abs(qdot - out.omega_dot_body_radps2[1]) < 1e-9 * max(1.0, abs(qdot))
+    Jb = AC.mass.body_inertia_slug_ft2[1][1]
+    Jw = AC.mass.wing_inertia_slug_ft2
+    g = out.flap_angle_rad
+    expect = Jb + 2 * (Jw[1][1] * math.cos(g) ** 2 + Jw[2][2] * math.sin(g) ** 2) + 2 * AC.mass.wing_slug * 0.0
+    assert abs(I_eff - expect) < 1e-12
+
+
+def test_plant_contract_and_failures():
+    p = Plant(AC)
+    out = p.reset()
+    assert p.failures == {"cm_alpha_scale": 1.0, "tail_effectiveness": 1.0}
+    assert out.step == 0 and out.t_s == 0.0 and abs(out.airspeed_fts - 15.0) < 1.5
+    out = p.step(0.1, 0.0)
+    assert out.step == 1 and abs(out.t_s - 0.005) < 1e-15 and out.tail_pitch_rad == 0.1
+    p.set_failures(tail_effectiveness=0.5)
+    assert p.failures["tail_effectiveness"] == 0.5 and p.step(0.1, 0.0).tail_effectiveness == 0.5
+    from orni_sim.errors import OrniError
+    with pytest.raises(OrniError):
+        p.set_failures(cm_alpha_scale=float("nan"))
+    with pytest.raises(OrniError):
+        p.step(float("inf"), 0.0)

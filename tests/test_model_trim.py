@@ -1,0 +1,62 @@
+"""Trim: quasi-steady and periodic trim, Table 10 at trim, open-loop behaviour at the trim tail angle."""
+import math
+
+import numpy as np
+
+from orni_sim.env import ensure_ros_env
+from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.plant import Plant
+from orni_sim.model.tail import tail_loads
+from orni_sim.model.trim import monodromy_eigenvalues, open_loop_run, periodic_trim, quasi_steady_trim
+
+ensure_ros_env()
+AC = load_aircraft()
+
+
+def test_quasi_steady_trim_balances_and_is_near_table9():
+    tr = quasi_steady_trim(AC)
+    assert max(abs(r) for r in tr.residual) < 1e-10
+    assert abs(tr.airspeed_fts - 15.65) < 0.3          # Table 9 speed
+    assert abs(tr.alpha_rad) < 0.02
+    assert 0.1 < tr.it_rad < 0.3
+    m = tr.cycle_means
+    assert abs(m["tail_moment_lbf_ft"][1] + m["wing_moment_mean_lbf_ft"]) < 1e-10   # tail balances 2 x dM_t
+    # tail X and Z at this trim within 1.1 % / 10 % of Table 10; M is the wing-moment balance (-0.538 vs -0.4892)
+    assert abs(m["tail_force_lbf"][0] + 0.0401) / 0.0401 < 0.011
+    assert abs(m["tail_moment_lbf_ft"][1] + 0.4892) / 0.4892 < 0.12
+
+
+def test_periodic_trim_is_a_limit_cycle():
+    tr = periodic_trim(AC)
+    assert tr.kind == "periodic" and max(abs(r) for r in tr.residual) < 1e-9
+    m = tr.cycle_means
+    assert abs(m["airspeed_mean_fts"] - 15.65) < 1e-9 and m["flap_freq_hz"] == 3.24
+    assert abs(m["q_mean_radps"]) < 1e-6
+    assert 0.1 < tr.it_rad < 0.25
+    # flapping-induced q oscillation of order 0.1 rad/s (Fig 40), u oscillation of ~ +-1.2 ft/s
+    assert 0.05 < m["q_range_radps"][1] < 0.2
+    # reset() lands on the orbit: one period later the state repeats
+    p = Plant(AC)
+    o0 = p.reset()
+    assert abs(o0.tail_pitch_rad - tr.it_rad) < 1e-15
+    t1 = periodic_trim(AC)
+    assert t1.it_rad == tr.it_rad          # deterministic
+
+
+def test_level_trim_modes():
+    lv = periodic_trim(AC, mode="level")
+    assert abs(lv.cycle_means["climb_rate_fts"]) < 1e-8
+    assert lv.cycle_means["airspeed_mean_fts"] > 18.0        # level at 3.24 Hz needs ~20 ft/s
+    fq = periodic_trim(AC, mode="frequency")
+    assert abs(fq.cycle_means["airspeed_mean_fts"] - 15.65) < 1e-8 and abs(fq.cycle_means["climb_rate_fts"]) < 1e-8
+    assert 2.4 < fq.cycle_means["flap_freq_hz"] < 2.9
+
+
+def test_open_loop_cannot_hold_trim(tmp_path):
+    ev = monodromy_eigenvalues(AC)
+    assert np.max(np.abs(ev)) > 1.1          # an unstable Floquet multiplier (1.26 per cycle)
+    png = tmp_path / "open_loop.png"
+    s, a = open_loop_run(AC, 30.0, png=str(png))
+    assert png.stat().st_size > 10000
+    assert s["max_theta_departure_rad"] > 0.5, s      # departs from trim (about 1.3 rad at 30 s)
+    assert abs(s["theta_first_cycle_mean_rad"] - periodic_trim(AC).cycle_means["theta_mean_rad"]) < 1e-3

@@ -1,0 +1,95 @@
+"""Replay: republished onto ROS and re-recorded, a run gives the same report metrics as the original."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from orni.recording import ORNI_TOPICS
+from orni.recording.testing import isolated_env, wait_for
+
+DT = 0.02          # 50 Hz synthetic steps keep the test short
+STEPS = 1301       # 0 .. 26 s: the doublet (20-23 s) and its settling window (to 25 s)
+
+
+@pytest.fixture(scope="module")
+def original(tmp_path_factory):
+    from orni.recording.synthetic import write_synthetic_recording
+
+    d = tmp_path_factory.mktemp("replay")
+    p = d / "orig.mcap"
+    write_synthetic_recording(p, STEPS, dt_s=DT)
+    return p
+
+
+def _report(path, env, tmp):
+    p = subprocess.run([sys.executable, "-m", "orni", "report", str(path), "-o", str(tmp), "--json"], env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def test_report_equals_metrics_computed_directly(original, tmp_path):
+    from orni.metrics import compute_metrics
+    from orni.recording.mcap_reader import read_recording, to_series
+
+    env = isolated_env(tmp_path)
+    rep = _report(original, env, tmp_path)
+    direct = compute_metrics(to_series(read_recording(original)), doublet_window_s=(20.0, 23.0))
+    assert rep["doublet_window_s"] == [20.0, 23.0]
+    assert rep["metrics"] == json.loads(json.dumps(direct))
+    assert rep["metrics"]["rms_tracking_error_radps"] > 0.01  # a real number, not a placeholder
+    assert (tmp_path / "orig.png").stat().st_size > 20_000
+
+
+def test_replay_into_recorder_gives_same_metrics(original, tmp_path):
+    env = isolated_env(tmp_path)
+    out = tmp_path / "replayed.mcap"
+    ready = tmp_path / "ready"
+    rec = subprocess.Popen([sys.executable, "-m", "orni.nodes.recorder_node", "-o", str(out), "--ready-file",
+                            str(ready)], env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for(ready.exists, 30)
+        rp = subprocess.run([sys.executable, "-m", "orni", "replay", str(original), "--rate", "5",
+                             "--wait-subscribers", "1", "--json"], env=env, capture_output=True, text=True,
+                            timeout=180)
+        assert rp.returncode == 0, rp.stderr
+        stats = json.loads(rp.stdout)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=30)
+    assert stats["per_topic"] == {t: STEPS for t in ORNI_TOPICS}
+    assert stats["sim_span_s"] == pytest.approx((STEPS - 1) * DT)
+    assert stats["wall_s"] == pytest.approx(stats["sim_span_s"] / 5, rel=0.15)  # --rate 5 is honoured
+
+    from orni.recording.mcap_reader import read_recording
+
+    rr = read_recording(out)
+    assert rr.counts == {t: STEPS for t in ORNI_TOPICS}
+    a, b = _report(original, env, tmp_path), _report(out, env, tmp_path)
+    assert b["metrics"] == a["metrics"]
+    assert b["samples"] == a["samples"] == STEPS
+
+
+def test_bag_record_style_file_reports_same(original, tmp_path):
+    """`ros2 bag record` writes receive (wall) time as log_time; the report uses the stamps instead."""
+    from mcap.reader import make_reader
+
+    from orni.recording.mcap_writer import RecordingWriter
+
+    env = isolated_env(tmp_path)
+    bag = tmp_path / "bag_0.mcap"
+    wall0 = 1_797_000_000_000_000_000
+    with open(original, "rb") as f, RecordingWriter(bag) as w:
+        r = make_reader(f)
+        for topic, typ in ORNI_TOPICS.items():
+            w.add_topic(topic, typ)
+        for i, (_s, ch, m) in enumerate(r.iter_messages()):
+            w.write(ch.topic, m.data, wall0 + 3_000_000 * i + 17)   # jittery wall-clock receive times
+    a, b = _report(original, env, tmp_path), _report(bag, env, tmp_path)
+    assert b["metrics"] == a["metrics"]
+    assert b["t_end_s"] == pytest.approx((STEPS - 1) * DT)
