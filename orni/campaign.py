@@ -117,9 +117,9 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
     summary = {"wall_time_s": wall, "jobs": jobs, "runs": {n: runs[n] for n in names if n in runs}, "rows": rows}
     (out / "campaign.json").write_text(json.dumps(summary, indent=1, default=str))
     if report:
-        from orni.report import write_report
+        from orni.report import discussion, write_report
 
-        summary["report"] = str(write_report(summary, out))
+        summary["report"] = str(write_report(summary, out, discussion(summary)))
     return summary
 
 

@@ -1,6 +1,7 @@
 """Run metrics from plain numpy time-series dicts (the orni.batch / MCAP-reader format).
 
     m = compute_metrics(series, doublet_window_s=(20.0, 23.0))
+    m = compute_metrics(series, doublet_window_s=None)   # window inferred from q_cmd_radps
 
 ``series`` needs at least ``t_s``, ``q_radps``, ``q_model_radps``, ``alpha_rad``,
 ``airspeed_fts`` (or ``u_fts``), ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``); uses
@@ -56,12 +57,28 @@ def _f(x) -> "float | None":
     return None if x is None or not math.isfinite(x) else float(x)
 
 
+def infer_command_window(series: dict, default=(20.0, 23.0)) -> tuple:
+    """(first, last) time the pilot command ``q_cmd_radps`` is non-zero; ``default`` if it never is
+    (for recordings whose scenario metadata is not at hand)."""
+    t = _arr(series, "t_s")
+    c = _arr(series, "q_cmd_radps")
+    if t is None or c is None:
+        return default
+    nz = np.where(np.isfinite(c) & (np.abs(c) > 0.0))[0]
+    if len(nz) == 0:
+        return default
+    last = nz[-1] + 1 if nz[-1] + 1 < len(t) else nz[-1]
+    return (float(t[nz[0]]), float(t[last]))
+
+
 def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: float = 2.0,
                     ref_s: float = 1.0, flap_freq_hz: float = DEFAULT_FLAP_HZ,
                     diverged: "bool | None" = None, divergence_time_s: "float | None" = None) -> dict:
     t = _arr(series, "t_s")
     if t is None or len(t) < 2:
         raise ValueError("series: needs 't_s' with at least 2 samples")
+    if doublet_window_s is None:
+        doublet_window_s = infer_command_window(series)
     ok = np.isfinite(t)
     q = _arr(series, "q_radps")
     qm = _arr(series, "q_model_radps")

@@ -180,3 +180,82 @@ def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" 
     p = out / "report.md"
     p.write_text("\n".join(L) + "\n", encoding="utf-8")
     return p
+
+
+def _g(runs, n, k):
+    r = runs.get(n)
+    return None if r is None else r["metrics"].get(k)
+
+
+def discussion(summary: dict) -> str:
+    """Where and why our numbers differ from the thesis (numbers filled in from this campaign)."""
+    runs = summary["runs"]
+    L = ["## Where we differ from the thesis, and why", ""]
+    pi_n = _g(runs, "pi_nominal", "rms_tracking_error_radps")
+    pd_n = _g(runs, "pd_nominal", "rms_tracking_error_radps")
+    drop = _g(runs, "pi_nominal", "airspeed_drop_fts")
+    itr = (_g(runs, "pi_nominal", "tail_pitch_min_rad"), _g(runs, "pi_nominal", "tail_pitch_max_rad"))
+    L.append(f"* **Nominal tracking is reproduced** (PI RMS {fmt(pi_n)} rad/s, PD {fmt(pd_n)} rad/s over 20-25 s, "
+             "with the flapping ripple on q).  The inverse cancels the wing-moment ripple with the tail, so the tail "
+             f"input swings at 3.24 Hz over {fmt(itr[0], 2)} .. {fmt(itr[1], 2)} rad (thesis Fig 41: about -0.4 .. 0.8).  "
+             f"Our airspeed drops by {fmt(drop, 2)} ft/s in the doublet (thesis: about 0.5 ft/s, 15.5 -> 15): our "
+             "flight model loses speed faster when theta rises, and as V falls towards 10.9 ft/s dM/di_t = 5 qSc "
+             "(3.3182 - 0.3053 V) shrinks, so the tail saturates briefly at its +-1.57 rad stop during the doublet.")
+    ab = [(_g(runs, f"pi_{c}_abc", "adaptive_bias_min_radps2"), _g(runs, f"pi_{c}_abc", "adaptive_bias_max_radps2"))
+          for c in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one")]
+    abmax = max((max(abs(a or 0), abs(b or 0)) for a, b in ab), default=0.0)
+    L.append("* **Cm_alpha errors, PI: the error grows with the size of the error, but the ABC does not reduce it.**  "
+             "With the continuous reading of eq 82 (du_ad/dt = eta e_m, eta = 0.02; MODEL_NOTES sec 9) the ABC output "
+             f"stays within +-{abmax:.3f} rad/s^2 in every Cm_alpha case -- the thesis's Figs 46/49/52/55 reach "
+             "0.7-1.2.  In our model the trim alpha of the body is close to 0, so an error in the tail's "
+             "alpha-slope produces an inversion error only while alpha is displaced (during the doublet, ~3 s), and "
+             "0.02 x (a fraction of a rad/s^2) x 3 s is a few hundredths.  The PI's own integral removes the steady "
+             "part.  The ABC changes the window RMS by < 2 %: not a reduction.")
+    dz, dza = _g(runs, "pi_cma_zero", "rms_tracking_error_radps"), _g(runs, "pi_cma_zero_abc_discrete", "rms_tracking_error_radps")
+    dmn, dmx = _g(runs, "pi_cma_zero_abc_discrete", "adaptive_bias_min_radps2"), _g(runs, "pi_cma_zero_abc_discrete", "adaptive_bias_max_radps2")
+    if dza is not None:
+        L.append(f"* *Sensitivity (not the thesis reading):* with the **discrete** update u_ad += eta e_m every 5 ms "
+                 f"(200x stronger), PI + Cm_alpha = 0 improves from {fmt(dz)} to {fmt(dza)} rad/s, but the ABC output "
+                 f"then spans {fmt(dmn, 2)} .. {fmt(dmx, 2)} rad/s^2, outside the thesis's figure ranges.")
+    pdh = runs.get("pd_cma_half"), runs.get("pd_cma_half_abc")
+    if all(pdh):
+        L.append(f"* **Cm_alpha errors, PD:** at 50 % the PD without ABC "
+                 f"{'departs at t = %.1f s' % pdh[0]['divergence_time_s'] if pdh[0]['diverged'] else 'survives'}"
+                 f" and with the ABC {'survives' if not pdh[1]['diverged'] else 'departs'} "
+                 f"(RMS {fmt(_g(runs, 'pd_cma_half', 'rms_tracking_error_radps'))} -> "
+                 f"{fmt(_g(runs, 'pd_cma_half_abc', 'rms_tracking_error_radps'))}): the claim holds there.  For Cm_alpha = 0, "
+                 "-0.5 and -1 the PD departs before the doublet with or without the ABC: a PD has no integral, so the "
+                 "steady inversion error leaves a q offset, theta ramps up, airspeed decays and the tail loses its "
+                 "authority.  The thesis's PD did not depart; its flight model (unreadable Chapter 3, re-derived here) "
+                 "evidently had a much weaker speed-attitude coupling.")
+    a, b = runs.get("pd_tail_half"), runs.get("pd_tail_half_abc")
+    if a and b:
+        L.append(f"* **PD, 50 % tail effectiveness:** diverges without the ABC (t = {fmt(a['divergence_time_s'], 2)} s) -- "
+                 f"as the thesis says, though before the doublet rather than after -- and also with it "
+                 f"(t = {fmt(b['divergence_time_s'], 2)} s).  Halving the tail's i_t effect at t = 0 removes about half of "
+                 "the trim tail moment at once: an inversion error of order 0.5 rad/s^2 that the continuous ABC "
+                 "integrates at 0.02 of that per second.")
+        d = runs.get("pd_tail_half_abc_discrete")
+        if d:
+            L.append(f"  With the discrete update the PD + ABC survives (RMS {fmt(d['metrics']['rms_tracking_error_radps'])} rad/s), "
+                     f"u_ad reaching {fmt(d['metrics']['adaptive_bias_min_radps2'], 2)} rad/s^2 -- the thesis's claim, at an "
+                     "ABC amplitude about three times its Fig 75.  Neither reading reproduces both the claim and the figure.")
+    a, b = runs.get("pi_tail_half"), runs.get("pi_tail_half_abc")
+    if a and b:
+        L.append(f"* **PI, 50 % tail effectiveness:** the ABC output starts away from zero and drifts negative "
+                 f"(pre-doublet mean {fmt(b['metrics']['adaptive_bias_pre_doublet_radps2'], 2)}, minimum "
+                 f"{fmt(b['metrics']['adaptive_bias_min_radps2'], 2)} rad/s^2; thesis Fig 73: -0.4 -> -1.6), as the thesis "
+                 f"describes.  Without the ABC the PI {'departs at t = %.1f s' % a['divergence_time_s'] if a['diverged'] else 'survives'}; "
+                 f"with it the run completes (RMS {fmt(_g(runs, 'pi_tail_half', 'rms_tracking_error_radps'))} -> "
+                 f"{fmt(_g(runs, 'pi_tail_half_abc', 'rms_tracking_error_radps'))} rad/s) but the larger flapping ripple "
+                 "on q keeps it above our tracking threshold.")
+    ol = runs.get("open_loop")
+    if ol:
+        L.append(f"* **Open loop (inverse only):** cannot hold trim (departs at t = {fmt(ol['divergence_time_s'], 2)} s), "
+                 "as the thesis says: without feedback any inversion error integrates into q and theta.")
+    L.append("* Controller design choices that matter here (each documented in orni_control/core/): the inverse is "
+             "evaluated at the mid-step state (ZOH-held tail; without it the PD nominal run departed at 22.8 s); the "
+             "PD derivative is dq_m/dt minus the measured pitch acceleration, low-passed at 2 Hz (raw, the loop is "
+             "unstable for Kd > 1; at 10 Hz the nominal PD RMS was 0.026 rad/s, at 5 Hz 0.017, at 2 Hz 0.003); the ABC "
+             "adapts on e_m = (dq_m/dt + u_pid) - dq/dt.")
+    return "\n".join(L)

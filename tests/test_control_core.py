@@ -199,3 +199,29 @@ def test_lateral_pi_law_and_limits():
     integ = lat.integral_rad_s
     lat.update(0.5)
     assert lat.integral_rad_s == integ  # clamped anti-windup
+
+
+def test_metrics_on_synthetic_series():
+    from orni.metrics import compute_metrics, infer_command_window
+    from orni_control.core.pilot import Doublet
+
+    t = np.arange(0, 30.0 + 1e-9, DT)
+    d = Doublet()
+    qc = np.array([d.command(x) for x in t])
+    ripple = 0.01 * np.sin(2 * np.pi * 3.24 * t)
+    s = {"t_s": t, "q_cmd_radps": qc, "q_model_radps": qc, "q_radps": qc + ripple + 0.002,
+         "alpha_rad": 0.05 * np.sin(t), "airspeed_fts": 15.0 - 0.5 * ((t > 20) & (t < 24)),
+         "tail_pitch_cmd_rad": 0.1 * t / 30, "adaptive_bias_radps2": -0.01 * t}
+    assert infer_command_window(s) == pytest.approx((20.0, 23.0), abs=DT)
+    m = compute_metrics(s, doublet_window_s=None)
+    # RMS of 0.002 + 0.01 sin over the window = sqrt(0.002^2 + 0.01^2/2)
+    assert m["rms_tracking_error_radps"] == pytest.approx(math.sqrt(0.002 ** 2 + 0.01 ** 2 / 2), rel=0.02)
+    assert m["rms_tracking_error_cycleavg_radps"] == pytest.approx(0.002, abs=6e-4)  # ripple averaged out
+    assert m["max_abs_alpha_rad"] == pytest.approx(0.05, rel=1e-3)
+    assert m["airspeed_drop_fts"] == pytest.approx(0.5, abs=1e-9)
+    assert m["tail_pitch_range_rad"] == pytest.approx(0.1, rel=1e-9)
+    assert m["tail_pitch_rate_max_abs_radps"] == pytest.approx(0.1 / 30, rel=1e-6)
+    assert m["adaptive_bias_min_radps2"] == pytest.approx(-0.3) and m["diverged"] is False
+    s["q_radps"][5000:] = np.nan
+    m = compute_metrics(s, doublet_window_s=(20.0, 23.0))
+    assert m["diverged"] is True and m["divergence_time_s"] == pytest.approx(t[4999])

@@ -175,3 +175,29 @@ def test_embedded_scenario_and_parameters(tmp_path):
     md = orni_metadata(read_recording(out))
     assert md["scenario"] == {"name": "doublet", "duration_s": 30.0}
     assert md["parameters"] == {"mrac": {"kp": 10.38}}
+
+
+def test_writer_is_deterministic(tmp_path):
+    """Same bytes in, bit-identical file out (chunk boundaries depend on data and sim time only).
+
+    The input is serialized once: rclpy's serialize_message leaves CDR padding bytes
+    uninitialized, so two serializations of one message can differ in padding (not in value).
+    """
+    from rclpy.serialization import serialize_message
+
+    from orni.recording.mcap_writer import RecordingWriter
+    from orni.recording.synthetic import step_messages
+
+    data = [(t, serialize_message(m), k * 5_000_000) for k in range(400) for t, m in step_messages(k).items()]
+    outs = []
+    for d in ("1", "2"):
+        (tmp_path / d).mkdir()
+        p = tmp_path / d / "run.mcap"   # same file name: it is part of the rosbag2 record
+        with RecordingWriter(p, metadata={"scenario_yaml": "x: 1"}) as w:
+            for topic, typ in ORNI_TOPICS.items():
+                w.add_topic(topic, typ)
+            for topic, b, t in data:
+                w.write(topic, b, t)
+        outs.append(p.read_bytes())
+    assert outs[0] == outs[1]
+    assert w.stats.chunks >= 4  # 2 s of 200 Hz steps: several 64 KiB chunks, so boundaries are exercised

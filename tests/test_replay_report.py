@@ -93,3 +93,28 @@ def test_bag_record_style_file_reports_same(original, tmp_path):
     a, b = _report(original, env, tmp_path), _report(bag, env, tmp_path)
     assert b["metrics"] == a["metrics"]
     assert b["t_end_s"] == pytest.approx((STEPS - 1) * DT)
+
+
+def test_batch_run_as_recording_reports_batch_metrics(tmp_path):
+    """A batch run written as a recording (through orni_sim.frames) gives the batch's own metrics."""
+    import math
+
+    import yaml
+
+    from orni.batch import run_scenario
+    from orni.recording.from_batch import write_batch_recording
+    from orni.scenario import resolve_scenario_path
+
+    env = isolated_env(tmp_path)
+    res = run_scenario("default")
+    out = tmp_path / "batch.mcap"
+    write_batch_recording(res.series, out, metadata={"scenario_yaml": resolve_scenario_path("default").read_text()})
+    rep = _report(out, env, tmp_path)
+    assert rep["doublet_window_from"] == "embedded scenario"
+    assert rep["samples"] == len(res.series["t_s"])
+    for k, v in res.metrics.items():
+        got = rep["metrics"].get(k)
+        if isinstance(v, float) and math.isfinite(v):
+            assert got == pytest.approx(v, rel=1e-9, abs=1e-12), k
+        else:
+            assert got == v, k

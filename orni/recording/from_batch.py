@@ -95,6 +95,8 @@ def write_batch_recording(series: dict, path, metadata: "dict | None" = None, co
             pc = PilotCommand()
             _stamp(pc.header, t_ns)
             pc.pitch_rate_cmd_flu_radps = st.pitch_rate_cmd_flu_radps
+            if hasattr(pc, "step"):
+                pc.step = i
             clk = Clock()
             clk.clock.sec, clk.clock.nanosec = divmod(t_ns, 1_000_000_000)
             for topic, m in (("/clock", clk), ("/orni/state", s), ("/orni/pilot_cmd", pc),

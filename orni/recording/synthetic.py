@@ -127,6 +127,8 @@ def step_messages(k: int, dt_s: float = CONTROL_DT_S):
     p = PilotCommand()
     _stamp(p.header, t_ns)
     p.pitch_rate_cmd_flu_radps = cmd
+    if hasattr(p, "step"):
+        p.step = k
 
     clk = Clock()
     clk.clock.sec = t_ns // 1_000_000_000
