@@ -85,6 +85,7 @@ class RunResult:
 
     @property
     def real_time_factor(self) -> float:
+        """Simulated time actually run (up to a divergence) / wall time."""
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
     def header(self) -> dict:
@@ -255,7 +256,7 @@ def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
     metrics = compute_metrics(S, doublet_window_s=win, diverged=diverged, divergence_time_s=t_div)
     return RunResult(scenario=sc.to_dict(), series=S, metrics=metrics, diverged=diverged,
                      divergence_time_s=t_div, divergence_reason=reason, wall_time_s=wall,
-                     sim_time_s=float(n * dt), control_dt_s=dt,
+                     sim_time_s=float(out.t_s - S["t_s"][0]), control_dt_s=dt,
                      meta={"controller": ctrl.config.as_dict(), "pilot_window_s": list(win)})
 
 

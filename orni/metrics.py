@@ -124,6 +124,16 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
             m["theta_drift_pre_doublet_rad"] = float(np.max(np.abs(tha[ncyc:] - base)))
         else:
             m["theta_drift_pre_doublet_rad"] = None
+        thf = _finite(th)
+        m["theta_final_rad"] = float(thf[-1]) if len(thf) else None
+    if V is not None:
+        vf = _finite(V)
+        m["airspeed_final_fts"] = float(vf[-1]) if len(vf) else None
+    if q is not None and len(q) and math.isfinite(q[0]):
+        m["q_initial_radps"] = float(q[0])
+    if alpha is not None:
+        ap = _finite(alpha[(t >= t0 - 5.0) & (t < t0)])
+        m["alpha_mean_pre_doublet_rad"] = float(np.mean(ap)) if len(ap) else None
     af = _finite(alpha)
     m["max_abs_alpha_rad"] = _f(float(np.max(np.abs(af)))) if len(af) else None
     if V is not None:

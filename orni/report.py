@@ -40,6 +40,12 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
     """Write one PNG in the thesis layout; returns the path."""
     plt = _mpl()
     t = _get(series, "t_s")
+    q = _get(series, "q_radps")
+    if q is not None and np.any(np.isfinite(q)):
+        t_last = float(t[np.where(np.isfinite(q))[0][-1]])
+        if t_last < t_range[0] + 5.0:   # departed before (or early in) the thesis window: show 0 .. departure
+            t_range = (0.0, max(1.0, float(np.ceil(t_last + 0.5))))
+            note = (note + "  " if note else "") + f"(plotted 0-{t_range[1]:g} s: the run ended at {t_last:.2f} s)"
     sel = (t >= t_range[0] - 1e-9) & (t <= t_range[1] + 1e-9)
     ts = t[sel]
     fig, axes = plt.subplots(3, 2, figsize=(10, 8.2), sharex=True)
@@ -187,6 +193,41 @@ def _g(runs, n, k):
     return None if r is None else r["metrics"].get(k)
 
 
+def _trim_numbers():
+    """(i_t trim rad, dM/di_t lbf ft/rad, V trim ft/s, I_yy slug ft^2, 50 % tail-loss inversion error rad/s^2)."""
+    from orni_sim.model import tail
+
+    from orni.batch import cached_plant
+    from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
+
+    ac, plant = cached_plant()
+    tr = plant.trim
+    _, dM = tail.tail_pitch_moment(tr.airspeed_fts, tr.alpha_rad, 0.0, 0.0, ac.tail)
+    Iyy, _ = DynamicInverse(ac, InverseConfig(), plant.control_dt_s).pitch_inertia_terms(0.0, 0.0, 0.0, 0.0, 0.0)
+    return tr.it_rad, dM, tr.airspeed_fts, Iyy, 0.5 * abs(tr.it_rad * dM) / Iyy
+
+
+def _pd_cma_text(runs) -> str:
+    parts = []
+    for c, lab in (("cma_zero", "0"), ("cma_neg_half", "-0.5"), ("cma_neg_one", "-1")):
+        r = runs.get(f"pd_{c}")
+        if r is None:
+            continue
+        if r["diverged"]:
+            th = r["metrics"].get("theta_final_rad")
+            V = r["metrics"].get("airspeed_final_fts")
+            way = "" if th is None else (" nose-down" if th < 0 else " nose-up")
+            vtxt = f" (V {fmt(V, 1)} ft/s at the end)" if V is not None else ""
+            parts.append(f"Cm_alpha = {lab}: departs{way} at t = {r['divergence_time_s']:.1f} s{vtxt}")
+        else:
+            parts.append(f"Cm_alpha = {lab}: survives")
+    txt = "; ".join(parts) + ".  "
+    txt += ("Without an integral the PD opposes the inversion error left by the wrong alpha-slope only "
+            "proportionally; that error scales with qSc and with the slope's V term, so once q drifts and the "
+            "airspeed changes it grows, and the ABC (continuous, eta 0.02) is far too slow to follow.")
+    return txt
+
+
 def discussion(summary: dict) -> str:
     """Where and why our numbers differ from the thesis (numbers filled in from this campaign)."""
     runs = summary["runs"]
@@ -204,13 +245,24 @@ def discussion(summary: dict) -> str:
     ab = [(_g(runs, f"pi_{c}_abc", "adaptive_bias_min_radps2"), _g(runs, f"pi_{c}_abc", "adaptive_bias_max_radps2"))
           for c in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one")]
     abmax = max((max(abs(a or 0), abs(b or 0)) for a, b in ab), default=0.0)
+    _it, dM, Vt, Iyy, _e = _trim_numbers()   # with k = 1, dM/dalpha_body = dM/di_t
+    am = _g(runs, "pi_nominal", "alpha_mean_pre_doublet_rad") or 0.0
+    rels = []
+    for c in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one"):
+        x, y = _g(runs, f"pi_{c}", "rms_tracking_error_radps"), _g(runs, f"pi_{c}_abc", "rms_tracking_error_radps")
+        if x and y is not None:
+            rels.append(abs(y - x) / x)
+    rel = max(rels, default=0.0)
     L.append("* **Cm_alpha errors, PI: the error grows with the size of the error, but the ABC does not reduce it.**  "
              "With the continuous reading of eq 82 (du_ad/dt = eta e_m, eta = 0.02; MODEL_NOTES sec 9) the ABC output "
              f"stays within +-{abmax:.3f} rad/s^2 in every Cm_alpha case -- the thesis's Figs 46/49/52/55 reach "
-             "0.7-1.2.  In our model the trim alpha of the body is close to 0, so an error in the tail's "
-             "alpha-slope produces an inversion error only while alpha is displaced (during the doublet, ~3 s), and "
-             "0.02 x (a fraction of a rad/s^2) x 3 s is a few hundredths.  The PI's own integral removes the steady "
-             "part.  The ABC changes the window RMS by < 2 %: not a reduction.")
+             "0.7-1.2.  In our model the cycle-mean body alpha before the doublet is "
+             f"{fmt(_g(runs, 'pi_nominal', 'alpha_mean_pre_doublet_rad'), 3)} rad (it swings about +-0.15 rad with the "
+             "flapping), so an error in the tail's alpha-slope gives only a small mean inversion error "
+             f"(|dM/dalpha| alpha (1 - s_A) / I_yy = {abs(dM):.3f} x {abs(am):.3f} x 0.5 / {Iyy:.3f} = "
+             f"{abs(dM * am) * 0.5 / Iyy:.3f} rad/s^2 for s_A = 0.5 at the trim V {Vt:.2f} ft/s) "
+             f"plus a zero-mean ripple; 0.02 x that x 20 s = {0.02 * abs(dM * am) * 0.5 / Iyy * 20:.4f} rad/s^2.  The PI's own integral removes the steady "
+             f"part.  The ABC changes the window RMS by at most {100 * rel:.1f} %: not a reduction.")
     dz, dza = _g(runs, "pi_cma_zero", "rms_tracking_error_radps"), _g(runs, "pi_cma_zero_abc_discrete", "rms_tracking_error_radps")
     dmn, dmx = _g(runs, "pi_cma_zero_abc_discrete", "adaptive_bias_min_radps2"), _g(runs, "pi_cma_zero_abc_discrete", "adaptive_bias_max_radps2")
     if dza is not None:
@@ -223,23 +275,25 @@ def discussion(summary: dict) -> str:
                  f"{'departs at t = %.1f s' % pdh[0]['divergence_time_s'] if pdh[0]['diverged'] else 'survives'}"
                  f" and with the ABC {'survives' if not pdh[1]['diverged'] else 'departs'} "
                  f"(RMS {fmt(_g(runs, 'pd_cma_half', 'rms_tracking_error_radps'))} -> "
-                 f"{fmt(_g(runs, 'pd_cma_half_abc', 'rms_tracking_error_radps'))}): the claim holds there.  For Cm_alpha = 0, "
-                 "-0.5 and -1 the PD departs before the doublet with or without the ABC: a PD has no integral, so the "
-                 "steady inversion error leaves a q offset, theta ramps up, airspeed decays and the tail loses its "
-                 "authority.  The thesis's PD did not depart; its flight model (unreadable Chapter 3, re-derived here) "
+                 f"{fmt(_g(runs, 'pd_cma_half_abc', 'rms_tracking_error_radps'))}): the claim holds there.  "
+                 + _pd_cma_text(runs) +
+                 " The thesis's PD did not depart; its flight model (Chapter 3 is unreadable and was re-derived here) "
                  "evidently had a much weaker speed-attitude coupling.")
     a, b = runs.get("pd_tail_half"), runs.get("pd_tail_half_abc")
     if a and b:
+        it, dM, Vt, Iyy, err = _trim_numbers()
         L.append(f"* **PD, 50 % tail effectiveness:** diverges without the ABC (t = {fmt(a['divergence_time_s'], 2)} s) -- "
                  f"as the thesis says, though before the doublet rather than after -- and also with it "
-                 f"(t = {fmt(b['divergence_time_s'], 2)} s).  Halving the tail's i_t effect at t = 0 removes about half of "
-                 "the trim tail moment at once: an inversion error of order 0.5 rad/s^2 that the continuous ABC "
-                 "integrates at 0.02 of that per second.")
+                 f"(t = {fmt(b['divergence_time_s'], 2)} s).  Halving the tail's i_t effect at t = 0 removes half of "
+                 f"the i_t part of the trim tail moment at once: 0.5 x i_t,trim ({it:.3f} rad) x |dM/di_t| ({abs(dM):.3f} lbf ft/rad at the "
+                 f"trim V = {Vt:.2f} ft/s) / I_yy ({Iyy:.3f} slug ft^2) = {err:.2f} rad/s^2 of inversion error, which the "
+                 f"continuous ABC integrates at 0.02 of that per second ({0.02 * err:.3f} rad/s^2 per second).")
         d = runs.get("pd_tail_half_abc_discrete")
         if d:
             L.append(f"  With the discrete update the PD + ABC survives (RMS {fmt(d['metrics']['rms_tracking_error_radps'])} rad/s), "
                      f"u_ad reaching {fmt(d['metrics']['adaptive_bias_min_radps2'], 2)} rad/s^2 -- the thesis's claim, at an "
-                     "ABC amplitude about three times its Fig 75.  Neither reading reproduces both the claim and the figure.")
+                     f"ABC amplitude {abs(d['metrics']['adaptive_bias_min_radps2'] or 0) / 1.6:.1f} x the -1.6 of its Fig 73 (PI).  "
+                     "Neither reading of eq 82 reproduces both the claim and the figure's amplitude.")
     a, b = runs.get("pi_tail_half"), runs.get("pi_tail_half_abc")
     if a and b:
         L.append(f"* **PI, 50 % tail effectiveness:** the ABC output starts away from zero and drifts negative "
@@ -252,7 +306,10 @@ def discussion(summary: dict) -> str:
     ol = runs.get("open_loop")
     if ol:
         L.append(f"* **Open loop (inverse only):** cannot hold trim (departs at t = {fmt(ol['divergence_time_s'], 2)} s), "
-                 "as the thesis says: without feedback any inversion error integrates into q and theta.")
+                 "as the thesis says.  Without feedback the inverse only enforces dq/dt = dq_m/dt (= 0 before the "
+                 f"doublet), so q stays at the trim orbit's instantaneous pitch rate at t = 0 "
+                 f"({fmt(ol['metrics'].get('q_initial_radps'), 3)} rad/s), theta ramps, the airspeed decays and the tail "
+                 "loses its authority; any inversion error also integrates straight into q.")
     L.append("* Controller design choices that matter here (each documented in orni_control/core/): the inverse is "
              "evaluated at the mid-step state (ZOH-held tail; without it the PD nominal run departed at 22.8 s); the "
              "PD derivative is dq_m/dt minus the measured pitch acceleration, low-passed at 2 Hz (raw, the loop is "

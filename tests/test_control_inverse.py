@@ -111,7 +111,7 @@ def test_guard_and_limits(cycle_states):
     assert math.isfinite(sol.tail_pitch_rad)
     # rate limit: at most 10 rad/s * 5 ms = 0.05 rad from the previous command
     sol = inv.solve(controller_input_from_model(out), 50.0, 0.0)
-    assert sol.rate_limited and sol.tail_pitch_rad == pytest.approx(-0.05) or sol.tail_pitch_rad == pytest.approx(0.05)
+    assert sol.rate_limited
     assert abs(sol.tail_pitch_rad) == pytest.approx(0.05, rel=1e-12)
     # angle limit
     inv2 = DynamicInverse(AC, dataclasses.replace(cfg, tail_pitch_rate_max_radps=0.0), 0.005)

@@ -20,8 +20,14 @@ def run(args: argparse.Namespace) -> int:
     from orni.batch import run_scenario
     from orni.scenario import load_scenario
 
+    from pathlib import Path
+
+    from orni_sim.errors import ConfigError
+
     sc = load_scenario(args.scenario)
     out = args.output or f"{sc.name}.npz"
+    if Path(out).suffix not in (".npz", ".csv"):
+        raise ConfigError(f"-o {out}: result file must end in .npz or .csv")
     res = run_scenario(sc)
     path = res.save(out)
     if args.png:

@@ -241,25 +241,32 @@ _VEC_FIELDS = {"vel_body_fts", "omega_body_radps", "omega_dot_body_radps2", "eul
                "moment_port_lbf_ft", "moment_stbd_lbf_ft", "moment_tail_lbf_ft"}
 
 
+_INPUT_FIELDS = tuple(f.name for f in fields(ControllerInput))
+
+
 def controller_input_from_model(obj: Any) -> ControllerInput:
     """Build a ControllerInput from a PlantOutput-like object or mapping (thesis units, FRD).
 
     Used on the result of ``orni_sim.frames.ros_to_model()`` by both the batch runner and the
     SIL mrac node.  Missing fields raise ConfigError naming the field.
     """
-    get = obj.get if isinstance(obj, dict) else (lambda k, d=None: getattr(obj, k, d))
-    kw = {}
-    for f in fields(ControllerInput):
-        val = get(f.name, None)
+    if isinstance(obj, dict):
+        get = obj.get
+    else:
+        def get(k, d=None):
+            return getattr(obj, k, d)
+    vals = []
+    for name in _INPUT_FIELDS:
+        val = get(name, None)
         if val is None:
-            raise ConfigError(f"controller input: missing field '{f.name}'")
-        if f.name in _VEC_FIELDS:
-            kw[f.name] = _vec3(val)
-        elif f.name == "step":
-            kw[f.name] = int(val)
+            raise ConfigError(f"controller input: missing field '{name}'")
+        if name in _VEC_FIELDS:
+            vals.append((float(val[0]), float(val[1]), float(val[2])))
+        elif name == "step":
+            vals.append(int(val))
         else:
-            kw[f.name] = float(val)
-    return ControllerInput(**kw)
+            vals.append(float(val))
+    return ControllerInput(*vals)
 
 
 @dataclass(frozen=True)

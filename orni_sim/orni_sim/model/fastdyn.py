@@ -1,8 +1,15 @@
-"""Fast evaluation of the plant derivative and the RK4 integrator (pure Python floats + the numpy wing).
+"""Fast evaluation of the plant derivative and the RK4 integrator.
 
-Implements exactly the equations of :mod:`orni_sim.model.multibody` (tested against it), written
-with scalar float arithmetic because the 3-vectors and 3x3 matrices are too small for numpy calls
-to pay off.  Units: ft, slug, lbf, s, rad; body FRD, world NED.
+Implements exactly the equations of :mod:`orni_sim.model.multibody` (tested against it).  Two backends
+(``FastDynamics(..., backend=)``, see :mod:`orni_sim.model.backend`):
+
+* ``"numpy"`` -- the REFERENCE: scalar Python floats for the 3-body part (the 3-vectors and 3x3
+  matrices are too small for numpy calls to pay off) + the vectorised numpy wing ``WingMST.loads``.
+* ``"numba"`` (default) -- the same equations, operation by operation, compiled by numba
+  (:mod:`orni_sim.model._kernels`); one control step (all RK4 sub-steps, the stall-switch location and
+  the output evaluation) is ONE call into compiled code.  Equal to the reference to <= 1e-12 (tests).
+
+Units: ft, slug, lbf, s, rad; body FRD, world NED.
 
 params = (it_rad, tail_roll_rad, cm_alpha_scale, tail_effectiveness, flap_omega_radps)
 """
@@ -13,6 +20,7 @@ import math
 import numpy as np
 
 from orni_sim.model.aircraft import Aircraft
+from orni_sim.model.backend import kernels, resolve_backend
 from orni_sim.model.tail import tail_loads
 from orni_sim.model.wing_mst import WingMST
 
@@ -44,7 +52,7 @@ def _solve3(A, b):
 class FastDynamics:
     """Derivative of the 14-state plant and a fixed-step RK4 integrator."""
 
-    def __init__(self, ac: Aircraft, *, aero=True, gravity=True, flapping=True):
+    def __init__(self, ac: Aircraft, *, aero=True, gravity=True, flapping=True, backend: "str | None" = None):
         self.ac = ac
         self.wing = WingMST(ac.wing, ac.air)
         self.tailp = ac.tail
@@ -63,6 +71,11 @@ class FastDynamics:
         self.use_q = bool(ac.wing.pitch_rate_in_aero)
         self.hold_mask = True     # hold the stall mask inside each (sub-)step (docs/model.md, "Integration")
         self.locate_stall = True  # split steps at stall switching instants
+        self.backend = resolve_backend(backend)
+        if self.backend == "numba":
+            self._K = kernels()
+            self._P = pack_params(self)
+            self._out = np.empty(self._K.N_OUT)
 
     # ------------------------------------------------------------------
     def _wing_geom(self, gamma, gd, gdd):
@@ -191,7 +204,23 @@ class FastDynamics:
                     F_tail=tuple(Ft), M_tail=tuple(Mt), wing=wc)
 
     def deriv(self, x, params, wing_cache=None, mask=None):
-        """(xdot as a list of 14 floats, loads dict)."""
+        """(xdot as a list of 14 floats, loads dict); on the numba backend (without wing_cache) the kernel."""
+        if self.backend == "numba" and wing_cache is None:
+            return self._deriv_numba(x, params, mask)
+        return self._deriv_numpy(x, params, wing_cache, mask)
+
+    def _deriv_numba(self, x, params, mask=None):
+        K = self._K
+        xa = np.ascontiguousarray(x, dtype=np.float64)
+        n = self.wing.y.size
+        m = np.zeros(n, dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+        xd = np.empty(14)
+        out = np.empty(K.N_OUT)
+        K.deriv(self._P, xa, _fparams(params), m, mask is not None, np.empty(n), np.empty(n), xd, out)
+        return xd.tolist(), _loads_dict(out)
+
+    def _deriv_numpy(self, x, params, wing_cache=None, mask=None):
+        """Reference (numpy) derivative: (xdot as a list of 14 floats, loads dict)."""
         L = self.loads(x, params, wing_cache, mask)
         gb = L["gb"]
         M = self.M
@@ -231,9 +260,13 @@ class FastDynamics:
         return xd, L
 
     def evaluate(self, x, params):
-        """Loads + accelerations at state x (for outputs)."""
+        """Loads + accelerations at state x (for outputs): dict (keys as ``loads`` + vel_dot, omega_dot)."""
+        if self.backend == "numba":
+            out = self._out
+            self._K.evaluate(self._P, np.ascontiguousarray(x, dtype=np.float64), _fparams(params), out)
+            return _loads_dict(out)
         xl = [float(c) for c in x]
-        _xd, L = self.deriv(xl, params)
+        _xd, L = self._deriv_numpy(xl, params)
         mask = None
         if L["wing"] is not None:
             u, v, w = xl[7], xl[8], xl[9]
@@ -245,13 +278,13 @@ class FastDynamics:
         rng = range(14)
         h2 = 0.5 * h
         if k1 is None:
-            k1, _ = self.deriv(xs, params, wc, mask)
+            k1, _ = self._deriv_numpy(xs, params, wc, mask)
         x2 = [xs[i] + h2 * k1[i] for i in rng]
-        k2, _ = self.deriv(x2, params, None, mask)
+        k2, _ = self._deriv_numpy(x2, params, None, mask)
         x3 = [xs[i] + h2 * k2[i] for i in rng]
-        k3, _ = self.deriv(x3, params, None, mask)
+        k3, _ = self._deriv_numpy(x3, params, None, mask)
         x4 = [xs[i] + h * k3[i] for i in rng]
-        k4, _ = self.deriv(x4, params, None, mask)
+        k4, _ = self._deriv_numpy(x4, params, None, mask)
         h6 = h / 6.0
         xs = [xs[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in rng]
         qn = math.sqrt(xs[3] * xs[3] + xs[4] * xs[4] + xs[5] * xs[5] + xs[6] * xs[6])
@@ -267,7 +300,38 @@ class FastDynamics:
         return self.wing.stall_margin(V, math.atan2(w, u), xs[13] + tau * k1[13], k1[13], xs[11] + tau * k1[11])
 
     def integrate(self, x, dt, n, params):
-        """n RK4 steps of size dt with params held; returns the new state (numpy array).
+        """n RK4 steps of size dt (s) with params held; returns the new state (numpy array).
+
+        Dispatches to the backend; :meth:`_integrate_numpy` is the reference, ``_kernels.integrate`` the
+        compiled transcription of it.
+        """
+        if self.backend == "numba":
+            self._cache = None
+            return self._K.integrate(self._P, np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n),
+                                     _fparams(params), bool(self.locate_stall))
+        return self._integrate_numpy(x, dt, n, params)
+
+    def step_eval(self, x, dt, n, params):
+        """ONE control step: (new state ndarray, loads dict at it) -- a single compiled call on numba."""
+        if self.backend == "numba":
+            out = self._out
+            xn = self._K.step_eval(self._P, np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n),
+                                   _fparams(params), bool(self.locate_stall), out)
+            return xn, _loads_dict(out)
+        xn = self._integrate_numpy(x, dt, n, params)
+        return xn, self.evaluate(xn, params)
+
+    def wing_loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None):
+        """ONE wing (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft) on this backend (= WingMST.loads)."""
+        if self.backend == "numba":
+            n = self.wing.y.size
+            m = np.zeros(n, dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+            return self._K.wing_loads_masked(self._P, float(U), float(alpha_b), float(phase), float(omega),
+                                             float(q_radps), m, mask is not None)
+        return self.wing.loads(U, alpha_b, phase, omega, q_radps, mask)
+
+    def _integrate_numpy(self, x, dt, n, params):
+        """Reference integrator: n RK4 steps of size dt with params held; returns the new state (numpy array).
 
         Stall switching (each section's attached/separated flag, Appendix A) is a discontinuity of the
         right-hand side.  With ``locate_stall`` (default) each physics step is split at the switching
@@ -298,7 +362,7 @@ class FastDynamics:
                 mask = m0 <= 0.0
                 wc = cache[1] if (wc_ok and bool(np.array_equal(mask, cache[2]))) else None
                 wc_ok = False
-                k1, _ = self.deriv(xs, params, wc, mask)
+                k1, _ = self._deriv_numpy(xs, params, wc, mask)
                 m1 = self._margin_at(xs, k1, rem)
                 flip = (m1 <= 0.0) != mask
                 h = rem
@@ -324,3 +388,62 @@ class FastDynamics:
                 rem = rem - h if h < rem else 0.0
         self._cache = None
         return np.array(xs)
+
+
+# ---------------------------------------------------------------------- numba backend glue
+def _fparams(params):
+    """params as a tuple of 5 floats (one compiled signature whatever the caller passes)."""
+    a, b, c, d, e = params
+    return (float(a), float(b), float(c), float(d), float(e))
+
+
+_LOAD_KEYS = None
+
+
+def _loads_dict(out):
+    """The kernel's output array (``_kernels.O_*`` layout) -> the loads dict of FastDynamics.deriv."""
+    o = out.tolist()
+    return dict(V=o[0], alpha=o[1], beta=o[2], gamma=o[3], gd=o[4], gdd=o[5], gb=(o[6], o[7], o[8]),
+                F_port=(o[9], o[10], o[11]), M_port=(o[12], o[13], o[14]),
+                F_stbd=(o[15], o[16], o[17]), M_stbd=(o[18], o[19], o[20]),
+                F_tail=(o[21], o[22], o[23]), M_tail=(o[24], o[25], o[26]),
+                wing=(o[27], o[28], o[29], o[30]) if o[31] != 0.0 else None,
+                vel_dot=(o[32], o[33], o[34]), omega_dot=(o[35], o[36], o[37]))
+
+
+def pack_params(dyn: FastDynamics) -> np.ndarray:
+    """Parameter vector P of the kernels (layout ``_kernels.I_*``) from the reference objects' own values."""
+    K = kernels()
+    w = dyn.wing
+    tp = dyn.tailp
+    n = int(w.y.size)
+    P = np.zeros(K.I_ARR + K.NARR * n)
+    sc = {
+        K.I_N: n, K.I_RHO: w.rho, K.I_DY: w.dy, K.I_C1: w.C1, K.I_C2: w.C2, K.I_ARF: w.ARf,
+        K.I_AR: w.p.aspect_ratio, K.I_ALPHA0: w.alpha0, K.I_WGAMMA: w.Gamma, K.I_THETA_A: w.theta_a,
+        K.I_THETA_W: w.theta_w, K.I_B0: w.b0, K.I_STALL: w.stall, K.I_ETA_S: w.eta_s, K.I_K_DY_NC: w.k_dy_nc,
+        K.I_SUM_C3Y: w.sum_c3y, K.I_SUM_C4Y: w.sum_c4y, K.I_SUM_C: w.sum_c, K.I_MAC_K: w.mac_k,
+        K.I_MOM_FACTOR: w.moment_factor, K.I_USE_Q: 1.0 if w.use_q else 0.0,
+        K.I_T_DENS: tp.density_slug_ft3, K.I_T_AREA: tp.ref_area_ft2, K.I_T_CHORD: tp.ref_chord_ft,
+        K.I_CX0: tp.cx0, K.I_CX_A2: tp.cx_alpha2, K.I_CY_AB: tp.cy_alpha_beta, K.I_CZ0: tp.cz0,
+        K.I_CZ_A: tp.cz_alpha, K.I_CZ_B: tp.cz_beta, K.I_CM0: tp.cm0, K.I_CM0_SCALE: tp.cm0_scale,
+        K.I_CM_A: tp.cm_alpha, K.I_CM_AV: tp.cm_alpha_v_per_fts, K.I_CM_B: tp.cm_beta, K.I_CM_B2: tp.cm_beta2,
+        K.I_CN_B: tp.cn_beta, K.I_MOM_SCALE: tp.moment_scale, K.I_YAW_ARM: tp.yaw_arm_ft,
+        K.I_CM_SIGN: 1.0 if tp.cm_form == "original" else -1.0, K.I_TAIL_K: tp.tail_angle_gain,
+        K.I_MB: dyn.mb, K.I_MW: dyn.mw, K.I_MTOT: dyn.M, K.I_G: dyn.g, K.I_DGAMMA: dyn.Gamma,
+        K.I_AERO: 1.0 if dyn.aero else 0.0,
+    }
+    for k, v in sc.items():
+        P[k] = v
+    rho_nz = dyn.rho[0] != (0.0, 0.0, 0.0) or dyn.rho[1] != (0.0, 0.0, 0.0)
+    P[K.I_RHO_NZ] = 1.0 if rho_nz else 0.0
+    gen = rho_nz or dyn.r[0][0] != -dyn.r[1][0] or dyn.r[0][1] != -dyn.r[1][1] or dyn.r[0][2] != -dyn.r[1][2]
+    P[K.I_GEOM_GEN] = 1.0 if gen else 0.0
+    P[K.I_JB:K.I_JB + 9] = np.array(dyn.Jb, dtype=float).reshape(9)
+    P[K.I_JW:K.I_JW + 9] = np.array(dyn.Jw, dtype=float).reshape(9)
+    P[K.I_R:K.I_R + 6] = np.array(dyn.r, dtype=float).reshape(6)
+    P[K.I_RHOV:K.I_RHOV + 6] = np.array(dyn.rho, dtype=float).reshape(6)
+    for k, arr in ((K.A_Y, w.y), (K.A_C, w.c), (K.A_C075, w.c075), (K.A_C05, w.c05), (K.A_C025, w.c025),
+                   (K.A_LOG10CNU, w.log10_c_nu), (K.A_NA_C, w.na_c), (K.A_CS_C, w.cs_c), (K.A_DF_C, w.df_c)):
+        P[K.I_ARR + k * n:K.I_ARR + (k + 1) * n] = arr
+    return P

@@ -1,6 +1,10 @@
 """The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4.
 
-Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  Pure numpy (no rclpy).
+Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  numpy (+ numba kernels), no rclpy.
+
+Backend (docs/model.md "Performance"): ``Plant(..., backend="numba"|"numpy")``; default ``$ORNI_BACKEND``
+or ``"numba"`` (one compiled call per control step); ``"numpy"`` is the reference implementation.
+Without numba the numpy backend is used (one warning line on stderr).
 
     plant = Plant(load_aircraft())                 # physics step / substeps from the yaml `simulation:`
     out = plant.reset()                            # periodic trim (cached), or reset(state=PlantState(...))
@@ -25,7 +29,7 @@ from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
 
 TWO_PI = 2.0 * math.pi
-_TRIM_CACHE: dict = {}   # (Aircraft, physics_dt_s) -> TrimResult; trim is deterministic, so caching is safe
+_TRIM_CACHE: dict = {}   # (Aircraft, physics_dt_s, backend) -> TrimResult; trim is deterministic, so caching is safe
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ class Plant:
 
     def __init__(self, aircraft: Aircraft, physics_dt_s: "float | None" = None, substeps: "int | None" = None,
                  *, aero: bool = True, gravity: bool = True, flapping: bool = True,
-                 flap_freq_hz: "float | None" = None):
+                 flap_freq_hz: "float | None" = None, backend: "str | None" = None):
         self.ac = aircraft
         dt = aircraft.sim.physics_dt_s if physics_dt_s is None else physics_dt_s
         ns = aircraft.sim.substeps if substeps is None else substeps
@@ -97,7 +101,9 @@ class Plant:
         self.flapping = bool(flapping)
         f = aircraft.wing.flap_frequency_hz if flap_freq_hz is None else float(flap_freq_hz)
         self.flap_freq_hz = f if flapping else 0.0
-        self.dyn = FastDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping)
+        self.dyn = FastDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping,
+                                backend=backend)
+        self.backend = self.dyn.backend          # the backend actually used ("numba" or "numpy")
         self._cm_alpha_scale = 1.0
         self._tail_effectiveness = 1.0
         self._trim_cache = None
@@ -133,9 +139,9 @@ class Plant:
         """The periodic trim (computed once per Plant, deterministic); a trim.TrimResult."""
         if self._trim_cache is None:
             from orni_sim.model.trim import periodic_trim
-            key = (self.ac, self.dt)
+            key = (self.ac, self.dt, self.backend)
             if key not in _TRIM_CACHE:
-                _TRIM_CACHE[key] = periodic_trim(self.ac, physics_dt_s=self.dt)
+                _TRIM_CACHE[key] = periodic_trim(self.ac, physics_dt_s=self.dt, backend=self.backend)
             self._trim_cache = _TRIM_CACHE[key]
         return self._trim_cache
 
@@ -176,11 +182,11 @@ class Plant:
             raise OrniError(f"step: tail command must be finite, got ({tail_pitch_rad!r}, {tail_roll_rad!r})")
         self._cmd = (it, tr)
         params = self._params()
-        x = self.dyn.integrate(self.x, self.dt, self.substeps, params)
+        x, d = self.dyn.step_eval(self.x, self.dt, self.substeps, params)
         self.x = x
         self.k += 1
         self.t = self.t + self.control_dt_s
-        self._last = self._output()
+        self._last = self._output(d)
         return self._last
 
     def _params(self):
@@ -195,18 +201,20 @@ class Plant:
     def state_vector(self) -> np.ndarray:
         return self.x.copy()
 
-    def _output(self) -> PlantOutput:
+    def _output(self, d=None) -> PlantOutput:
         x = self.x
         params = self._params()
-        d = self.dyn.evaluate(x, params)
+        if d is None:
+            d = self.dyn.evaluate(x, params)
         om = params[4]
-        phase = float(x[13])
+        xl = x.tolist()
+        phase = xl[13]
         G = self.ac.wing.flap_amplitude_rad if self.flapping else 0.0
-        q = tuple(float(c) for c in x[3:7])
+        q = (xl[3], xl[4], xl[5], xl[6])
         return PlantOutput(
             step=self.k, t_s=self.t,
-            pos_ned_ft=tuple(float(c) for c in x[0:3]), quat_ned_frd=q, euler_rad=quat_to_euler(q),
-            vel_body_fts=tuple(float(c) for c in x[7:10]), omega_body_radps=tuple(float(c) for c in x[10:13]),
+            pos_ned_ft=(xl[0], xl[1], xl[2]), quat_ned_frd=q, euler_rad=quat_to_euler(q),
+            vel_body_fts=(xl[7], xl[8], xl[9]), omega_body_radps=(xl[10], xl[11], xl[12]),
             omega_dot_body_radps2=d["omega_dot"], vel_dot_body_fts2=d["vel_dot"],
             airspeed_fts=d["V"], alpha_rad=d["alpha"], beta_rad=d["beta"],
             flap_angle_rad=G * math.cos(phase), flap_rate_radps=-G * om * math.sin(phase),

@@ -132,7 +132,7 @@ def _orbit(dyn, z, mode, n_steps, f0, collect=False):
 
 
 def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, airspeed_fts=None,
-                  tol=1e-11, max_iter=30) -> TrimResult:
+                  tol=1e-11, max_iter=30, backend: "str | None" = None) -> TrimResult:
     """Limit-cycle trim by shooting over one flapping period (see module doc).
 
     mode "airspeed" (default): f fixed (yaml), cycle-mean airspeed = trim_airspeed_fts, flight path free
@@ -140,6 +140,7 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
     mode "level": f fixed, level (altitude periodic), airspeed free.
     mode "frequency": level AND cycle-mean airspeed = trim_airspeed_fts; the flapping frequency is solved for.
     Damped Newton with forward differences; deterministic.  OrniError if it does not converge.
+    ``backend``: flight-model backend of the shooting integrations (orni_sim.model.backend).
     """
     from orni_sim.model.fastdyn import FastDynamics
     from orni_sim.model.plant import PlantState
@@ -153,7 +154,7 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
         return qs
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / f0 / dt)))
-    dyn = FastDynamics(ac)
+    dyn = FastDynamics(ac, backend=backend)
     dyn._trim_V = float(airspeed_fts or ac.sim.trim_airspeed_fts)
     z = np.array([qs.u_fts, qs.w_fts, 0.0, qs.theta_rad, qs.it_rad] + ([f0] if mode == "frequency" else []))
     r, _ = _orbit(dyn, z, mode, n_steps, f0)
@@ -198,17 +199,18 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
                       kind="periodic", state=state, cycle_means=means, quasi_steady=qs)
 
 
-def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_dt_s=None):
+def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_dt_s=None,
+                          backend: "str | None" = None):
     """Floquet multipliers of the longitudinal periodic orbit (u, w, q, theta) with i_t held at trim.
 
     |lambda| > 1 means a perturbation grows by that factor per flapping cycle (open-loop unstable).
     """
     from orni_sim.model.fastdyn import FastDynamics
-    tr = tr or periodic_trim(ac, physics_dt_s=physics_dt_s)
+    tr = tr or periodic_trim(ac, physics_dt_s=physics_dt_s, backend=backend)
     f = tr.cycle_means["flap_freq_hz"]
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / ac.wing.flap_frequency_hz / dt)))
-    dyn = FastDynamics(ac)
+    dyn = FastDynamics(ac, backend=backend)
     dyn._trim_V = ac.sim.trim_airspeed_fts
     z0 = np.array([tr.u_fts, tr.w_fts, tr.q_radps, tr.theta_rad, tr.it_rad] + ([f] if tr.cycle_means["mode"] == "frequency" else []))
     mode = tr.cycle_means["mode"]
@@ -225,13 +227,14 @@ def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_
     return np.linalg.eigvals(Phi)
 
 
-def open_loop_run(ac: Aircraft, seconds=30.0, it_offset_rad=0.0, png: "str | None" = None):
+def open_loop_run(ac: Aircraft, seconds=30.0, it_offset_rad=0.0, png: "str | None" = None,
+                  backend: "str | None" = None):
     """Hold the trim tail angle (plus an offset) from the periodic trim; returns a summary dict.
 
     Optionally saves a PNG plot (u, alpha, theta, q, altitude vs time).
     """
     from orni_sim.model.plant import Plant
-    p = Plant(ac)
+    p = Plant(ac, backend=backend)
     out = p.reset()
     it = p.trim.it_rad + it_offset_rad
     rows = [(out.t_s, out.vel_body_fts[0], out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], -out.pos_ned_ft[2],

@@ -6,8 +6,9 @@
 * ``rclpy.init`` with the process arguments (``--ros-args -p``, ``--params-file``);
 * builds the node with ``factory()``; an :class:`~orni_sim.errors.OrniError`
   (e.g. a bad parameter) becomes ONE line ``<prog>: error: <msg>`` and exit 2;
-* spins until Ctrl-C (SIGINT -> KeyboardInterrupt) or SIGTERM
-  (-> ExternalShutdownException), then destroys the node and exits 0.
+* spins until Ctrl-C (SIGINT -> KeyboardInterrupt, rclpy's handler) or SIGTERM
+  (our handler: a flag polled every ``SPIN_POLL_S``, see the note in ``run_node``),
+  then destroys the node and exits 0.
 
 ``declare_parameters(node, specs)`` declares every parameter with dynamic typing
 (so ``-p rate_hz:=100`` is accepted for a float), rejects overrides of names the
@@ -82,6 +83,20 @@ def _quiet_exit(signum, frame):  # noqa: ARG001
     raise SystemExit(0)
 
 
+#: how often the spin loop looks for a SIGTERM (s)
+SPIN_POLL_S = 0.05
+_TERM_REQUESTED = []
+
+
+def _on_sigterm(signum, frame):  # noqa: ARG001
+    _TERM_REQUESTED.append(signum)
+
+
+def stop_requested() -> bool:
+    """True once SIGTERM arrived (for node bodies with loops of their own)."""
+    return bool(_TERM_REQUESTED)
+
+
 def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
@@ -99,16 +114,20 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
             return 0
         raise
 
-    # rclpy.init chains to the handlers in place: give it Python's defaults, so that
-    # SIGINT -> KeyboardInterrupt and SIGTERM -> ExternalShutdownException as usual.
+    # SIGINT: rclpy's own handling (KeyboardInterrupt out of spin).  SIGTERM: ours.
+    # rclpy 9.1.2's SIGTERM handling loses the wake-up now and then (a plain
+    # rclpy.spin() node hung on 4 of 40 SIGTERMs here), so rclpy handles SIGINT
+    # only, and SIGTERM sets a flag that the spin loop polls every SPIN_POLL_S.
+    from rclpy.signals import SignalHandlerOptions
+
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
     except Exception as exc:  # noqa: BLE001 -- RCLError etc. for malformed --ros-args
         msg = _one_line(exc).split(", at /")[0]  # drop rcl's C source locations
         print(f"{prog}: error: bad ROS arguments: {msg}", file=sys.stderr)
         return 2
+    signal.signal(signal.SIGTERM, _on_sigterm)
     node = None
     executor = None
     status = 0
@@ -122,7 +141,8 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
                             f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")
         node = factory()
         executor.add_node(node)
-        executor.spin()
+        while not _TERM_REQUESTED and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
     except OrniError as err:
         if not rclpy.ok():  # a signal shut the context down during start-up
             status = 0
