@@ -126,13 +126,13 @@ def main(argv=None):
     n_sec = fn.wing.y.size
     mask = np.zeros(n_sec, dtype=np.bool_)
     dL, dT = np.empty(n_sec), np.empty(n_sec)
-    K.wing_loads(P, 15.65, 0.02, 0.1, om, 0.0, mask, False, dL, dT)
+    K.wing_loads(P, 15.65, 0.02, 0.1, om, 0.0, mask, 0.0, dL, dT)
     t_plain = _best(lambda i: lift_wing_mov(*slowhawk_args(i * 1e-3)), 2000)
     t_np = _best(lambda i: fp.wing.loads(15.65, 0.02, i * 0.02, om), 20000)
     t_nb = _best(lambda i: fn.wing_loads(15.65, 0.02, i * 0.02, om), 50000)
     # the kernel alone (no Python wrapper), 10000 instants per call-free loop is not possible from Python:
     # time 1 call of the raw dispatcher
-    t_nb_raw = _best(lambda i: K.wing_loads(P, 15.65, 0.02, i * 0.02, om, 0.0, mask, False, dL, dT), 50000)
+    t_nb_raw = _best(lambda i: K.wing_loads(P, 15.65, 0.02, i * 0.02, om, 0.0, mask, 0.0, dL, dT), 50000)
     res.update(wing_eval_plain_us=t_plain * 1e6, wing_eval_numpy_us=t_np * 1e6, wing_eval_numba_us=t_nb * 1e6,
                wing_eval_numba_raw_call_us=t_nb_raw * 1e6,
                wing_speedup_numpy_vs_plain=t_plain / t_np, wing_speedup_numba_vs_numpy=t_np / t_nb)

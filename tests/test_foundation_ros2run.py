@@ -16,7 +16,7 @@ import pytest
 EXECUTABLES = {"orni_sim": ["plant"], "orni_control": ["mrac", "pilot"]}
 
 
-def _start(cmd, env, ready="foundation stub", timeout_s=20.0):
+def _start(cmd, env, ready="resolved parameters", timeout_s=20.0):
     """Start a node; return (proc, output so far) once its log shows ``ready``."""
     proc = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=env)
@@ -100,6 +100,17 @@ def test_plant_answers_ros_args_and_stops_cleanly(ros2_exe, ros_env, sig):
     rc, rest = _stop(proc, sig)
     assert rc == 0, f"exit {rc} after {sig.name}:\n{out}{rest}"
     assert "Traceback" not in out + rest
+
+
+def test_repeated_sigterm_never_hangs(ros2_exe, ros_env):
+    """rclpy 9.1.2's own SIGTERM handling lost the wake-up on 4 of 40 stops of a plain
+    rclpy.spin() node here; orni nodes handle SIGTERM themselves.  Six stops in a row."""
+    for _ in range(6):
+        proc, out = _start([ros2_exe, "run", "orni_control", "mrac"], ros_env)
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        rc, rest = _stop(proc, signal.SIGTERM)
+        assert rc == 0 and time.monotonic() - t0 < 5.0, out + rest
 
 
 def test_plant_params_file(ros2_exe, ros_env, tmp_path):

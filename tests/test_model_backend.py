@@ -18,7 +18,7 @@ from orni_sim.env import ensure_ros_env
 from orni_sim.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.fastdyn import FastDynamics
-from orni_sim.model.plant import Plant, PlantState
+from orni_sim.model.plant import Plant
 from orni_sim.model.tail import tail_loads
 from orni_sim.model.trim import periodic_trim
 

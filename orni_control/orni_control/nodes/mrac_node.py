@@ -1,63 +1,310 @@
-"""``ros2 run orni_control mrac`` -- the MRAC controller node (foundation STUB).
+"""``ros2 run orni_control mrac`` -- the MRAC controller node.
 
-Declares, validates and logs its parameters, then spins until Ctrl-C / SIGTERM
-(exit 0).  The SIL behaviour (subscribe /orni/state and /orni/pilot_cmd,
-publish /orni/tail_cmd and /orni/controller_status) replaces the body of
-:class:`MracNode` later; keep ``main`` as the entry point
-(orni_control/setup.py: ``mrac = orni_control.nodes.mrac_node:main``).
+Subscribes ``/orni/state`` (orni_msgs/State) and ``/orni/pilot_cmd`` (orni_msgs/PilotCommand);
+publishes ``/orni/tail_cmd`` (orni_msgs/TailCommand) and ``/orni/controller_status``
+(orni_msgs/ControllerStatus), one of each per State answered.  QoS: reliable, keep-last 1000,
+volatile (README "Topics").
 
-Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``):
+The controller input is rebuilt from the State message with exactly the functions orni.batch
+uses -- ``controller_input_from_model(frames.ros_to_model(state_dict))`` -- and the controller is
+``orni_control.core.mrac.MRAC`` configured as ``orni.batch.build`` configures it (same scenario,
+same control step), so a lockstep SIL run gives the batch runner's commands bit for bit.
 
-==================  =========  ================================================
-name                default    meaning (unit)
-==================  =========  ================================================
-mode                pi         ``pi`` or ``pd`` (thesis Tables 15 / 16)
-adaptation          true       Adaptive Bias Corrector on/off
-controller_config   ""         gains YAML ("" = embedded config/control_<mode>.yaml)
-scenario            ""         scenario YAML path ("" = none)
-timing              lockstep   ``lockstep`` or ``realtime``
-==================  =========  ================================================
+Timing
+* ``lockstep``: the answer to State k is computed when both State k and the PilotCommand with
+  ``step == k`` are here.  If the pilot's command k has not come ``pilot_timeout_s`` (wall) after
+  State k, the last pilot command is held (0 before the first), the answer is sent, and the
+  fallback is counted and logged (summary at exit: ``pilot fallbacks``).  The TailCommand
+  publisher is created only once the State and PilotCommand subscriptions are matched, so the
+  plant (which waits for a matched TailCommand publisher) cannot start before the whole loop is
+  connected.  A repeated State k (same step) is answered again with the same, cached, command.
+* ``realtime``: every State is answered at once with the latest pilot command.
+
+Status conversion: ControllerStatus carries the pitch axis about body FLU +y, so each thesis
+(FRD, nose-up +) pitch quantity is negated; the control effectiveness goes lbf ft/rad -> N m/rad
+with ``orni_sim.frames.LBFFT_TO_NM``.
+
+Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``); "(scenario)" = from the scenario.
+
+==================  ==========  ====================================================
+name                default     meaning (unit)
+==================  ==========  ====================================================
+scenario            default     scenario name or YAML path (mode, adaptation, gains, rates)
+mode                (scenario)  ``pi`` or ``pd`` (thesis Tables 15 / 16)
+adaptation          (scenario)  Adaptive Bias Corrector on/off
+controller_config   (scenario)  gains YAML ("" = config/control_<mode>.yaml)
+aircraft_config     ""          aircraft YAML path ("" = embedded config/slowhawk.yaml)
+timing              lockstep    ``lockstep`` or ``realtime``
+physics_dt_s        (scenario)  physics step (s); the control step is substeps * physics_dt_s
+substeps            (scenario)  physics steps per control step
+pi_kp_per_s         (config)    gain overrides: PI proportional gain (1/s)
+pi_ki_per_s2        (config)    PI integral gain (1/s^2)
+pd_kp_per_s         (config)    PD proportional gain (1/s)
+pd_kd               (config)    PD derivative gain (unitless)
+learning_rate       (config)    ABC learning rate eta (1/s)
+pilot_timeout_s     0.5         lockstep: wall time to wait for PilotCommand k (s)
+status_file         ""          write every ControllerStatus here at exit (.npz; "" = none)
+==================  ==========  ====================================================
 """
 from __future__ import annotations
 
 import sys
+import time
 
-from orni_sim.nodes.common import declare_parameters, format_params, run_node
+from orni_sim.errors import ConfigError
+from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
 
 PROG = "mrac"
 NODE_NAME = "mrac"
 MODES = ("pi", "pd")
 
+#: gain parameters -> (section, key) in config/control_<mode>.yaml
+GAIN_PARAMS = {
+    "pi_kp_per_s": ("pi", "kp_per_s"), "pi_ki_per_s2": ("pi", "ki_per_s2"),
+    "pd_kp_per_s": ("pd", "kp_per_s"), "pd_kd": ("pd", "kd"),
+    "learning_rate": ("adaptive_bias", "learning_rate"),
+}
+
 PARAMETERS = [
-    ("mode", "pi", "controller mode: pi | pd"),
-    ("adaptation", True, "Adaptive Bias Corrector on (true) or off (false)"),
-    ("controller_config", "", "gains YAML path; empty = embedded config/control_<mode>.yaml"),
-    ("scenario", "", "scenario YAML path; empty = none"),
+    ("scenario", "default", "scenario name or YAML path"),
+    ("mode", None, "controller mode: pi | pd; unset = from the scenario"),
+    ("adaptation", None, "Adaptive Bias Corrector on (true) or off (false); unset = from the scenario"),
+    ("controller_config", None, "gains YAML path; unset = scenario / embedded config/control_<mode>.yaml"),
+    ("aircraft_config", "", "aircraft YAML path; empty = embedded config/slowhawk.yaml"),
     ("timing", "lockstep", "lockstep | realtime"),
+    ("physics_dt_s", None, "physics step (s); unset = from the scenario"),
+    ("substeps", None, "physics steps per control step; unset = from the scenario"),
+    *[(k, None, f"gain override {sec}.{key}; unset = from the controller config") for k, (sec, key) in GAIN_PARAMS.items()],
+    ("pilot_timeout_s", 0.5, "lockstep: wall time to wait for the pilot command of a state (s)"),
+    ("status_file", "", "every ControllerStatus at exit (.npz); empty = none"),
 ]
 
 
 def resolve(v) -> dict:
     """Validated parameter values (raises ConfigError naming the bad parameter)."""
-    return {
-        "mode": v.choice("mode", MODES),
-        "adaptation": v.boolean("adaptation"),
-        "controller_config": v.string("controller_config"),
+    def opt(name, fn):
+        return fn() if v.raw(name, None) is not None else None
+
+    out = {
         "scenario": v.string("scenario"),
+        "mode": opt("mode", lambda: v.choice("mode", MODES)),
+        "adaptation": opt("adaptation", lambda: v.boolean("adaptation")),
+        "controller_config": opt("controller_config", lambda: v.string("controller_config")),
+        "aircraft_config": v.string("aircraft_config"),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
+        "physics_dt_s": opt("physics_dt_s", lambda: v.number("physics_dt_s", min=1e-5, max=0.05)),
+        "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
+        "pilot_timeout_s": v.number("pilot_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
+        "status_file": v.string("status_file"),
     }
+    for k in GAIN_PARAMS:
+        out[k] = opt(k, lambda k=k: v.number(k, min=0.0, max=1e4))
+    return out
+
+
+def build_controller(p: dict):
+    """(scenario, aircraft, MRAC, control_dt_s, resolved params) -- as orni.batch.build does it."""
+    from orni_sim.model.aircraft import load_aircraft
+
+    from orni_control.core.mrac import MRAC, load_controller_config
+
+    try:
+        from orni.scenario import load_scenario
+    except ImportError:
+        raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+    sc = load_scenario(p["scenario"] or "default")
+    ac = load_aircraft(p["aircraft_config"] or None)
+    p = dict(p)
+    mode = p["mode"] or sc.mode
+    adaptation = sc.adaptation if p["adaptation"] is None else p["adaptation"]
+    cfg_src = p["controller_config"] or (sc.controller_config if mode == sc.mode else None) or mode
+    overrides = dict(sc.controller_overrides)
+    import copy
+
+    overrides = copy.deepcopy(overrides)
+    for k, (sec, key) in GAIN_PARAMS.items():
+        if p[k] is not None:
+            overrides.setdefault(sec, {})[key] = p[k]
+    cfg = load_controller_config(cfg_src, overrides, adaptation=adaptation, feedback=sc.feedback)
+    if cfg.mode != mode:
+        raise ConfigError(f"parameters: 'mode': {mode!r} but the controller config {cfg.source} is mode {cfg.mode!r}")
+    dt = p["physics_dt_s"] if p["physics_dt_s"] is not None else (
+        sc.physics_dt_s if sc.physics_dt_s is not None else ac.sim.physics_dt_s)
+    ns = p["substeps"] if p["substeps"] is not None else (sc.substeps if sc.substeps is not None else ac.sim.substeps)
+    control_dt = float(dt) * int(ns)  # as orni_sim.model.plant.Plant.control_dt_s
+    p.update(mode=mode, adaptation=cfg.adaptation, controller_config=str(cfg.source),
+             physics_dt_s=dt, substeps=ns)
+    return sc, ac, MRAC(cfg, ac, control_dt), control_dt, p
 
 
 def _make_node_class():
     from rclpy.node import Node
 
+    from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
+
+    from orni_sim import frames
+    from orni_sim.nodes import common as C
+    from orni_sim.nodes.msgconv import SeriesLog, state_msg_to_dict
+
+    from orni_control.core.mrac import controller_input_from_model
+
+    K = frames.LBFFT_TO_NM
+
     class MracNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
-            self.params = resolve(declare_parameters(self, PARAMETERS))
-            self.get_logger().info(f"resolved parameters: {format_params(self.params)}")
-            self.get_logger().info("foundation stub: spinning until Ctrl-C/SIGTERM "
-                                   "(the SIL controller replaces this body)")
+            p = resolve(declare_parameters(self, PARAMETERS))
+            self.sc, self.ac, self.ctrl, self.dt, p = build_controller(p)
+            self.params = p
+            self.get_logger().info(f"resolved parameters: {format_params(p)}")
+            self.lockstep = p["timing"] == "lockstep"
+            self.qos = C.qos_reliable()
+            self.sub_state = self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos)
+            self.sub_pilot = self.create_subscription(PilotCommand, C.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
+            self.pub_status = self.create_publisher(ControllerStatus, C.TOPIC_STATUS, self.qos)
+            self.pub_cmd = None
+            if not self.lockstep:
+                self.pub_cmd = self.create_publisher(TailCommand, C.TOPIC_TAIL_CMD, self.qos)
+            self.states = {}         # step -> State (waiting for its pilot command)
+            self.pilot = {}          # step -> q_cmd (thesis sign, rad/s)
+            self.state_wall = {}     # step -> wall time it arrived
+            self.q_cmd_last = 0.0
+            self.answered = {}       # step -> (it, roll) for repeated states
+            self.last_answered = -1
+            self.fallbacks = 0
+            self.n_answers = 0
+            self.log = SeriesLog() if p["status_file"] else None
+            self.cmd_msg = TailCommand()
+            self.status_msg = ControllerStatus()
+            self.exit_status = None
+
+        # -- callbacks ----------------------------------------------------------------------
+        def _on_pilot(self, msg):
+            q = -msg.pitch_rate_cmd_flu_radps  # FLU +y -> thesis nose-up +
+            if self.lockstep:
+                k = int(msg.step)
+                if k > self.last_answered:
+                    self.pilot[k] = q
+                    if k in self.states:
+                        self._try_answer()
+            else:
+                self.q_cmd_last = q
+
+        def _on_state(self, msg):
+            k = int(msg.step)
+            if not self.lockstep:
+                self._answer(msg, self.q_cmd_last)
+                return
+            if k in self.answered:   # a repeated state: the same answer again
+                it, roll = self.answered[k]
+                self._publish_cmd(k, msg.header.stamp, it, roll)
+                return
+            if k < self.last_answered:
+                return
+            self.states[k] = msg
+            self.state_wall[k] = time.perf_counter()
+            if k in self.pilot:
+                self._try_answer()
+
+        def _try_answer(self):
+            """Lockstep: answer every waiting state whose pilot command is here (or timed out)."""
+            while self.states:
+                k = min(self.states)
+                q = self.pilot.pop(k, None)
+                if q is None:
+                    if time.perf_counter() - self.state_wall[k] < self.params["pilot_timeout_s"]:
+                        return
+                    self.fallbacks += 1
+                    if self.fallbacks == 1:
+                        self.get_logger().warning(f"pilot command for step {k} missing after "
+                                                  f"{self.params['pilot_timeout_s']:g} s; holding the last one")
+                    q = self.q_cmd_last
+                msg = self.states.pop(k)
+                self.state_wall.pop(k, None)
+                self.q_cmd_last = q
+                self._answer(msg, q)
+                for old in [s for s in self.pilot if s <= k]:
+                    del self.pilot[old]
+
+        # -- the step -----------------------------------------------------------------------
+        def _answer(self, msg, q_cmd):
+            inp = controller_input_from_model(frames.ros_to_model(state_msg_to_dict(msg)))
+            cmd = self.ctrl.update(inp, q_cmd)
+            k = int(msg.step)
+            self._publish_cmd(k, msg.header.stamp, cmd.tail_pitch_rad, cmd.tail_roll_rad)
+            if self.lockstep:
+                self.answered[k] = (cmd.tail_pitch_rad, cmd.tail_roll_rad)
+                if len(self.answered) > 64:
+                    del self.answered[min(self.answered)]
+            self.last_answered = max(self.last_answered, k)
+            self.n_answers += 1
+            self._publish_status(msg.header.stamp, cmd.status)
+
+        def _publish_cmd(self, k, stamp, it, roll):
+            if self.pub_cmd is None:
+                return
+            m = self.cmd_msg
+            m.header.stamp = stamp
+            m.step = k
+            m.tail_pitch_rad = it
+            m.tail_roll_rad = roll
+            self.pub_cmd.publish(m)
+
+        def _publish_status(self, stamp, st):
+            m = self.status_msg
+            m.header.stamp = stamp
+            m.step = int(st.step)
+            m.mode = st.mode
+            m.adaptation_enabled = bool(st.adaptation_enabled)
+            m.pitch_rate_cmd_flu_radps = -st.q_cmd_radps
+            m.pitch_rate_model_flu_radps = -st.q_model_radps
+            m.pitch_accel_model_flu_radps2 = -st.qdot_model_radps2
+            m.pitch_rate_flu_radps = -st.q_radps
+            m.pid_output_flu_radps2 = -st.u_pid_radps2
+            m.adaptive_bias_flu_radps2 = -st.u_ad_radps2
+            m.pseudo_control_flu_radps2 = -st.v_radps2
+            m.tracking_error_flu_radps = -st.tracking_error_radps
+            m.modelling_error_flu_radps2 = -st.modelling_error_radps2
+            m.control_effectiveness_nm_per_rad = st.control_effectiveness_lbf_ft_per_rad * K
+            m.tail_pitch_cmd_rad = st.tail_pitch_cmd_rad
+            m.tail_roll_cmd_rad = st.tail_roll_cmd_rad
+            m.sideslip_error_rad = st.sideslip_error_rad
+            m.tail_pitch_saturated = bool(st.tail_pitch_saturated)
+            m.tail_pitch_rate_limited = bool(st.tail_pitch_rate_limited)
+            m.tail_roll_saturated = bool(st.tail_roll_saturated)
+            m.inverse_guard_active = bool(st.inverse_guard_active)
+            m.adaptive_bias_limited = bool(st.adaptive_bias_limited)
+            self.pub_status.publish(m)
+            if self.log is not None:
+                self.log.add(m)
+
+        # -- loop ---------------------------------------------------------------------------
+        def spin_loop(self, ex) -> int:
+            spin = ex.spin_once
+            if self.lockstep:
+                from orni_msgs.msg import TailCommand as _TC
+
+                while not stop_requested() and self.pub_cmd is None:
+                    if self.sub_state.get_publisher_count() >= 1 and self.sub_pilot.get_publisher_count() >= 1:
+                        self.pub_cmd = self.create_publisher(_TC, C.TOPIC_TAIL_CMD, self.qos)
+                        self.get_logger().info("state and pilot command matched: answering")
+                        break
+                    spin(timeout_sec=0.01)
+            while not stop_requested():
+                if self.lockstep and self.states:
+                    self._try_answer()
+                    if self.states:
+                        spin(timeout_sec=0.002)
+                        continue
+                spin(timeout_sec=C.SPIN_POLL_S)
+            return 0
+
+        def on_shutdown(self):
+            print(f"{PROG}: answered {self.n_answers} states; pilot fallbacks {self.fallbacks}",
+                  file=sys.stderr, flush=True)
+            if self.log is not None:
+                self.log.save(self.params["status_file"], {"answers": self.n_answers, "pilot_fallbacks": self.fallbacks,
+                                                           "mode": self.params["mode"]})
 
     return MracNode
 

@@ -1,29 +1,40 @@
-"""``ros2 run orni_control pilot`` -- the pilot command node (foundation STUB).
+"""``ros2 run orni_control pilot`` -- the pilot command node.
 
-Declares, validates and logs its parameters, then spins until Ctrl-C / SIGTERM
-(exit 0).  The SIL behaviour (publish /orni/pilot_cmd on sim time) replaces the
-body of :class:`PilotNode` later; keep ``main`` as the entry point
-(orni_control/setup.py: ``pilot = orni_control.nodes.pilot_node:main``).
+Publishes ``/orni/pilot_cmd`` (orni_msgs/PilotCommand: the commanded pitch rate about body FLU +y,
+so a nose-up command is negative on the wire).  The command is ``pilot.command(t)`` of
+``orni_control.core.pilot``, built by ``orni.scenario.make_pilot`` from the scenario's ``pilot``
+section -- exactly the object and the function the batch runner evaluates.
 
-Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``):
+* ``lockstep``: subscribes ``/orni/state`` and answers State k with the PilotCommand whose
+  ``step == k``, evaluated at the state's own sim time ``t_k`` (the float64 ``sim_time_s``).
+* ``realtime``: subscribes ``/clock`` and publishes the command for each tick's sim time (at most
+  ``rate_hz`` per sim second); ``step`` = round(t / control step).  The mrac node uses the latest.
 
-=================  =======  ===================================================
-name               default  meaning (unit)
-=================  =======  ===================================================
-scenario           ""       scenario YAML whose ``pilot`` section is used ("" = the parameters below)
-command            doublet  ``doublet``, ``step``, ``ramp``, ``csv`` or ``none``
-amplitude_radps    0.1      command amplitude, nose-up positive, thesis sign (rad/s)
-start_s            5.0      sim time the command starts (s)
-half_duration_s    1.0      doublet: duration of each half (s)
-ramp_rate_radps2   0.1      ramp: slope (rad/s^2)
-csv_file           ""       csv: file of ``t_s, q_cmd_radps`` rows
-rate_hz            200.0    publish rate of /orni/pilot_cmd (Hz)
-=================  =======  ===================================================
+Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``).  With a ``scenario`` (default
+``default``) its ``pilot`` section is the base and any parameter set here overrides one field; with
+``scenario:=''`` the parameters alone define the command (unset ones take the defaults in brackets).
+
+=================  ===========  ===================================================
+name               default      meaning (unit)
+=================  ===========  ===================================================
+scenario           default      scenario name or YAML path ("" = the parameters below)
+command            (scenario)   ``doublet``, ``step``, ``ramp``, ``csv`` or ``none`` [doublet]
+amplitude_radps    (scenario)   doublet / step amplitude, nose-up positive, thesis sign (rad/s) [0.1]
+start_s            (scenario)   sim time the command starts (s) [20.0]
+half_duration_s    (scenario)   doublet: duration of each half (s) [1.5]
+slope_radps2       (scenario)   ramp: slope (rad/s^2) [0.1]
+end_s              (scenario)   ramp: sim time the ramp stops rising (s) [start_s + 1]
+csv_file           (scenario)   csv: file of ``t_s, q_cmd_radps`` rows
+timing             lockstep     ``lockstep`` (answer each State) or ``realtime`` (on /clock)
+rate_hz            200.0        realtime: most commands per sim second (Hz)
+control_dt_s       0.005        realtime: control step used for the ``step`` field (s)
+=================  ===========  ===================================================
 """
 from __future__ import annotations
 
 import sys
 
+from orni_sim.errors import ConfigError
 from orni_sim.nodes.common import declare_parameters, format_params, run_node
 
 PROG = "pilot"
@@ -31,45 +42,130 @@ NODE_NAME = "pilot"
 COMMANDS = ("doublet", "step", "ramp", "csv", "none")
 
 PARAMETERS = [
-    ("scenario", "", "scenario YAML whose pilot section is used; empty = the parameters below"),
-    ("command", "doublet", "doublet | step | ramp | csv | none"),
-    ("amplitude_radps", 0.1, "command amplitude, nose-up positive, thesis sign (rad/s)"),
-    ("start_s", 5.0, "sim time the command starts (s)"),
-    ("half_duration_s", 1.0, "doublet: duration of each half (s)"),
-    ("ramp_rate_radps2", 0.1, "ramp: slope (rad/s^2)"),
-    ("csv_file", "", "csv: file of t_s, q_cmd_radps rows"),
-    ("rate_hz", 200.0, "publish rate of /orni/pilot_cmd (Hz)"),
+    ("scenario", "default", "scenario whose pilot section is the base; empty = the parameters alone"),
+    ("command", None, "doublet | step | ramp | csv | none; unset = from the scenario"),
+    ("amplitude_radps", None, "doublet/step amplitude, nose-up positive, thesis sign (rad/s)"),
+    ("start_s", None, "sim time the command starts (s)"),
+    ("half_duration_s", None, "doublet: duration of each half (s)"),
+    ("slope_radps2", None, "ramp: slope (rad/s^2)"),
+    ("end_s", None, "ramp: sim time the ramp stops rising (s)"),
+    ("csv_file", None, "csv: file of t_s, q_cmd_radps rows"),
+    ("timing", "lockstep", "lockstep | realtime"),
+    ("rate_hz", 200.0, "realtime: most commands per sim second (Hz)"),
+    ("control_dt_s", 0.005, "realtime: control step for the step field (s)"),
 ]
+
+#: parameter -> key of the scenario's pilot section
+_SPEC_KEYS = {"amplitude_radps": "amplitude_radps", "start_s": "start_s", "half_duration_s": "half_duration_s",
+              "slope_radps2": "slope_radps2", "end_s": "end_s", "csv_file": "file"}
+_DEFAULTS = {"amplitude_radps": 0.1, "start_s": 20.0, "half_duration_s": 1.5, "slope_radps2": 0.1}
+_NEEDS = {"doublet": ("amplitude_radps", "start_s", "half_duration_s"), "step": ("amplitude_radps", "start_s"),
+          "ramp": ("slope_radps2", "start_s", "end_s"), "csv": ("csv_file",), "none": ()}
 
 
 def resolve(v) -> dict:
-    """Validated parameter values (raises ConfigError naming the bad parameter)."""
+    """Validated parameters and the resolved pilot spec (raises ConfigError naming the bad parameter)."""
+    def opt(name, fn):
+        return fn() if v.raw(name, None) is not None else None
+
     out = {
         "scenario": v.string("scenario"),
-        "command": v.choice("command", COMMANDS),
-        "amplitude_radps": v.number("amplitude_radps", min=-10.0, max=10.0),
-        "start_s": v.number("start_s", min=0.0),
-        "half_duration_s": v.number("half_duration_s", min=0.0, exclusive_min=True),
-        "ramp_rate_radps2": v.number("ramp_rate_radps2", min=-100.0, max=100.0),
-        "csv_file": v.string("csv_file"),
+        "command": opt("command", lambda: v.choice("command", COMMANDS)),
+        "amplitude_radps": opt("amplitude_radps", lambda: v.number("amplitude_radps", min=-5.0, max=5.0)),
+        "start_s": opt("start_s", lambda: v.number("start_s", min=0.0)),
+        "half_duration_s": opt("half_duration_s", lambda: v.number("half_duration_s", min=0.0, exclusive_min=True)),
+        "slope_radps2": opt("slope_radps2", lambda: v.number("slope_radps2", min=-5.0, max=5.0)),
+        "end_s": opt("end_s", lambda: v.number("end_s", min=0.0)),
+        "csv_file": opt("csv_file", lambda: v.string("csv_file")),
+        "timing": v.choice("timing", ["lockstep", "realtime"]),
         "rate_hz": v.number("rate_hz", min=0.0, exclusive_min=True, max=10000.0),
+        "control_dt_s": v.number("control_dt_s", min=1e-5, max=1.0),
     }
-    if out["command"] == "csv" and not out["csv_file"]:
-        from orni_sim.errors import ConfigError
-        raise ConfigError("parameters: 'csv_file': required when command is csv")
+    spec = {"type": "doublet"}
+    if out["scenario"]:
+        try:
+            from orni.scenario import load_scenario
+        except ImportError:
+            raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+        sc = load_scenario(out["scenario"])
+        spec = dict(sc.pilot)
+        if "file" in spec:
+            spec["csv_file"] = spec.pop("file")
+        spec = {("csv_file" if k == "file" else k): val for k, val in spec.items()}
+    if out["command"] is not None and out["command"] != spec["type"]:
+        spec = {"type": out["command"]}  # another command type: its fields come from the parameters
+    t = spec["type"]
+    for k in _NEEDS[t]:
+        if out[k] is not None:
+            spec[k] = out[k]
+        elif k not in spec:
+            if k in _DEFAULTS:
+                spec[k] = _DEFAULTS[k]
+            elif k == "end_s":
+                spec[k] = spec["start_s"] + 1.0
+            else:
+                raise ConfigError(f"parameters: '{k}': required when command is {t}")
+    if t == "ramp" and not spec["end_s"] > spec["start_s"]:
+        raise ConfigError("parameters: 'end_s': must be > start_s")
+    out["command"] = t
+    for k in _NEEDS[t]:
+        out[k] = spec[k]
+    out["spec"] = {("file" if k == "csv_file" else k): val for k, val in spec.items()}
     return out
+
+
+def make_pilot(spec: dict):
+    from orni.scenario import make_pilot as _mk
+
+    return _mk(spec, "parameters")
 
 
 def _make_node_class():
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from orni_msgs.msg import PilotCommand, State
+
+    from orni_sim.nodes import common as C
 
     class PilotNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
-            self.params = resolve(declare_parameters(self, PARAMETERS))
-            self.get_logger().info(f"resolved parameters: {format_params(self.params)}")
-            self.get_logger().info("foundation stub: spinning until Ctrl-C/SIGTERM "
-                                   "(the SIL pilot replaces this body)")
+            p = resolve(declare_parameters(self, PARAMETERS))
+            self.params = p
+            self.pilot = make_pilot(p["spec"])
+            shown = {k: val for k, val in p.items() if k != "spec" and val is not None}
+            self.get_logger().info(f"resolved parameters: {format_params(shown)}")
+            qos = C.qos_reliable()
+            self.pub = self.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, qos)
+            self.msg = PilotCommand()
+            self.n = 0
+            self.last_t = None
+            if p["timing"] == "lockstep":
+                self.sub = self.create_subscription(State, C.TOPIC_STATE, self._on_state, qos)
+            else:
+                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock, qos)
+
+        def _publish(self, step, stamp, t_s):
+            m = self.msg
+            m.header.stamp = stamp
+            m.step = step
+            m.pitch_rate_cmd_flu_radps = -float(self.pilot.command(t_s))  # thesis nose-up + -> FLU +y
+            self.pub.publish(m)
+            self.n += 1
+
+        def _on_state(self, msg):
+            self._publish(int(msg.step), msg.header.stamp, msg.sim_time_s)
+
+        def _on_clock(self, msg):
+            t = msg.clock.sec + msg.clock.nanosec * 1e-9
+            if self.last_t is not None and t - self.last_t < 1.0 / self.params["rate_hz"] - 1e-9 and t >= self.last_t:
+                return
+            self.last_t = t
+            self._publish(int(round(t / self.params["control_dt_s"])), msg.clock, t)
+
+        def on_shutdown(self):
+            print(f"{PROG}: published {self.n} pilot commands", file=sys.stderr, flush=True)
 
     return PilotNode
 

@@ -86,11 +86,12 @@ def _pw_block(a, start, n):
 @njit(cache=True, fastmath=False)
 def pairwise_sum(a, n):
     """Sum of a[:n] in exactly numpy's order (``np.add.reduce`` pairwise summation; n <= 256 exact)."""
+    zero = np.int64(0)            # not a literal: one compiled specialisation of _pw_block
     if n <= 128:
-        return _pw_block(a, 0, n)
+        return _pw_block(a, zero, n)
     n2 = n // 2
     n2 -= n2 % 8
-    return _pw_block(a, 0, n2) + _pw_block(a, n2, n - n2)
+    return _pw_block(a, zero, n2) + _pw_block(a, n2, n - n2)
 
 
 # ================================================================= wing (Appendix A)
@@ -98,7 +99,8 @@ def pairwise_sum(a, n):
 def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft) = WingMST.loads.
 
-    ``use_mask``: take attached/separated from ``mask`` (bool[n]) instead of the Appendix A criterion.
+    ``use_mask`` (float flag, != 0: yes; floats are never numba literals, so one specialisation): take
+    attached/separated from ``mask`` (bool[n]) instead of the Appendix A criterion.
     ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).
     """
     n = int(P[I_N])
@@ -166,7 +168,7 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
         V = math.sqrt(Vat * Vat + vn * vn)
         Van = hcq + c05 * TDP + U * sT
         vDot = adU - c025 * ThetaDD
-        if use_mask:
+        if use_mask != 0.0:
             att = mask[i]
         else:
             crit = apt - crit_s * c * TDP
@@ -445,7 +447,10 @@ def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo
 # ================================================================= derivative (FastDynamics.loads + deriv)
 @njit(cache=True, fastmath=False)
 def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
-    """Plant derivative: xdot (14) into ``xd``; the loads (output layout ``O_*``) into ``lo`` (>= N_OUT)."""
+    """Plant derivative: xdot (14) into ``xd``; the loads (output layout ``O_*``) into ``lo`` (>= N_OUT).
+
+    ``use_mask`` (float flag): hold ``mask`` as the attached/separated state (see wing_loads).
+    """
     it = params[0]
     troll = params[1]
     sA = params[2]
@@ -474,12 +479,15 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     gb2 = (1 - 2 * (qx * qx + qy * qy)) * g
     J = np.empty((3, 3))
     rho_nz = P[I_RHO_NZ] != 0.0
+    sp0 = P[I_R]; sp1 = P[I_R + 1]; sp2 = P[I_R + 2]
+    ss0 = P[I_R + 3]; ss1 = P[I_R + 4]; ss2 = P[I_R + 5]
     if rho_nz:
-        sp0, sp1, sp2, _a, _b, _c, _d, _e, _f = wing_geom(P, 0, gamma, 0.0, 0.0, J)
-        ss0, ss1, ss2, _a, _b, _c, _d, _e, _f = wing_geom(P, 1, gamma, 0.0, 0.0, J)
-    else:
-        sp0 = P[I_R]; sp1 = P[I_R + 1]; sp2 = P[I_R + 2]
-        ss0 = P[I_R + 3]; ss1 = P[I_R + 4]; ss2 = P[I_R + 5]
+        for iw in range(2):
+            t0, t1, t2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, 0.0, 0.0, J)
+            if iw == 0:
+                sp0 = t0; sp1 = t1; sp2 = t2
+            else:
+                ss0 = t0; ss1 = t1; ss2 = t2
     wing_ok = P[I_AERO] != 0.0 and V > 0.0
     if wing_ok:
         lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
@@ -563,26 +571,26 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
 
 # ================================================================= integration (FastDynamics.integrate)
 @njit(cache=True, fastmath=False)
-def _rk4(P, xs, h, params, mask, use_mask, k1, have_k1, wk, lo, out):
-    """One RK4 step of size h (s) from xs into ``out`` (quaternion renormalised); k1 given if have_k1."""
+def _rk4(P, xs, h, params, mask, use_mask, k1, wk, lo, out):
+    """One RK4 step of size h (s) from xs into ``out`` (quaternion renormalised), k1 = f(xs) given.
+
+    Stages 2-4 go through ONE call site of ``deriv`` (keeps the compiled code, and the JIT time, small).
+    """
     dL = wk[0]
     dT = wk[1]
+    xt = wk[7, :14]
+    h2 = 0.5 * h
+    prev = k1
+    for st in range(1, 4):
+        fac = h if st == 3 else h2
+        for i in range(14):
+            xt[i] = xs[i] + fac * prev[i]
+        kst = wk[3 + st, :14]
+        deriv(P, xt, params, mask, use_mask, dL, dT, kst, lo)
+        prev = kst
     k2 = wk[4, :14]
     k3 = wk[5, :14]
     k4 = wk[6, :14]
-    xt = wk[7, :14]
-    h2 = 0.5 * h
-    if not have_k1:
-        deriv(P, xs, params, mask, use_mask, dL, dT, k1, lo)
-    for i in range(14):
-        xt[i] = xs[i] + h2 * k1[i]
-    deriv(P, xt, params, mask, use_mask, dL, dT, k2, lo)
-    for i in range(14):
-        xt[i] = xs[i] + h2 * k2[i]
-    deriv(P, xt, params, mask, use_mask, dL, dT, k3, lo)
-    for i in range(14):
-        xt[i] = xs[i] + h * k3[i]
-    deriv(P, xt, params, mask, use_mask, dL, dT, k4, lo)
     h6 = h / 6.0
     for i in range(14):
         out[i] = xs[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -627,69 +635,69 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
     om = params[4]
     do_locate = P[I_AERO] != 0.0 and locate_stall and om != 0.0
     for _j in range(nsteps):
-        if not do_locate:
-            _rk4(P, xs, dt, params, mask, False, k1, False, wk, lo, xn)
-            for i in range(14):
-                xs[i] = xn[i]
-            continue
         rem = dt
         guard = 0
         while rem > 0.0:
-            u = xs[7]
-            v = xs[8]
-            w = xs[9]
-            V = math.sqrt(u * u + v * v + w * w)
-            if V <= 0.0:
-                _rk4(P, xs, rem, params, mask, False, k1, False, wk, lo, xn)
-                for i in range(14):
-                    xs[i] = xn[i]
-                break
-            al = math.atan2(w, u)
-            for i in range(n):
-                m0[i] = stall_margin_one(P, i, V, al, xs[13], om, xs[11])
-                mask[i] = m0[i] <= 0.0
-            deriv(P, xs, params, mask, True, wk[0], wk[1], k1, lo)
-            # margins at the Euler-predicted end of the remaining step
-            ue = xs[7] + rem * k1[7]
-            ve = xs[8] + rem * k1[8]
-            we = xs[9] + rem * k1[9]
-            Ve = math.sqrt(ue * ue + ve * ve + we * we)
-            ale = math.atan2(we, ue)
-            phe = xs[13] + rem * k1[13]
-            qe = xs[11] + rem * k1[11]
-            any_flip = False
-            tmin = 0.0
-            sec = -1
-            for i in range(n):
-                m1[i] = stall_margin_one(P, i, Ve, ale, phe, k1[13], qe)
-                if (m1[i] <= 0.0) != mask[i]:
-                    tau = m0[i] / (m0[i] - m1[i])
-                    if not any_flip or tau < tmin:
-                        tmin = tau
-                        sec = i
-                    any_flip = True
+            plain = not do_locate
+            V = 0.0
+            if not plain:
+                u = xs[7]
+                v = xs[8]
+                w = xs[9]
+                V = math.sqrt(u * u + v * v + w * w)
+                plain = V <= 0.0
             h = rem
-            if any_flip and guard < 64:
-                guard += 1
-                ta = 0.0
-                fa = m0[sec]
-                tb = 1.0
-                fb = m1[sec]
-                t = tmin
-                for _it in range(3):
-                    ft = _margin_at_one(P, xs, k1, rem * t, sec)
-                    if (ft <= 0.0) == (fa <= 0.0):
-                        ta = t
-                        fa = ft
-                    else:
-                        tb = t
-                        fb = ft
-                    t = ta - fa * (tb - ta) / (fb - fa) if fb != fa else 0.5 * (ta + tb)
-                t = min(t + 1e-9, 1.0)
-                h = rem * t
-            _rk4(P, xs, h, params, mask, True, k1, True, wk, lo, xn)
+            if plain:
+                # no stall location: the Appendix A criterion inside every stage
+                deriv(P, xs, params, mask, 0.0, wk[0], wk[1], k1, lo)
+            else:
+                al = math.atan2(xs[9], xs[7])
+                for i in range(n):
+                    m0[i] = stall_margin_one(P, i, V, al, xs[13], om, xs[11])
+                    mask[i] = m0[i] <= 0.0
+                deriv(P, xs, params, mask, 1.0, wk[0], wk[1], k1, lo)
+                # margins at the Euler-predicted end of the remaining step
+                ue = xs[7] + rem * k1[7]
+                ve = xs[8] + rem * k1[8]
+                we = xs[9] + rem * k1[9]
+                Ve = math.sqrt(ue * ue + ve * ve + we * we)
+                ale = math.atan2(we, ue)
+                phe = xs[13] + rem * k1[13]
+                qe = xs[11] + rem * k1[11]
+                any_flip = False
+                tmin = 0.0
+                sec = np.int64(0)      # (np.int64: not a literal, one specialisation of the callees)
+                for i in range(n):
+                    m1[i] = stall_margin_one(P, i, Ve, ale, phe, k1[13], qe)
+                    if (m1[i] <= 0.0) != mask[i]:
+                        tau = m0[i] / (m0[i] - m1[i])
+                        if not any_flip or tau < tmin:
+                            tmin = tau
+                            sec = i
+                        any_flip = True
+                if any_flip and guard < 64:
+                    guard += 1
+                    ta = 0.0
+                    fa = m0[sec]
+                    tb = 1.0
+                    fb = m1[sec]
+                    t = tmin
+                    for _it in range(3):
+                        ft = _margin_at_one(P, xs, k1, rem * t, sec)
+                        if (ft <= 0.0) == (fa <= 0.0):
+                            ta = t
+                            fa = ft
+                        else:
+                            tb = t
+                            fb = ft
+                        t = ta - fa * (tb - ta) / (fb - fa) if fb != fa else 0.5 * (ta + tb)
+                    t = min(t + 1e-9, 1.0)
+                    h = rem * t
+            _rk4(P, xs, h, params, mask, 0.0 if plain else 1.0, k1, wk, lo, xn)
             for i in range(14):
                 xs[i] = xn[i]
+            if plain:
+                break
             rem = rem - h if h < rem else 0.0
     return xs
 
@@ -702,7 +710,7 @@ def evaluate(P, x, params, out):
     dT = np.empty(n)
     mask = np.empty(n, dtype=np.bool_)
     xd = np.empty(14)
-    deriv(P, x, params, mask, False, dL, dT, xd, out)
+    deriv(P, x, params, mask, 0.0, dL, dT, xd, out)
 
 
 @njit(cache=True, fastmath=False)

@@ -216,7 +216,7 @@ class FastDynamics:
         m = np.zeros(n, dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
         xd = np.empty(14)
         out = np.empty(K.N_OUT)
-        K.deriv(self._P, xa, _fparams(params), m, mask is not None, np.empty(n), np.empty(n), xd, out)
+        K.deriv(self._P, xa, _fparams(params), m, 0.0 if mask is None else 1.0, np.empty(n), np.empty(n), xd, out)
         return xd.tolist(), _loads_dict(out)
 
     def _deriv_numpy(self, x, params, wing_cache=None, mask=None):
@@ -327,7 +327,7 @@ class FastDynamics:
             n = self.wing.y.size
             m = np.zeros(n, dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
             return self._K.wing_loads_masked(self._P, float(U), float(alpha_b), float(phase), float(omega),
-                                             float(q_radps), m, mask is not None)
+                                             float(q_radps), m, 0.0 if mask is None else 1.0)
         return self.wing.loads(U, alpha_b, phase, omega, q_radps, mask)
 
     def _integrate_numpy(self, x, dt, n, params):
@@ -395,9 +395,6 @@ def _fparams(params):
     """params as a tuple of 5 floats (one compiled signature whatever the caller passes)."""
     a, b, c, d, e = params
     return (float(a), float(b), float(c), float(d), float(e))
-
-
-_LOAD_KEYS = None
 
 
 def _loads_dict(out):

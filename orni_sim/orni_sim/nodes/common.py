@@ -97,6 +97,35 @@ def stop_requested() -> bool:
     return bool(_TERM_REQUESTED)
 
 
+# -- QoS and topic names (README "Topics": keep the table in sync) -------------------------------
+TOPIC_STATE = "/orni/state"
+TOPIC_TAIL_CMD = "/orni/tail_cmd"
+TOPIC_PILOT_CMD = "/orni/pilot_cmd"
+TOPIC_STATUS = "/orni/controller_status"
+TOPIC_CLOCK = "/clock"
+SRV_SET_FAILURE = "/orni/plant/set_failure"
+
+#: history depth of every orni publisher / subscription: one message per control step is in
+#: flight in lockstep, but the recorder and viewer may lag behind by many steps; a reliable
+#: writer keeps this many samples for them (1000 = 5 s of sim time at 200 Hz)
+QOS_DEPTH = 1000
+
+
+def qos_reliable(depth: int = QOS_DEPTH):
+    """Reliable, keep-last ``depth``, volatile: /orni/state, /orni/tail_cmd, /orni/pilot_cmd,
+    /orni/controller_status and /clock (a best-effort /clock subscriber still matches)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp_from_s(header_stamp, t_s: float) -> None:
+    """Set a builtin_interfaces/Time from sim seconds (rounded to the nearest ns)."""
+    ns = int(round(float(t_s) * 1e9))
+    header_stamp.sec, header_stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
 def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
@@ -141,8 +170,15 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
                             f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")
         node = factory()
         executor.add_node(node)
-        while not _TERM_REQUESTED and rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_POLL_S)
+        loop = getattr(node, "spin_loop", None)
+        if callable(loop):
+            # the node runs its own loop (plant: lockstep / real-time stepping); it must call
+            # stop_requested() at least every SPIN_POLL_S and return its exit status
+            status = int(loop(executor) or 0)
+        else:
+            while not _TERM_REQUESTED and rclpy.ok() and getattr(node, "exit_status", None) is None:
+                executor.spin_once(timeout_sec=SPIN_POLL_S)
+            status = int(getattr(node, "exit_status", None) or 0)
     except OrniError as err:
         if not rclpy.ok():  # a signal shut the context down during start-up
             status = 0
@@ -159,6 +195,13 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
             raise
         status = 0
     finally:
+        fin = getattr(node, "on_shutdown", None) if node is not None else None
+        if callable(fin):
+            try:
+                fin()  # result files, exit summary: also after SIGINT / SIGTERM
+            except OrniError as err:
+                print(f"{prog}: error: {err}", file=sys.stderr)
+                status = status or err.exit_code
         if executor is not None:
             try:
                 executor.shutdown(timeout_sec=1.0)

@@ -1,78 +1,583 @@
-"""``ros2 run orni_sim plant`` -- the plant node (foundation STUB).
+"""``ros2 run orni_sim plant`` -- the plant node: the flight model on ROS, lockstep or real time.
 
-This stub declares, validates and logs the plant's parameters and then spins
-until Ctrl-C / SIGTERM (exit 0).  The SIL behaviour (stepping the model,
-publishing /orni/state and /clock, the set_failure service, lockstep and real
-time) replaces the body of :class:`PlantNode` later; keep ``main`` as the entry
-point (orni_sim/setup.py: ``plant = orni_sim.nodes.plant_node:main``).
+Publishes ``/orni/state`` (orni_msgs/State) and ``/clock`` (rosgraph_msgs/Clock, sim time) once per
+control step, subscribes ``/orni/tail_cmd`` (orni_msgs/TailCommand) and serves
+``/orni/plant/set_failure`` (orni_msgs/SetFailure).  QoS: reliable, keep-last 1000, volatile
+(README "Topics").  The model is ``orni_sim.model.plant.Plant``, built and reset exactly as
+``orni.batch`` does it (same scenario, same rates, same initial state, same failure schedule), and
+every output goes through ``orni_sim.frames.plant_output_to_ros`` -- so a lockstep run publishes
+bit-for-bit the states ``orni sim`` computes.
 
-Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``):
+Timing (``timing``)
+-------------------
+* ``lockstep`` (default): state k is published, then the plant waits for the TailCommand with
+  ``step == k``; only then does it advance to k+1.  Start-up: the plant waits until
+  ``/orni/tail_cmd`` has a matched publisher and ``/orni/state`` has ``min_state_subscribers``
+  matched subscriptions (the mrac and pilot nodes; ``orni run`` adds the recorder and viewer),
+  then ``startup_settle_s`` more, then publishes state 0.  Nothing matched within
+  ``startup_timeout_s`` -> one error line, exit 2.
+* ``realtime``: the plant steps on a wall-clock grid t0 + k dt (it sleeps in ``spin_once`` until
+  the deadline minus ``spin_margin_s``, then spins without blocking until the deadline) with the
+  latest valid command.  A command answering state k that has not arrived by the next tick
+  counts as late; a tick that starts a full period late counts as an overrun (the grid is then
+  re-anchored).  The exit summary gives step-period jitter and state-to-command latency.
 
-=====================  =========  ===========================================
-name                   default    meaning (unit)
-=====================  =========  ===========================================
-scenario               ""         scenario YAML path ("" = none)
-aircraft_config        ""         aircraft YAML path ("" = embedded config/slowhawk.yaml)
-timing                 lockstep   ``lockstep`` or ``realtime``
-physics_dt_s           0.005      RK4 physics step (s)
-substeps               1          physics steps per control step (control step = substeps * physics_dt_s)
-command_timeout_s      0.5        tail-command wait before the failsafe (s, wall time)
-cm_alpha_scale         1.0        initial failure s_A (unitless, 1 = nominal)
-tail_effectiveness     1.0        initial failure s_B (unitless, 1 = nominal)
-duration_s             30.0       sim time to run (s); 0 = until stopped
-=====================  =========  ===========================================
+Failsafe (command timeout) -- documented behaviour
+--------------------------------------------------
+No valid command for ``command_timeout_s`` (wall): the plant enters failsafe: State.failsafe_active
+is true, State.commands_late counts every step that went without its command, and the tail gets
+``failsafe_command`` (``hold``: the last valid command, default; ``trim``: the trim tail angle and 0
+roll).  In lockstep, a plant in failsafe no longer waits the full timeout per step: it waits one
+control period of wall time per step for a command, i.e. it flies on at about real time.  A valid
+command for the current step ends the failsafe (a restarted controller takes over).
+``failsafe_action``: ``end`` (default) ends the run after ``failsafe_end_after_s`` of sim time in
+failsafe, exit status 3 and one line ``plant: error: failsafe: ...``; ``continue`` flies on to the
+end of the scenario.
+
+Bad commands: NaN / inf / out of [tail_pitch_min_rad, tail_pitch_max_rad] or |roll| >
+``tail_roll_limit_rad``, or a ``step`` ahead of the current state, are rejected and counted in
+State.commands_rejected; the last valid command is held.  In lockstep a rejected command for step
+k still answers state k (the plant advances with the held command: the controller did answer).
+
+Failures: the scenario's ``failures`` list (each at its onset t_s, applied at the first step with
+t_k >= t_s, as orni.batch does); ``cm_alpha_scale`` / ``tail_effectiveness`` parameters (applied at
+t = 0 after the scenario's t = 0 entries); the set_failure service at run time.  A change is
+applied at the next step boundary: State k+1's ``failures`` are the scales used from t_{k+1} on.
+
+End: after the answer to state N (N = duration_s / dt) the plant exits 0; divergence (the
+envelope of ``orni.batch.DIVERGENCE_LIMITS``) also ends the run, exit 0, with a log line.
+``result_file``: every published State as columns (.npz, see ``orni_sim.nodes.msgconv``) plus a
+JSON summary (counters, divergence, real-time figures), written at exit, also on SIGINT/SIGTERM.
+
+Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``); "(scenario)" = from the scenario.
+
+======================  ==========  ==========================================================
+name                    default     meaning (unit)
+======================  ==========  ==========================================================
+scenario                default     scenario name (config/scenarios/<name>.yaml) or YAML path
+aircraft_config         ""          aircraft YAML path ("" = embedded config/slowhawk.yaml)
+timing                  lockstep    ``lockstep`` or ``realtime``
+physics_dt_s            (scenario)  RK4 physics step (s)
+substeps                (scenario)  physics steps per control step (control step = substeps * physics_dt_s)
+duration_s              (scenario)  sim time to run (s); 0 = until stopped
+cm_alpha_scale          (scenario)  failure s_A from t = 0 (unitless, 1 = nominal)
+tail_effectiveness      (scenario)  failure s_B from t = 0 (unitless, 1 = nominal)
+command_timeout_s       0.5         wall time without a valid command before the failsafe (s)
+failsafe_command        hold        ``hold`` (last valid command) or ``trim`` (trim tail angle, 0 roll)
+failsafe_action         end         ``end`` or ``continue``
+failsafe_end_after_s    2.0         with ``end``: sim time in failsafe before the run ends (s)
+tail_pitch_min_rad      -1.5708     accepted tail setting angle range (rad)
+tail_pitch_max_rad      1.5708
+tail_roll_limit_rad     1.5708      accepted |tail roll| (rad)
+startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
+min_state_subscribers   2           matched /orni/state subscriptions to wait for (mrac + pilot)
+startup_settle_s        0.1         extra wall time after everything matched (s)
+spin_margin_s           0.002       real time: wake this long before each deadline, then busy-spin (s)
+stop_on_divergence      true        end the run when the state leaves the divergence envelope
+result_file             ""          write the State stream + summary here at exit (.npz; "" = none)
+======================  ==========  ==========================================================
 """
 from __future__ import annotations
 
+import math
 import sys
+import time
 
-from orni_sim.nodes.common import declare_parameters, format_params, run_node
+from orni_sim.errors import ConfigError, OrniError
+from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
 
 PROG = "plant"
 NODE_NAME = "plant"
+EXIT_FAILSAFE = 3
+_UNSET = None
 
 PARAMETERS = [
-    ("scenario", "", "scenario YAML path; empty = none"),
+    ("scenario", "default", "scenario name or YAML path"),
     ("aircraft_config", "", "aircraft YAML path; empty = embedded config/slowhawk.yaml"),
     ("timing", "lockstep", "lockstep | realtime"),
-    ("physics_dt_s", 0.005, "RK4 physics step (s)"),
-    ("substeps", 1, "physics steps per control step (control step = substeps * physics_dt_s)"),
-    ("command_timeout_s", 0.5, "tail-command wait before the failsafe (s)"),
-    ("cm_alpha_scale", 1.0, "initial failure s_A, scale on tail Cm_alpha (unitless, 1 = nominal)"),
-    ("tail_effectiveness", 1.0, "initial failure s_B, tail effectiveness (unitless, 1 = nominal)"),
-    ("duration_s", 30.0, "sim time to run (s); 0 = until stopped"),
+    ("physics_dt_s", _UNSET, "RK4 physics step (s); unset = from the scenario"),
+    ("substeps", _UNSET, "physics steps per control step; unset = from the scenario"),
+    ("duration_s", _UNSET, "sim time to run (s); 0 = until stopped; unset = from the scenario"),
+    ("cm_alpha_scale", _UNSET, "failure s_A from t = 0 (unitless, 1 = nominal); unset = scenario"),
+    ("tail_effectiveness", _UNSET, "failure s_B from t = 0 (unitless, 1 = nominal); unset = scenario"),
+    ("command_timeout_s", 0.5, "wall time without a valid tail command before the failsafe (s)"),
+    ("failsafe_command", "hold", "hold | trim"),
+    ("failsafe_action", "end", "end | continue"),
+    ("failsafe_end_after_s", 2.0, "failsafe_action end: sim time in failsafe before the run ends (s)"),
+    ("tail_pitch_min_rad", -1.5708, "smallest accepted tail setting angle (rad)"),
+    ("tail_pitch_max_rad", 1.5708, "largest accepted tail setting angle (rad)"),
+    ("tail_roll_limit_rad", 1.5708, "largest accepted |tail roll angle| (rad)"),
+    ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
+    ("min_state_subscribers", 2, "matched /orni/state subscriptions to wait for at start-up"),
+    ("startup_settle_s", 0.1, "wall time to wait after everything matched (s)"),
+    ("spin_margin_s", 0.002, "real time: wake this long before a deadline, then busy-spin (s)"),
+    ("stop_on_divergence", True, "end the run when the state leaves the divergence envelope"),
+    ("result_file", "", "State stream + summary at exit (.npz); empty = none"),
 ]
+
+
+def load_scenario_for_node(name_or_path: str):
+    """The scenario (orni.scenario, lazily imported: the schema lives in the orni package)."""
+    try:
+        from orni.scenario import load_scenario
+    except ImportError:
+        raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+    return load_scenario(name_or_path)
 
 
 def resolve(v) -> dict:
     """Validated parameter values (raises ConfigError naming the bad parameter)."""
+    def opt(name, fn):
+        return fn() if v.raw(name, None) is not None else None
+
     out = {
         "scenario": v.string("scenario"),
         "aircraft_config": v.string("aircraft_config"),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
-        "physics_dt_s": v.number("physics_dt_s", min=1e-5, max=0.05),
-        "substeps": v.integer("substeps", min=1, max=1000),
+        "physics_dt_s": opt("physics_dt_s", lambda: v.number("physics_dt_s", min=1e-5, max=0.05)),
+        "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
+        "duration_s": opt("duration_s", lambda: v.number("duration_s", min=0.0, max=1e6)),
+        "cm_alpha_scale": opt("cm_alpha_scale", lambda: v.number("cm_alpha_scale", min=-10.0, max=10.0)),
+        "tail_effectiveness": opt("tail_effectiveness", lambda: v.number("tail_effectiveness", min=-10.0, max=10.0)),
         "command_timeout_s": v.number("command_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
-        "cm_alpha_scale": v.number("cm_alpha_scale", min=-10.0, max=10.0),
-        "tail_effectiveness": v.number("tail_effectiveness", min=-10.0, max=10.0),
-        "duration_s": v.number("duration_s", min=0.0),
+        "failsafe_command": v.choice("failsafe_command", ["hold", "trim"]),
+        "failsafe_action": v.choice("failsafe_action", ["end", "continue"]),
+        "failsafe_end_after_s": v.number("failsafe_end_after_s", min=0.0, max=1e6),
+        "tail_pitch_min_rad": v.number("tail_pitch_min_rad", min=-3.2, max=3.2),
+        "tail_pitch_max_rad": v.number("tail_pitch_max_rad", min=-3.2, max=3.2),
+        "tail_roll_limit_rad": v.number("tail_roll_limit_rad", min=0.0, max=3.2),
+        "startup_timeout_s": v.number("startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
+        "min_state_subscribers": v.integer("min_state_subscribers", min=0, max=100),
+        "startup_settle_s": v.number("startup_settle_s", min=0.0, max=60.0),
+        "spin_margin_s": v.number("spin_margin_s", min=0.0, max=0.1),
+        "stop_on_divergence": v.boolean("stop_on_divergence"),
+        "result_file": v.string("result_file"),
     }
-    out["control_rate_hz"] = 1.0 / (out["physics_dt_s"] * out["substeps"])  # derived
+    if not out["tail_pitch_max_rad"] > out["tail_pitch_min_rad"]:
+        raise ConfigError("parameters: 'tail_pitch_max_rad': must be > tail_pitch_min_rad")
     return out
+
+
+def resolve_with_scenario(p: dict) -> "tuple[dict, object]":
+    """Fill the "(scenario)" parameters from the scenario; returns (params, scenario)."""
+    sc = load_scenario_for_node(p["scenario"] or "default")
+    from orni_sim.model.aircraft import load_aircraft
+
+    ac = load_aircraft(p["aircraft_config"] or None)
+    p = dict(p)
+    if p["physics_dt_s"] is None:
+        p["physics_dt_s"] = sc.physics_dt_s if sc.physics_dt_s is not None else ac.sim.physics_dt_s
+    if p["substeps"] is None:
+        p["substeps"] = sc.substeps if sc.substeps is not None else ac.sim.substeps
+    if p["duration_s"] is None:
+        p["duration_s"] = sc.duration_s
+    p["control_rate_hz"] = 1.0 / (p["physics_dt_s"] * p["substeps"])  # derived, for the log
+    return p, sc, ac
+
+
+def _percentiles(x, ps=(50, 99)):
+    import numpy as np
+
+    a = np.asarray(x, dtype=float)
+    if a.size == 0:
+        return {f"p{p}": None for p in ps}
+    return {f"p{p}": float(np.percentile(a, p)) for p in ps}
 
 
 def _make_node_class():
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from orni_msgs.msg import State, TailCommand
+    from orni_msgs.srv import SetFailure
+
+    from orni_sim import frames
+    from orni_sim.nodes import common as C
+    from orni_sim.nodes.msgconv import SeriesLog, fill_state_msg
 
     class PlantNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
-            self.params = resolve(declare_parameters(self, PARAMETERS))
-            self.get_logger().info(f"resolved parameters: {format_params(self.params)}")
-            self.get_logger().info("foundation stub: spinning until Ctrl-C/SIGTERM "
-                                   "(the SIL plant replaces this body)")
+            p = resolve(declare_parameters(self, PARAMETERS))
+            p, sc, ac = resolve_with_scenario(p)
+            self.params = p
+            self.get_logger().info(f"resolved parameters: {format_params(p)}")
+            self.sc = sc
+            self.exit_status = None
+            self._build_model(ac)
+            qos = C.qos_reliable()
+            self.pub_state = self.create_publisher(State, C.TOPIC_STATE, qos)
+            self.pub_clock = self.create_publisher(Clock, C.TOPIC_CLOCK, qos)
+            self.sub_cmd = self.create_subscription(TailCommand, C.TOPIC_TAIL_CMD, self._on_cmd, qos)
+            self.srv = self.create_service(SetFailure, C.SRV_SET_FAILURE, self._on_set_failure)
+            self.msg = State()
+            self.msg.header.frame_id = "world"
+            self.clock_msg = Clock()
+            self.log = SeriesLog() if p["result_file"] else None
+            # health
+            self.rejected = 0
+            self.late = 0
+            self.overruns = 0
+            self.failsafe = False
+            self.failsafe_since_t = None
+            self.failsafe_steps = 0
+            self.ended_by = ""
+            # command bookkeeping
+            self.k = 0
+            self.answer = None          # (step, valid, it, roll) answering the current state (lockstep)
+            self.latest_step = -1       # highest step answered by a received command
+            self.last_valid_wall = None
+            self.pub_wall = {}          # step -> wall time the state was published (latency)
+            self.latency_s = []
+            self.tick_wall = []
+            self.diverged = False
+            self.divergence_reason = ""
+            self.divergence_time_s = None
+            self.get_logger().info(
+                f"scenario {sc.name}: {self.N if self.N is not None else 'unlimited'} steps of "
+                f"{self.dt * 1e3:g} ms, timing {p['timing']}; waiting for the controller")
+
+        # -- model --------------------------------------------------------------------------
+        def _build_model(self, ac):
+            from orni_sim.model.plant import Plant
+
+            p, sc = self.params, self.sc
+            try:
+                from orni.batch import DIVERGENCE_LIMITS, _diverged, initial_state
+            except ImportError:
+                raise ConfigError("parameters: 'scenario': the orni package is not installed") from None
+            self._diverged_fn, self._lim = _diverged, DIVERGENCE_LIMITS
+            self.plant = Plant(ac, physics_dt_s=p["physics_dt_s"], substeps=p["substeps"])
+            self.plant.set_failures(cm_alpha_scale=1.0, tail_effectiveness=1.0)
+            self.out = self.plant.reset(initial_state(self.plant, sc))
+            self.dt = self.plant.control_dt_s
+            self.N = int(round(p["duration_s"] / self.dt)) if p["duration_s"] > 0 else None
+            fl = list(sc.failures)
+            from orni.scenario import Failure
+
+            if p["cm_alpha_scale"] is not None or p["tail_effectiveness"] is not None:
+                zeros = [f for f in fl if f.t_s <= 0.0]
+                rest = [f for f in fl if f.t_s > 0.0]
+                fl = zeros + [Failure(0.0, p["cm_alpha_scale"], p["tail_effectiveness"])] + rest
+            self.pending_failures = fl
+            self.pending_service = None
+            self.held = (float(self.out.tail_pitch_rad), float(self.out.tail_roll_rad))
+            trim_it = float(getattr(self.plant.trim, "it_rad", self.held[0])) if p["failsafe_command"] == "trim" else 0.0
+            self.trim_cmd = (trim_it, 0.0)
+
+        def _apply_failures(self):
+            t = self.out.t_s
+            while self.pending_failures and self.pending_failures[0].t_s <= t + 1e-9:
+                f = self.pending_failures.pop(0)
+                self.plant.set_failures(cm_alpha_scale=f.cm_alpha_scale, tail_effectiveness=f.tail_effectiveness)
+            if self.pending_service is not None:
+                cma, te = self.pending_service
+                self.pending_service = None
+                self.plant.set_failures(cm_alpha_scale=cma, tail_effectiveness=te)
+
+        # -- publishing ---------------------------------------------------------------------
+        def _publish_state(self):
+            self._apply_failures()
+            out = self.out
+            m = self.msg
+            fill_state_msg(m, frames.plant_output_to_ros(out))
+            C.stamp_from_s(m.header.stamp, out.t_s)
+            f = self.plant.failures
+            m.failures.cm_alpha_scale = f["cm_alpha_scale"]
+            m.failures.tail_effectiveness = f["tail_effectiveness"]
+            m.failsafe_active = self.failsafe
+            m.commands_rejected = self.rejected
+            m.commands_late = self.late
+            m.step_overruns = self.overruns
+            self.answer = None
+            self.pub_wall[out.step] = time.perf_counter()
+            self.pub_state.publish(m)
+            self.clock_msg.clock = m.header.stamp
+            self.pub_clock.publish(self.clock_msg)
+            if self.log is not None:
+                self.log.add(m)
+            if len(self.pub_wall) > 4096:
+                for s in sorted(self.pub_wall)[:2048]:
+                    del self.pub_wall[s]
+
+        # -- callbacks ----------------------------------------------------------------------
+        def _on_cmd(self, msg):
+            now = time.perf_counter()
+            step = int(msg.step)
+            it, roll = msg.tail_pitch_rad, msg.tail_roll_rad
+            p = self.params
+            ok = (math.isfinite(it) and math.isfinite(roll)
+                  and p["tail_pitch_min_rad"] <= it <= p["tail_pitch_max_rad"]
+                  and abs(roll) <= p["tail_roll_limit_rad"])
+            cur = self.out.step
+            if step > cur:
+                ok = False  # answers a state that does not exist yet
+            t_pub = self.pub_wall.get(step)
+            if t_pub is not None and step > self.latest_step:
+                self.latency_s.append(now - t_pub)
+            if not ok:
+                self.rejected += 1
+                if step == cur and self.answer is None:
+                    self.answer = (step, False, *self.held)
+                return
+            if step < self.latest_step:
+                return  # stale: an older answer arriving late (already counted when it missed)
+            self.latest_step = max(self.latest_step, step)
+            self.held = (float(it), float(roll))
+            self.last_valid_wall = now
+            if step == cur:
+                self.answer = (step, True, float(it), float(roll))
+
+        def _on_set_failure(self, req, resp):
+            cur = self.pending_service or (self.plant.failures["cm_alpha_scale"],
+                                           self.plant.failures["tail_effectiveness"])
+            if req.clear:
+                new = (1.0, 1.0)
+            else:
+                vals = []
+                for name, val, old in (("cm_alpha_scale", req.cm_alpha_scale, cur[0]),
+                                       ("tail_effectiveness", req.tail_effectiveness, cur[1])):
+                    if math.isnan(val):
+                        vals.append(old)
+                    elif not math.isfinite(val) or abs(val) > 10.0:
+                        resp.success = False
+                        resp.message = f"{name}: {val!r} out of range [-10, 10]; nothing changed"
+                        resp.active.cm_alpha_scale, resp.active.tail_effectiveness = cur
+                        return resp
+                    else:
+                        vals.append(float(val))
+                new = tuple(vals)
+            self.pending_service = new
+            resp.success = True
+            resp.message = (f"cm_alpha_scale={new[0]:g} tail_effectiveness={new[1]:g} from the next step "
+                            f"(after t={self.out.t_s:.3f} s)")
+            resp.active.cm_alpha_scale, resp.active.tail_effectiveness = new
+            self.get_logger().info(f"set_failure: {resp.message}")
+            return resp
+
+        # -- stepping -----------------------------------------------------------------------
+        def _enter_failsafe(self):
+            self.late += 1
+            self.failsafe_steps += 1
+            if not self.failsafe:
+                self.failsafe = True
+                self.failsafe_since_t = self.out.t_s
+                self.get_logger().warning(
+                    f"failsafe: no valid tail command for step {self.out.step} (t={self.out.t_s:.3f} s); "
+                    f"applying '{self.params['failsafe_command']}'")
+
+        def _failsafe_cmd(self):
+            return self.held if self.params["failsafe_command"] == "hold" else self.trim_cmd
+
+        def _leave_failsafe(self):
+            if self.failsafe:
+                self.get_logger().info(f"failsafe cleared at t={self.out.t_s:.3f} s: commands are back")
+            self.failsafe = False
+            self.failsafe_since_t = None
+
+        def _advance(self, it, roll) -> bool:
+            """Step the model once; publish the next state.  False when the run ends."""
+            if self.N is not None and self.out.step >= self.N:
+                self.ended_by = "end of scenario"
+                self.exit_status = 0
+                return False
+            if (self.failsafe and self.params["failsafe_action"] == "end"
+                    and self.out.t_s - self.failsafe_since_t >= self.params["failsafe_end_after_s"] - 1e-9):
+                self.ended_by = "failsafe"
+                self.exit_status = EXIT_FAILSAFE
+                print(f"{PROG}: error: failsafe: no valid tail command for "
+                      f"{self.out.t_s - self.failsafe_since_t:.3f} s of sim time (since t="
+                      f"{self.failsafe_since_t:.3f} s); run ended (failsafe_action=end)", file=sys.stderr, flush=True)
+                return False
+            try:
+                self.out = self.plant.step(it, roll)
+            except (OrniError, FloatingPointError, ValueError) as exc:
+                self._set_diverged(f"plant: {exc}", self.out.t_s + self.dt)
+                return False
+            why = self._diverged_fn(self.out, self._lim) if self.params["stop_on_divergence"] else ""
+            self._publish_state()
+            if why:
+                self._set_diverged(why, self.out.t_s)
+                return False
+            return True
+
+        def _set_diverged(self, why, t):
+            self.diverged, self.divergence_reason, self.divergence_time_s = True, why, float(t)
+            self.ended_by = "divergence"
+            self.exit_status = 0
+            self.get_logger().warning(f"diverged at t={t:.3f} s ({why}); run ended")
+
+        def _startup(self, ex) -> bool:
+            p = self.params
+            t_end = time.monotonic() + p["startup_timeout_s"]
+            ready_at = None
+            while not stop_requested():
+                ok = (self.sub_cmd.get_publisher_count() >= 1
+                      and self.pub_state.get_subscription_count() >= p["min_state_subscribers"])
+                now = time.monotonic()
+                if ok:
+                    ready_at = ready_at or now
+                    if now - ready_at >= p["startup_settle_s"]:
+                        return True
+                else:
+                    ready_at = None
+                if now > t_end:
+                    print(f"{PROG}: error: startup: after {p['startup_timeout_s']:g} s /orni/tail_cmd has "
+                          f"{self.sub_cmd.get_publisher_count()} publishers (need 1: the mrac node) and "
+                          f"/orni/state {self.pub_state.get_subscription_count()} subscriptions (need "
+                          f"{p['min_state_subscribers']}: min_state_subscribers)", file=sys.stderr, flush=True)
+                    self.exit_status = 2
+                    self.ended_by = "startup timeout"
+                    return False
+                ex.spin_once(timeout_sec=0.01)
+            return False
+
+        def spin_loop(self, ex) -> int:
+            if not self._startup(ex):
+                return self.exit_status or 0
+            self.get_logger().info("controller matched: running")
+            self.t_wall0 = time.perf_counter()
+            self._publish_state()
+            if self.params["timing"] == "lockstep":
+                self._loop_lockstep(ex)
+            else:
+                self._loop_realtime(ex)
+            self.t_wall1 = time.perf_counter()
+            return self.exit_status or 0
+
+        def _loop_lockstep(self, ex):
+            p = self.params
+            timeout = p["command_timeout_s"]
+            spin = ex.spin_once
+            clock = time.perf_counter
+            deadline = clock() + timeout
+            while not stop_requested():
+                a = self.answer
+                if a is not None:
+                    if a[1]:
+                        self._leave_failsafe()
+                    if not self._advance(a[2], a[3]):
+                        return
+                    deadline = clock() + (self.dt if self.failsafe else timeout)
+                    continue
+                now = clock()
+                if now >= deadline:
+                    self._enter_failsafe()
+                    if not self._advance(*self._failsafe_cmd()):
+                        return
+                    deadline = clock() + self.dt
+                    continue
+                spin(timeout_sec=min(deadline - now, C.SPIN_POLL_S))
+
+        def _loop_realtime(self, ex):
+            p = self.params
+            dt = self.dt
+            margin = p["spin_margin_s"]
+            spin = ex.spin_once
+            clock = time.perf_counter
+            t0 = self.t_wall0
+            k_grid = 1
+            self.last_valid_wall = t0
+            while not stop_requested():
+                deadline = t0 + k_grid * dt
+                now = clock()
+                rem = deadline - now
+                if rem > margin:
+                    spin(timeout_sec=min(rem - margin, C.SPIN_POLL_S))
+                    continue
+                while rem > 0:
+                    spin(timeout_sec=0.0)
+                    now = clock()
+                    rem = deadline - now
+                # tick
+                self.tick_wall.append(now)
+                if now - deadline >= dt:  # started a full period late: overrun, re-anchor the grid
+                    self.overruns += 1
+                    t0 = now - k_grid * dt
+                cur = self.out.step
+                if self.latest_step < cur:
+                    self.late += 1
+                if now - self.last_valid_wall > p["command_timeout_s"]:
+                    if not self.failsafe:
+                        self.failsafe = True
+                        self.failsafe_since_t = self.out.t_s
+                        self.get_logger().warning(f"failsafe: no valid tail command for "
+                                                  f"{p['command_timeout_s']:g} s (t={self.out.t_s:.3f} s)")
+                    self.failsafe_steps += 1
+                    cmd = self._failsafe_cmd()
+                else:
+                    if self.failsafe:
+                        self._leave_failsafe()
+                    cmd = self.held
+                if not self._advance(*cmd):
+                    return
+                k_grid += 1
+                if clock() > t0 + k_grid * dt:  # the step itself ran past the next deadline
+                    self.overruns += 1
+
+        # -- exit ---------------------------------------------------------------------------
+        def summary(self) -> dict:
+            import numpy as np
+
+            wall = getattr(self, "t_wall1", time.perf_counter()) - getattr(self, "t_wall0", time.perf_counter())
+            s = {"scenario": self.sc.name, "timing": self.params["timing"], "steps": int(self.out.step),
+                 "sim_time_s": float(self.out.t_s), "wall_time_s": wall, "control_dt_s": self.dt,
+                 "ended_by": self.ended_by or "stopped", "exit_status": self.exit_status,
+                 "commands_rejected": self.rejected, "commands_late": self.late,
+                 "step_overruns": self.overruns, "failsafe_steps": self.failsafe_steps,
+                 "failsafe_active": self.failsafe, "diverged": self.diverged,
+                 "divergence_time_s": self.divergence_time_s, "divergence_reason": self.divergence_reason,
+                 "latency_ms": {k: (v * 1e3 if v is not None else None)
+                                for k, v in _percentiles(self.latency_s).items()}}
+            if wall > 0 and self.out.step:
+                s["wall_per_step_ms"] = wall / self.out.step * 1e3
+            if len(self.tick_wall) > 2:
+                per = np.diff(np.asarray(self.tick_wall))
+                jit = np.abs(per - self.dt)
+                s["period_jitter_ms"] = {k: v * 1e3 for k, v in _percentiles(jit).items()}
+                s["period_jitter_ms"]["max"] = float(jit.max() * 1e3)
+            return s
+
+        def on_shutdown(self):
+            s = self.summary()
+            lat = s["latency_ms"]
+            msg = (f"{s['ended_by']}: {s['steps']} steps, {s['sim_time_s']:.3f} s sim in {s['wall_time_s']:.2f} s wall; "
+                   f"rejected {s['commands_rejected']}, late {s['commands_late']}, overruns {s['step_overruns']}, "
+                   f"failsafe steps {s['failsafe_steps']}")
+            if lat["p50"] is not None:
+                msg += f"; state->command latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms"
+            if "period_jitter_ms" in s:
+                j = s["period_jitter_ms"]
+                msg += f"; period jitter p50 {j['p50']:.3f} ms p99 {j['p99']:.3f} ms"
+            print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+            if self.log is not None:
+                import numpy as np
+
+                extra = {}
+                if self.tick_wall:
+                    extra["rt.tick_wall_s"] = np.asarray(self.tick_wall)
+                if self.latency_s:
+                    extra["rt.latency_s"] = np.asarray(self.latency_s)
+                _save(self.log, self.params["result_file"], s, extra)
 
     return PlantNode
+
+
+def _save(log, path, meta, extra):
+    import io
+    import json
+    import os
+    from pathlib import Path
+
+    import numpy as np
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    np.savez(buf, meta_json=np.array(json.dumps(meta)), **log.arrays(), **extra)
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_bytes(buf.getvalue())
+    os.replace(tmp, p)
 
 
 def main(argv: "list[str] | None" = None) -> int:

@@ -1,0 +1,111 @@
+"""Lockstep SIL == `orni sim`: the plant's State stream and the controller's status are
+bit-identical to the batch runner's numbers (converted by the same orni_sim.frames functions),
+two SIL runs are bit-identical, and the recorded MCAP gives the batch series within 1e-12."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sil_util import orni_run, write_scenario
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, venv_prefix, ros_env):
+    tmp = tmp_path_factory.mktemp("sil_eq")
+    sc = write_scenario(tmp)
+    a = orni_run(venv_prefix, [sc, "-o", tmp / "a", "--json"], ros_env)            # recorder + viewer
+    assert a.returncode == 0, a.stderr
+    b = orni_run(venv_prefix, [sc, "-o", tmp / "b", "--json", "--no-record", "--no-viewer"], ros_env)
+    assert b.returncode == 0, b.stderr
+    from orni.batch import run_scenario
+
+    return {"sc": sc, "a": tmp / "a", "b": tmp / "b", "a_json": json.loads(a.stdout),
+            "b_json": json.loads(b.stdout), "batch": run_scenario(sc)}
+
+
+def _cols(d):
+    from orni_sim.nodes.msgconv import load_series
+
+    return load_series(d / "state.npz")[1], load_series(d / "status.npz")[1]
+
+
+def test_state_stream_bit_identical_to_batch(runs):
+    from orni_sim import frames
+
+    S = runs["batch"].series
+    st, cs = _cols(runs["a"])
+    n = len(S["t_s"])
+    assert n == 601 and len(st["step"]) == n and len(cs["step"]) == n
+    assert np.array_equal(st["step"], np.arange(n))
+
+    def conv(fn, keys):
+        return np.array([fn(tuple(S[k][i] for k in keys)) for i in range(n)])
+
+    vec = lambda name: np.stack([st[f"{name}.{a}"] for a in "xyz"], axis=1)  # noqa: E731
+    pairs = {
+        "velocity": (conv(frames.vel_frd_fts_to_flu_mps, ("u_fts", "v_fts", "w_fts")), vec("velocity_body_flu_mps")),
+        "rates": (conv(frames.frd_to_flu, ("p_radps", "q_radps", "r_radps")), vec("angular_velocity_body_flu_radps")),
+        "position": (conv(frames.pos_ned_ft_to_enu_m, ("x_ned_ft", "y_ned_ft", "z_ned_ft")), vec("position_enu_m")),
+        "euler": (np.stack([S["phi_rad"], S["theta_rad"], S["psi_rad"]], 1), vec("euler_ned_frd_rad")),
+        "alpha": (S["alpha_rad"], st["alpha_rad"]), "beta": (S["beta_rad"], st["beta_rad"]),
+        "qdot": (-S["qdot_radps2"], st["angular_acceleration_body_flu_radps2.y"]),
+        "tail_applied": (S["tail_pitch_rad"], st["tail_pitch_applied_rad"]),
+        "roll_applied": (S["tail_roll_rad"], st["tail_roll_applied_rad"]),
+        "t": (S["t_s"], st["sim_time_s"]),
+        "cm_alpha_scale": (S["cm_alpha_scale"], st["failures.cm_alpha_scale"]),
+        "tail_effectiveness": (S["tail_effectiveness"], st["failures.tail_effectiveness"]),
+        "q_model": (-S["q_model_radps"], cs["pitch_rate_model_flu_radps"]),
+        "q_cmd": (-S["q_cmd_radps"], cs["pitch_rate_cmd_flu_radps"]),
+        "u_ad": (-S["adaptive_bias_radps2"], cs["adaptive_bias_flu_radps2"]),
+        "v": (-S["pseudo_control_radps2"], cs["pseudo_control_flu_radps2"]),
+        "it_cmd": (S["tail_pitch_cmd_rad"], cs["tail_pitch_cmd_rad"]),
+    }
+    for name, (a, b) in pairs.items():
+        assert a.shape == b.shape, name
+        assert np.array_equal(a, b), f"{name}: max |diff| {np.max(np.abs(a - b))}"
+    # the scenario really exercised the loop: doublet tracked, failures switched at 1.5 s
+    assert st["failures.tail_effectiveness"][299] == 1.0 and st["failures.tail_effectiveness"][300] == 0.8
+    assert np.max(np.abs(cs["pitch_rate_cmd_flu_radps"])) == pytest.approx(0.1)
+    assert not st["failsafe_active"].any() and st["commands_rejected"][-1] == 0 and st["commands_late"][-1] == 0
+
+
+def test_two_sil_runs_bit_identical(runs):
+    sa, ca = _cols(runs["a"])
+    sb, cb = _cols(runs["b"])
+    for d in (sa, sb):  # wall-clock measurements (latency, tick times) are not simulation output
+        for k in [k for k in d if k.startswith("rt.")]:
+            del d[k]
+    assert sorted(sa) == sorted(sb) and sorted(ca) == sorted(cb)
+    for k in sa:
+        assert np.array_equal(sa[k], sb[k]), k
+    for k in ca:
+        assert np.array_equal(ca[k], cb[k]), k
+    assert runs["a_json"]["metrics"] == runs["b_json"]["metrics"]
+
+
+def test_recording_and_metrics_match_batch(runs):
+    """The MCAP recorded during run a rebuilds the batch series within 1e-12 (the m<->ft round trip
+    of the recording's reader is the only difference), and orni run's metrics equal orni sim's."""
+    from orni.recording.mcap_reader import read_recording, to_series
+
+    j = runs["a_json"]
+    assert j["metrics_source"] == "recording (run.mcap)"
+    assert j["recording"]["states"] == 601 and j["recording"]["controller_status"] >= 601
+    rec = to_series(read_recording(runs["a"] / "run.mcap"))
+    S = runs["batch"].series
+    for k in ("u_fts", "w_fts", "q_radps", "theta_rad", "alpha_rad", "tail_pitch_rad", "q_model_radps",
+              "adaptive_bias_radps2", "tail_pitch_cmd_rad", "x_ned_ft", "z_ned_ft"):
+        a, b = np.asarray(S[k]), np.asarray(rec[k])
+        assert a.shape == b.shape, k
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12), f"{k}: max |diff| {np.max(np.abs(a - b))}"
+    mb, ms = runs["batch"].metrics, j["metrics"]
+    assert set(mb) == set(ms)
+    for k, v in mb.items():
+        if isinstance(v, float):
+            assert ms[k] == pytest.approx(v, rel=1e-9, abs=1e-12), k
+        else:
+            assert ms[k] == v, k
+    assert (runs["a"] / "run.rrd").stat().st_size > 1000
+    assert (runs["a"] / "report.md").is_file() and (runs["a"] / "run.png").stat().st_size > 1000
