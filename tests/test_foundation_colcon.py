@@ -118,8 +118,9 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     out = ""
     deadline = time.monotonic() + 20
-    while "foundation stub" not in out and time.monotonic() < deadline and proc.poll() is None:
+    while "resolved parameters" not in out and time.monotonic() < deadline and proc.poll() is None:
         out += proc.stdout.readline()
+    time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
     rest, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out + rest

@@ -29,7 +29,9 @@ def _start(cmd, env, ready="resolved parameters", timeout_s=20.0):
                 break
             continue
         out += line
-    if ready not in out:
+    if ready in out:
+        time.sleep(0.3)  # let the node reach its spin loop
+    else:
         proc.kill()
         rest, _ = proc.communicate()
         raise AssertionError(f"{cmd} did not become ready (exit {proc.returncode}):\n{out}{rest}")

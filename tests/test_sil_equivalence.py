@@ -17,7 +17,9 @@ def runs(tmp_path_factory, venv_prefix, ros_env):
     sc = write_scenario(tmp)
     a = orni_run(venv_prefix, [sc, "-o", tmp / "a", "--json"], ros_env)            # recorder + viewer
     assert a.returncode == 0, a.stderr
-    b = orni_run(venv_prefix, [sc, "-o", tmp / "b", "--json", "--no-record", "--no-viewer"], ros_env)
+    # run b: no recorder/viewer, and the pilot without look-ahead (answers State k with step k)
+    b = orni_run(venv_prefix, [sc, "-o", tmp / "b", "--json", "--no-record", "--no-viewer",
+                               "-p", "pilot:lookahead:=false"], ros_env)
     assert b.returncode == 0, b.stderr
     from orni.batch import run_scenario
 

@@ -226,10 +226,15 @@ def step_pip(venv: Path, stamps: Stamps, repair: bool = False) -> bool:
     return True
 
 
+#: lock entries the orni_msgs build depends on (a new pure-Python dependency must not rebuild it)
+_MSGS_BUILD_DEPS = ("ros-", "catkin-pkg==", "empy==", "lark==", "ninja==", "numpy==")
+
+
 def msgs_key(venv: Path) -> str:
     files = [MSGS_DIR / "CMakeLists.txt", MSGS_DIR / "package.xml"]
     files += sorted(MSGS_DIR.glob("msg/*.msg")) + sorted(MSGS_DIR.glob("srv/*.srv"))
-    return hash_files(files, extra=lock_key(venv))
+    deps = [ln.strip() for ln in LOCK_FILE.read_text().splitlines() if ln.startswith(_MSGS_BUILD_DEPS)]
+    return hash_files(files, extra="py%d.%d\n" % PY_VERSION + "\n".join(deps))
 
 
 def step_msgs(venv: Path, stamps: Stamps) -> bool:
@@ -498,8 +503,12 @@ def relock(venv_unused: Path) -> int:
     with tempfile.TemporaryDirectory(prefix="orni-relock-") as tmp:
         subprocess.check_call([base, "-m", "venv", f"{tmp}/v"])
         report = Path(tmp) / "report.json"
-        subprocess.check_call([f"{tmp}/v/bin/python", "-m", "pip", "install", "-q", "--dry-run",
-                               "--ignore-installed", "--report", str(report), "-r", str(REQUIREMENTS_IN)])
+        out = subprocess.run([f"{tmp}/v/bin/python", "-m", "pip", "install", "-q", "--dry-run",
+                              "--ignore-installed", "--report", str(report), "-r", str(REQUIREMENTS_IN)],
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            raise BootstrapError("resolving tools/requirements.in failed: "
+                                 + (out.stderr.strip().splitlines() or ["?"])[-1])
         items = sorted((i["metadata"]["name"].lower(), i["metadata"]["version"])
                        for i in json.loads(report.read_text())["install"])
     header = ("# Fully resolved, pinned set installed into .venv by tools/bootstrap.py.\n"

@@ -129,7 +129,9 @@ def run(args: argparse.Namespace) -> int:
         _log("no 'viewer' executable (ament index): no .rrd file")
     params = {
         "plant": {"scenario": str(src), "timing": args.timing, "result_file": str(out / "state.npz"),
-                  "min_state_subscribers": 2 + int(record) + int(view),
+                  # lockstep: mrac + pilot answer each State; real time: the pilot follows /clock
+                  "min_state_subscribers": (2 if args.timing == "lockstep" else 1) + int(record) + int(view),
+                  "min_clock_subscribers": (0 if args.timing == "lockstep" else 1) + int(record),
                   "startup_timeout_s": float(args.startup_timeout_s)},
         "mrac": {"scenario": str(src), "timing": args.timing, "status_file": str(out / "status.npz")},
         "pilot": {"scenario": str(src), "timing": args.timing, "control_dt_s": float(dt) * int(ns)},
@@ -211,10 +213,13 @@ def run(args: argparse.Namespace) -> int:
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}
     state_file, status_file = out / "state.npz", out / "status.npz"
     series, source, plant_meta = None, None, {}
-    if state_file.is_file():
+    if state_file.is_file() and state_file.stat().st_size > 0:
         try:
-            series_r, plant_meta = _series_from_results(state_file, status_file)
-            series, source = series_r, "result files (state.npz, status.npz)"
+            from orni_sim.nodes.msgconv import load_series
+
+            plant_meta, cols = load_series(state_file)
+            if len(cols.get("step", ())):
+                series, source = _series_from_results(state_file, status_file)[0], "result files (state.npz, status.npz)"
         except Exception as exc:  # noqa: BLE001
             _log(f"cannot read the result files: {type(exc).__name__}: {exc}")
     if record and mcap.is_file():

@@ -172,6 +172,8 @@ def _make_node_class():
             self.answered = {}       # step -> (it, roll) for repeated states
             self.last_answered = -1
             self.fallbacks = 0
+            self.time_mismatches = 0
+            self.pilot_stamp = {}
             self.n_answers = 0
             self.log = SeriesLog() if p["status_file"] else None
             self.cmd_msg = TailCommand()
@@ -185,6 +187,7 @@ def _make_node_class():
                 k = int(msg.step)
                 if k > self.last_answered:
                     self.pilot[k] = q
+                    self.pilot_stamp[k] = (msg.header.stamp.sec, msg.header.stamp.nanosec)
                     if k in self.states:
                         self._try_answer()
             else:
@@ -207,24 +210,39 @@ def _make_node_class():
                 self._try_answer()
 
         def _try_answer(self):
-            """Lockstep: answer every waiting state whose pilot command is here (or timed out)."""
-            while self.states:
-                k = min(self.states)
-                q = self.pilot.pop(k, None)
-                if q is None:
-                    if time.perf_counter() - self.state_wall[k] < self.params["pilot_timeout_s"]:
-                        return
-                    self.fallbacks += 1
-                    if self.fallbacks == 1:
-                        self.get_logger().warning(f"pilot command for step {k} missing after "
-                                                  f"{self.params['pilot_timeout_s']:g} s; holding the last one")
-                    q = self.q_cmd_last
-                msg = self.states.pop(k)
-                self.state_wall.pop(k, None)
-                self.q_cmd_last = q
-                self._answer(msg, q)
-                for old in [s for s in self.pilot if s <= k]:
-                    del self.pilot[old]
+            """Lockstep: answer the newest waiting state once its pilot command is here (or timed out).
+
+            Older waiting states are dropped: the plant has moved on past them (after a restart,
+            the first states can arrive before the pilot's subscription matched)."""
+            if not self.states:
+                return
+            k = max(self.states)
+            q = self.pilot.pop(k, None)
+            ps = self.pilot_stamp.pop(k, None)
+            if q is not None and ps is not None:
+                st = self.states[k].header.stamp
+                if ps != (st.sec, st.nanosec):
+                    self.time_mismatches += 1
+                    if self.time_mismatches == 1:
+                        self.get_logger().warning(
+                            f"pilot command for step {k} is stamped {ps[0]}.{ps[1]:09d} s but the state "
+                            f"{st.sec}.{st.nanosec:09d} s: the pilot's control_dt_s differs from the plant's")
+            if q is None:
+                if time.perf_counter() - self.state_wall[k] < self.params["pilot_timeout_s"]:
+                    return
+                self.fallbacks += 1
+                if self.fallbacks == 1:
+                    self.get_logger().warning(f"pilot command for step {k} missing after "
+                                              f"{self.params['pilot_timeout_s']:g} s; holding the last one")
+                q = self.q_cmd_last
+            msg = self.states.pop(k)
+            self.states.clear()
+            self.state_wall.clear()
+            self.q_cmd_last = q
+            self._answer(msg, q)
+            for old in [s for s in self.pilot if s <= k]:
+                del self.pilot[old]
+                self.pilot_stamp.pop(old, None)
 
         # -- the step -----------------------------------------------------------------------
         def _answer(self, msg, q_cmd):
@@ -300,10 +318,12 @@ def _make_node_class():
             return 0
 
         def on_shutdown(self):
-            print(f"{PROG}: answered {self.n_answers} states; pilot fallbacks {self.fallbacks}",
+            print(f"{PROG}: answered {self.n_answers} states; pilot fallbacks {self.fallbacks}; "
+                  f"pilot time mismatches {self.time_mismatches}",
                   file=sys.stderr, flush=True)
             if self.log is not None:
                 self.log.save(self.params["status_file"], {"answers": self.n_answers, "pilot_fallbacks": self.fallbacks,
+                                                           "pilot_time_mismatches": self.time_mismatches,
                                                            "mode": self.params["mode"]})
 
     return MracNode

@@ -5,8 +5,14 @@ so a nose-up command is negative on the wire).  The command is ``pilot.command(t
 ``orni_control.core.pilot``, built by ``orni.scenario.make_pilot`` from the scenario's ``pilot``
 section -- exactly the object and the function the batch runner evaluates.
 
-* ``lockstep``: subscribes ``/orni/state`` and answers State k with the PilotCommand whose
-  ``step == k``, evaluated at the state's own sim time ``t_k`` (the float64 ``sim_time_s``).
+* ``lockstep``: subscribes ``/orni/state``.  With ``lookahead`` (default) it answers State k with
+  the PilotCommand for ``step == k+1``, evaluated at ``t_{k+1} = t_k + control_dt_s`` -- the same
+  float addition the plant makes (``Plant.step``), so the value is the one ``q_cmd(t_{k+1})`` the
+  batch runner uses -- and answers the first State it sees with its own ``step == k`` command as
+  well.  The mrac node then has command k+1 before State k+1 arrives: the pilot is off the
+  critical path of a lockstep step (one message hop fewer per step).  ``lookahead:=false``: State k
+  gets the command ``step == k`` at ``t_k``.  The mrac node checks that each command's stamp equals
+  its State's stamp (a pilot with another control step would be caught).
 * ``realtime``: subscribes ``/clock`` and publishes the command for each tick's sim time (at most
   ``rate_hz`` per sim second); ``step`` = round(t / control step).  The mrac node uses the latest.
 
@@ -27,7 +33,8 @@ end_s              (scenario)   ramp: sim time the ramp stops rising (s) [start_
 csv_file           (scenario)   csv: file of ``t_s, q_cmd_radps`` rows
 timing             lockstep     ``lockstep`` (answer each State) or ``realtime`` (on /clock)
 rate_hz            200.0        realtime: most commands per sim second (Hz)
-control_dt_s       0.005        realtime: control step used for the ``step`` field (s)
+control_dt_s       (scenario)   control step (s): lockstep look-ahead time, realtime ``step`` field
+lookahead          true         lockstep: send the command for k+1 on State k (see above)
 =================  ===========  ===================================================
 """
 from __future__ import annotations
@@ -52,7 +59,8 @@ PARAMETERS = [
     ("csv_file", None, "csv: file of t_s, q_cmd_radps rows"),
     ("timing", "lockstep", "lockstep | realtime"),
     ("rate_hz", 200.0, "realtime: most commands per sim second (Hz)"),
-    ("control_dt_s", 0.005, "realtime: control step for the step field (s)"),
+    ("control_dt_s", None, "control step (s); unset = from the scenario rates (physics_dt_s * substeps)"),
+    ("lookahead", True, "lockstep: answer State k with the commands for k+1 (t_k + control_dt_s) ahead of time"),
 ]
 
 #: parameter -> key of the scenario's pilot section
@@ -79,7 +87,8 @@ def resolve(v) -> dict:
         "csv_file": opt("csv_file", lambda: v.string("csv_file")),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
         "rate_hz": v.number("rate_hz", min=0.0, exclusive_min=True, max=10000.0),
-        "control_dt_s": v.number("control_dt_s", min=1e-5, max=1.0),
+        "control_dt_s": opt("control_dt_s", lambda: v.number("control_dt_s", min=1e-5, max=1.0)),
+        "lookahead": v.boolean("lookahead"),
     }
     spec = {"type": "doublet"}
     if out["scenario"]:
@@ -88,12 +97,21 @@ def resolve(v) -> dict:
         except ImportError:
             raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
         sc = load_scenario(out["scenario"])
+        if out["control_dt_s"] is None:
+            from orni_sim.model.aircraft import load_aircraft
+
+            ac = load_aircraft()
+            dt = sc.physics_dt_s if sc.physics_dt_s is not None else ac.sim.physics_dt_s
+            ns = sc.substeps if sc.substeps is not None else ac.sim.substeps
+            out["control_dt_s"] = float(dt) * int(ns)  # exactly as Plant.control_dt_s
         spec = dict(sc.pilot)
         if "file" in spec:
             spec["csv_file"] = spec.pop("file")
         spec = {("csv_file" if k == "file" else k): val for k, val in spec.items()}
     if out["command"] is not None and out["command"] != spec["type"]:
         spec = {"type": out["command"]}  # another command type: its fields come from the parameters
+    if out["control_dt_s"] is None:
+        out["control_dt_s"] = 0.005
     t = spec["type"]
     for k in _NEEDS[t]:
         if out[k] is not None:
@@ -141,6 +159,10 @@ def _make_node_class():
             self.msg = PilotCommand()
             self.n = 0
             self.last_t = None
+            self.next_step = None
+            from builtin_interfaces.msg import Time
+
+            self.stamp = Time()
             if p["timing"] == "lockstep":
                 self.sub = self.create_subscription(State, C.TOPIC_STATE, self._on_state, qos)
             else:
@@ -155,7 +177,18 @@ def _make_node_class():
             self.n += 1
 
         def _on_state(self, msg):
-            self._publish(int(msg.step), msg.header.stamp, msg.sim_time_s)
+            k, t = int(msg.step), msg.sim_time_s
+            if not self.params["lookahead"]:
+                self._publish(k, msg.header.stamp, t)
+                return
+            if self.next_step != k:          # first state (or the plant restarted): answer k itself
+                self._publish(k, msg.header.stamp, t)
+            # then the command for k+1, at t_{k+1} = t_k + dt -- the plant's own accumulation
+            # (Plant.step: t = t + control_dt_s), so it is the exact float the plant will publish
+            t1 = t + self.params["control_dt_s"]
+            C.stamp_from_s(self.stamp, t1)
+            self._publish(k + 1, self.stamp, t1)
+            self.next_step = k + 1
 
         def _on_clock(self, msg):
             t = msg.clock.sec + msg.clock.nanosec * 1e-9

@@ -10,6 +10,13 @@
   (our handler: a flag polled every ``SPIN_POLL_S``, see the note in ``run_node``),
   then destroys the node and exits 0.
 
+A node may define ``spin_loop(executor) -> int`` (its own loop: the plant's lockstep / real-time
+stepping; it must poll :func:`stop_requested` at least every ``SPIN_POLL_S``), ``exit_status``
+(set it to end the default spin loop with that status) and ``on_shutdown()`` (result files and
+the exit summary; called after SIGINT / SIGTERM too).  The executor is :func:`make_executor`
+(``$ORNI_EXECUTOR``: ``events`` by default, ``single``).  ``qos_reliable()`` and the ``TOPIC_*``
+names are the one definition of the SIL's QoS and topics (README "Topics").
+
 ``declare_parameters(node, specs)`` declares every parameter with dynamic typing
 (so ``-p rate_hz:=100`` is accepted for a float), rejects overrides of names the
 node does not declare, and returns a :class:`~orni_sim.configio.Validator` over
@@ -126,6 +133,30 @@ def stamp_from_s(header_stamp, t_s: float) -> None:
     header_stamp.sec, header_stamp.nanosec = divmod(ns, 1_000_000_000)
 
 
+#: executor of every orni node: ``events`` (rclpy.experimental.EventsExecutor, default: a round trip
+#: of p50 0.25 ms here against 0.67 ms with the SingleThreadedExecutor, benchmarks/bench_sil.py) or
+#: ``single``; environment variable ORNI_EXECUTOR
+EXECUTORS = ("events", "single")
+
+
+def make_executor():
+    """The node executor chosen by $ORNI_EXECUTOR (default ``events``; ``single`` if unavailable)."""
+    import os
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    kind = os.environ.get("ORNI_EXECUTOR", "events").strip().lower() or "events"
+    if kind not in EXECUTORS:
+        raise OrniError(f"ORNI_EXECUTOR: {kind!r} is not one of {', '.join(EXECUTORS)}")
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            return SingleThreadedExecutor()
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
@@ -163,7 +194,7 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     try:
         # the executor exists before the node logs anything, so a signal that
         # arrives right after start-up never interrupts its construction
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         extra = remove_ros_args(args=args)[1:]
         if extra:
             raise OrniError(f"unexpected argument {extra[0]!r} (node parameters go after "

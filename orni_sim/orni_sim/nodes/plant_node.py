@@ -27,9 +27,11 @@ Failsafe (command timeout) -- documented behaviour
 No valid command for ``command_timeout_s`` (wall): the plant enters failsafe: State.failsafe_active
 is true, State.commands_late counts every step that went without its command, and the tail gets
 ``failsafe_command`` (``hold``: the last valid command, default; ``trim``: the trim tail angle and 0
-roll).  In lockstep, a plant in failsafe no longer waits the full timeout per step: it waits one
-control period of wall time per step for a command, i.e. it flies on at about real time.  A valid
-command for the current step ends the failsafe (a restarted controller takes over).
+roll).  In lockstep, a plant in failsafe no longer waits the full timeout per step: it waits
+``failsafe_step_wait_s`` (default: one control period) of wall time per step for a command, i.e. it
+flies on at about real time.  A valid command for the current step, or for a state newer than any
+answered before, ends the failsafe: a restarted controller takes over, and the next state again
+waits the full ``command_timeout_s``.
 ``failsafe_action``: ``end`` (default) ends the run after ``failsafe_end_after_s`` of sim time in
 failsafe, exit status 3 and one line ``plant: error: failsafe: ...``; ``continue`` flies on to the
 end of the scenario.
@@ -66,13 +68,15 @@ command_timeout_s       0.5         wall time without a valid command before the
 failsafe_command        hold        ``hold`` (last valid command) or ``trim`` (trim tail angle, 0 roll)
 failsafe_action         end         ``end`` or ``continue``
 failsafe_end_after_s    2.0         with ``end``: sim time in failsafe before the run ends (s)
+failsafe_step_wait_s    0.0         lockstep failsafe: wall wait per step for a command (s; 0 = one control step)
 tail_pitch_min_rad      -1.5708     accepted tail setting angle range (rad)
 tail_pitch_max_rad      1.5708
 tail_roll_limit_rad     1.5708      accepted |tail roll| (rad)
 startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
 min_state_subscribers   2           matched /orni/state subscriptions to wait for (mrac + pilot)
+min_clock_subscribers   0           matched /clock subscriptions to wait for (real time: the pilot)
 startup_settle_s        0.1         extra wall time after everything matched (s)
-spin_margin_s           0.002       real time: wake this long before each deadline, then busy-spin (s)
+spin_margin_s           0.0005      real time: wake this long before each deadline, then busy-spin (s)
 stop_on_divergence      true        end the run when the state leaves the divergence envelope
 result_file             ""          write the State stream + summary here at exit (.npz; "" = none)
 ======================  ==========  ==========================================================
@@ -104,13 +108,15 @@ PARAMETERS = [
     ("failsafe_command", "hold", "hold | trim"),
     ("failsafe_action", "end", "end | continue"),
     ("failsafe_end_after_s", 2.0, "failsafe_action end: sim time in failsafe before the run ends (s)"),
+    ("failsafe_step_wait_s", 0.0, "lockstep failsafe: wall time to wait per step for a command (s); 0 = one control step"),
     ("tail_pitch_min_rad", -1.5708, "smallest accepted tail setting angle (rad)"),
     ("tail_pitch_max_rad", 1.5708, "largest accepted tail setting angle (rad)"),
     ("tail_roll_limit_rad", 1.5708, "largest accepted |tail roll angle| (rad)"),
     ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
     ("min_state_subscribers", 2, "matched /orni/state subscriptions to wait for at start-up"),
+    ("min_clock_subscribers", 0, "matched /clock subscriptions to wait for at start-up"),
     ("startup_settle_s", 0.1, "wall time to wait after everything matched (s)"),
-    ("spin_margin_s", 0.002, "real time: wake this long before a deadline, then busy-spin (s)"),
+    ("spin_margin_s", 0.0005, "real time: wake this long before a deadline, then busy-spin (s)"),
     ("stop_on_divergence", True, "end the run when the state leaves the divergence envelope"),
     ("result_file", "", "State stream + summary at exit (.npz); empty = none"),
 ]
@@ -143,11 +149,13 @@ def resolve(v) -> dict:
         "failsafe_command": v.choice("failsafe_command", ["hold", "trim"]),
         "failsafe_action": v.choice("failsafe_action", ["end", "continue"]),
         "failsafe_end_after_s": v.number("failsafe_end_after_s", min=0.0, max=1e6),
+        "failsafe_step_wait_s": v.number("failsafe_step_wait_s", min=0.0, max=60.0),
         "tail_pitch_min_rad": v.number("tail_pitch_min_rad", min=-3.2, max=3.2),
         "tail_pitch_max_rad": v.number("tail_pitch_max_rad", min=-3.2, max=3.2),
         "tail_roll_limit_rad": v.number("tail_roll_limit_rad", min=0.0, max=3.2),
         "startup_timeout_s": v.number("startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "min_state_subscribers": v.integer("min_state_subscribers", min=0, max=100),
+        "min_clock_subscribers": v.integer("min_clock_subscribers", min=0, max=100),
         "startup_settle_s": v.number("startup_settle_s", min=0.0, max=60.0),
         "spin_margin_s": v.number("spin_margin_s", min=0.0, max=0.1),
         "stop_on_divergence": v.boolean("stop_on_divergence"),
@@ -221,6 +229,7 @@ def _make_node_class():
             self.failsafe = False
             self.failsafe_since_t = None
             self.failsafe_steps = 0
+            self.recovered = False
             self.ended_by = ""
             # command bookkeeping
             self.k = 0
@@ -248,6 +257,10 @@ def _make_node_class():
                 raise ConfigError("parameters: 'scenario': the orni package is not installed") from None
             self._diverged_fn, self._lim = _diverged, DIVERGENCE_LIMITS
             self.plant = Plant(ac, physics_dt_s=p["physics_dt_s"], substeps=p["substeps"])
+            # warm-up: the first step loads the compiled kernels (~15 ms); do it before the run, then
+            # reset -- reset() is a pure function of the (cached, deterministic) trim / initial state
+            self.plant.reset(initial_state(self.plant, sc))
+            self.plant.step(float(self.plant.output.tail_pitch_rad), 0.0)
             self.plant.set_failures(cm_alpha_scale=1.0, tail_effectiveness=1.0)
             self.out = self.plant.reset(initial_state(self.plant, sc))
             self.dt = self.plant.control_dt_s
@@ -320,8 +333,10 @@ def _make_node_class():
                 if step == cur and self.answer is None:
                     self.answer = (step, False, *self.held)
                 return
-            if step < self.latest_step:
+            if step <= self.latest_step and step != cur:
                 return  # stale: an older answer arriving late (already counted when it missed)
+            if self.failsafe and step < cur:
+                self.recovered = True  # the controller is back (it answered a recent state)
             self.latest_step = max(self.latest_step, step)
             self.held = (float(it), float(roll))
             self.last_valid_wall = now
@@ -374,6 +389,7 @@ def _make_node_class():
                 self.get_logger().info(f"failsafe cleared at t={self.out.t_s:.3f} s: commands are back")
             self.failsafe = False
             self.failsafe_since_t = None
+            self.recovered = False
 
         def _advance(self, it, roll) -> bool:
             """Step the model once; publish the next state.  False when the run ends."""
@@ -413,7 +429,8 @@ def _make_node_class():
             ready_at = None
             while not stop_requested():
                 ok = (self.sub_cmd.get_publisher_count() >= 1
-                      and self.pub_state.get_subscription_count() >= p["min_state_subscribers"])
+                      and self.pub_state.get_subscription_count() >= p["min_state_subscribers"]
+                      and self.pub_clock.get_subscription_count() >= p["min_clock_subscribers"])
                 now = time.monotonic()
                 if ok:
                     ready_at = ready_at or now
@@ -425,7 +442,9 @@ def _make_node_class():
                     print(f"{PROG}: error: startup: after {p['startup_timeout_s']:g} s /orni/tail_cmd has "
                           f"{self.sub_cmd.get_publisher_count()} publishers (need 1: the mrac node) and "
                           f"/orni/state {self.pub_state.get_subscription_count()} subscriptions (need "
-                          f"{p['min_state_subscribers']}: min_state_subscribers)", file=sys.stderr, flush=True)
+                          f"{p['min_state_subscribers']}: min_state_subscribers), /clock "
+                          f"{self.pub_clock.get_subscription_count()} (need {p['min_clock_subscribers']})",
+                          file=sys.stderr, flush=True)
                     self.exit_status = 2
                     self.ended_by = "startup timeout"
                     return False
@@ -450,6 +469,7 @@ def _make_node_class():
             timeout = p["command_timeout_s"]
             spin = ex.spin_once
             clock = time.perf_counter
+            fs_wait = p["failsafe_step_wait_s"] or self.dt
             deadline = clock() + timeout
             while not stop_requested():
                 a = self.answer
@@ -458,14 +478,18 @@ def _make_node_class():
                         self._leave_failsafe()
                     if not self._advance(a[2], a[3]):
                         return
-                    deadline = clock() + (self.dt if self.failsafe else timeout)
+                    deadline = clock() + (fs_wait if self.failsafe else timeout)
                     continue
                 now = clock()
                 if now >= deadline:
                     self._enter_failsafe()
+                    if self.recovered:
+                        # the controller answers again, but for an older state: this step goes with
+                        # the newest valid command (counted late); the next state waits the full timeout
+                        self._leave_failsafe()
                     if not self._advance(*self._failsafe_cmd()):
                         return
-                    deadline = clock() + self.dt
+                    deadline = clock() + (fs_wait if self.failsafe else timeout)
                     continue
                 spin(timeout_sec=min(deadline - now, C.SPIN_POLL_S))
 
@@ -475,7 +499,12 @@ def _make_node_class():
             margin = p["spin_margin_s"]
             spin = ex.spin_once
             clock = time.perf_counter
-            t0 = self.t_wall0
+            # the wall-clock grid starts once state 0 is answered (or command_timeout_s passed): the
+            # first messages through a fresh DDS graph are slow, and that is start-up, not jitter
+            t_end = clock() + p["command_timeout_s"]
+            while self.answer is None and clock() < t_end and not stop_requested():
+                spin(timeout_sec=min(t_end - clock(), C.SPIN_POLL_S))
+            t0 = clock()
             k_grid = 1
             self.last_valid_wall = t0
             while not stop_requested():

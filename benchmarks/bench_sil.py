@@ -1,0 +1,227 @@
+#!/usr/bin/env python3
+"""SIL benchmark: lockstep speed against the bare rclpy round-trip floor, and real-time quality.
+
+    python benchmarks/bench_sil.py [--json] [--rt-duration-s 60] [--pingpong-n 3000] [--skip-rt]
+
+Measured in ONE run, on this machine:
+
+1. **Floor**: a bare rclpy ping-pong between two processes -- orni_msgs/TailCommand each way, the
+   SIL's QoS (reliable, keep-last 1000, volatile), ``spin_once`` loops -- with the
+   SingleThreadedExecutor (the classic floor) and with the EventsExecutor (what the orni nodes
+   use, orni_sim.nodes.common.make_executor).  Round-trip p50 / mean / p99 over ``--pingpong-n``.
+2. **Lockstep**: ``orni run default`` (30 s of sim time at 200 Hz = 6000 steps), once without and
+   once with the recorder and viewer.  Per-step wall time from the plant (first state published ->
+   last answer), and the ratio to each floor's mean round trip (target <= 1.5).  With the pilot's
+   look-ahead a lockstep step is one round trip (State -> mrac -> TailCommand -> plant) plus the
+   model, the controller, the conversions and the pilot's and status messages on the same cores.
+3. **Real time**: ``orni run`` of the default scenario lengthened to ``--rt-duration-s`` (the doublet
+   stays at 20 s) with ``--timing realtime``, recorder and viewer on: step-period jitter
+   |period - 5 ms| p50 / p99, overruns, late commands, state-to-command latency p50 / p99
+   (targets: p99 jitter <= 1 ms, zero overruns).
+
+Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set) and a ROS_DOMAIN_ID of its
+own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control"):
+    if str(p) not in sys.path:
+        sys.path.insert(0, str(p))
+
+
+# ------------------------------------------------------------------------------------------
+# ping-pong floor
+def _executor(kind):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
+
+
+def _echo_main(kind="single"):
+    """Child: echo every TailCommand on /bench/ping back on /bench/pong."""
+    import rclpy
+
+    from orni_msgs.msg import TailCommand
+    from orni_sim.nodes.common import qos_reliable
+
+    rclpy.init()
+    node = rclpy.create_node("bench_echo")
+    pub = node.create_publisher(TailCommand, "/bench/pong", qos_reliable())
+    node.create_subscription(TailCommand, "/bench/ping", lambda m: pub.publish(m), qos_reliable())
+    ex = _executor(kind)
+    ex.add_node(node)
+    print("ready", flush=True)
+    try:
+        while rclpy.ok():
+            ex.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, Exception):  # noqa: BLE001
+        pass
+    return 0
+
+
+def pingpong(n: int, env: dict, kind: str = "single") -> dict:
+    import numpy as np
+    import rclpy
+
+    from orni_msgs.msg import TailCommand
+    from orni_sim.nodes.common import qos_reliable
+
+    child = subprocess.Popen([sys.executable, __file__, "--echo", kind], stdout=subprocess.PIPE, text=True, env=env)
+    assert child.stdout.readline().strip() == "ready"
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    rclpy.init()
+    node = rclpy.create_node("bench_ping")
+    got = []
+    pub = node.create_publisher(TailCommand, "/bench/ping", qos_reliable())
+    sub = node.create_subscription(TailCommand, "/bench/pong", lambda m: got.append(m.step), qos_reliable())
+    ex = _executor(kind)
+    ex.add_node(node)
+    t_end = time.monotonic() + 30
+    while (pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1) and time.monotonic() < t_end:
+        ex.spin_once(timeout_sec=0.01)
+    time.sleep(0.2)
+    m = TailCommand()
+    rtt = []
+    for k in range(n + 200):           # the first 200 are warm-up
+        m.step = k
+        t0 = time.perf_counter()
+        pub.publish(m)
+        while not got or got[-1] != k:
+            ex.spin_once(timeout_sec=1.0)
+        if k >= 200:
+            rtt.append(time.perf_counter() - t0)
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.shutdown()
+    child.terminate()
+    child.wait(10)
+    a = np.asarray(rtt) * 1e3
+    return {"n": n, "mean_ms": float(a.mean()), "p50_ms": float(np.percentile(a, 50)),
+            "p99_ms": float(np.percentile(a, 99))}
+
+
+# ------------------------------------------------------------------------------------------
+def orni_run(args: list, env: dict, timeout=900) -> dict:
+    venv_orni = Path(sys.prefix) / "bin" / "orni"
+    cmd = [str(venv_orni)] if venv_orni.exists() else [sys.executable, "-m", "orni"]
+    t0 = time.perf_counter()
+    r = subprocess.run([*cmd, "run", *map(str, args), "--json", "--no-report"], capture_output=True, text=True,
+                       env=env, timeout=timeout)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"bench_sil: orni run {' '.join(map(str, args))} failed ({r.returncode}):\n{r.stderr[-2000:]}")
+    j = json.loads(r.stdout)
+    j["orni_run_wall_s"] = wall
+    return j
+
+
+def main(argv=None) -> int:
+    if argv is None and "--echo" in sys.argv:
+        return _echo_main(sys.argv[-1])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--pingpong-n", type=int, default=3000)
+    ap.add_argument("--rt-duration-s", type=float, default=60.0)
+    ap.add_argument("--skip-rt", action="store_true")
+    ap.add_argument("--skip-record", action="store_true", help="lockstep: skip the run with recorder + viewer")
+    a = ap.parse_args(argv)
+
+    from orni.launch import claim_domain_id
+
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    home = Path(tempfile.mkdtemp(prefix="orni-bench-home-"))
+    for sub in (".config", ".cache", ".local/share"):
+        (home / sub).mkdir(parents=True, exist_ok=True)
+    env.update(HOME=str(home), XDG_CONFIG_HOME=str(home / ".config"), XDG_CACHE_HOME=str(home / ".cache"),
+               XDG_DATA_HOME=str(home / ".local/share"), ROS_LOG_DIR=str(home / ".ros/log"))
+    if not env.get("ROS_DOMAIN_ID"):
+        env["ROS_DOMAIN_ID"] = str(claim_domain_id())
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
+    from orni_sim.env import ensure_ros_env
+
+    ensure_ros_env()
+    env["AMENT_PREFIX_PATH"] = os.environ.get("AMENT_PREFIX_PATH", "")
+    work = Path(tempfile.mkdtemp(prefix="orni-bench-sil-"))
+    res = {"machine": {"cpus": os.cpu_count(), "load_avg_1min_at_start": os.getloadavg()[0]},
+           "date": time.strftime("%Y-%m-%d %H:%M")}
+
+    print("bench_sil: ping-pong floors ...", file=sys.stderr, flush=True)
+    res["floor_roundtrip"] = pingpong(a.pingpong_n, env, "single")
+    res["floor_roundtrip_events"] = pingpong(a.pingpong_n, env, "events")
+    fl = res["floor_roundtrip"]["mean_ms"]
+    fle = res["floor_roundtrip_events"]["mean_ms"]
+
+    runs = [("lockstep_bare", ["default", "-o", work / "ls_bare", "--no-record", "--no-viewer"])]
+    if not a.skip_record:
+        runs.append(("lockstep_record_view", ["default", "-o", work / "ls_rec"]))
+    for name, args in runs:
+        print(f"bench_sil: {name} (orni run default, 30 s sim) ...", file=sys.stderr, flush=True)
+        j = orni_run(args, env)
+        pm = j["plant"]
+        res[name] = {"steps": pm["steps"], "sim_time_s": pm["sim_time_s"], "plant_wall_s": pm["wall_time_s"],
+                     "orni_run_wall_s": j["orni_run_wall_s"], "wall_per_step_ms": pm["wall_per_step_ms"],
+                     "ratio_to_floor_mean": pm["wall_per_step_ms"] / fl,
+                     "ratio_to_events_floor_mean": pm["wall_per_step_ms"] / fle,
+                     "real_time_factor": pm["sim_time_s"] / pm["wall_time_s"],
+                     "state_to_command_latency_ms": pm["latency_ms"], "metrics_source": j.get("metrics_source"),
+                     "recording": j.get("recording")}
+
+    if not a.skip_rt:
+        import yaml
+
+        from orni.scenario import resolve_scenario_path
+
+        raw = yaml.safe_load(resolve_scenario_path("default").read_text())
+        raw["duration_s"] = float(a.rt_duration_s)
+        sc = work / f"default_{int(a.rt_duration_s)}s.yaml"
+        sc.write_text(yaml.safe_dump(raw))
+        print(f"bench_sil: real time, {a.rt_duration_s:g} s with recorder + viewer ...", file=sys.stderr, flush=True)
+        j = orni_run([sc, "-o", work / "rt", "--timing", "realtime"], env, timeout=a.rt_duration_s * 3 + 120)
+        pm = j["plant"]
+        res["realtime"] = {"duration_s": pm["sim_time_s"], "steps": pm["steps"], "plant_wall_s": pm["wall_time_s"],
+                           "period_jitter_ms": pm.get("period_jitter_ms"), "step_overruns": pm["step_overruns"],
+                           "commands_late": pm["commands_late"], "state_to_command_latency_ms": pm["latency_ms"],
+                           "recording": j.get("recording"), "recorder_and_viewer": True}
+    res["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
+
+    if a.json:
+        print(json.dumps(res, indent=2))
+    else:
+        for key, label in (("floor_roundtrip", "SingleThreadedExecutor"), ("floor_roundtrip_events", "EventsExecutor")):
+            f = res[key]
+            print(f"floor ({label}): rclpy ping-pong round trip mean {f['mean_ms']:.3f} ms, p50 {f['p50_ms']:.3f}, "
+                  f"p99 {f['p99_ms']:.3f} ({f['n']} round trips)")
+        for name, _ in runs:
+            r = res[name]
+            print(f"{name}: {r['steps']} steps in {r['plant_wall_s']:.2f} s ({r['wall_per_step_ms']:.3f} ms/step, "
+                  f"{r['ratio_to_floor_mean']:.2f}x the SingleThreaded floor, {r['ratio_to_events_floor_mean']:.2f}x the "
+                  f"Events floor; {r['real_time_factor']:.2f}x real time); "
+                  f"orni run total {r['orni_run_wall_s']:.1f} s")
+        if "realtime" in res:
+            r = res["realtime"]
+            j, lat = r["period_jitter_ms"], r["state_to_command_latency_ms"]
+            print(f"realtime {r['duration_s']:.0f} s (+recorder+viewer): jitter p50 {j['p50']:.3f} ms p99 {j['p99']:.3f} ms "
+                  f"max {j['max']:.3f} ms; overruns {r['step_overruns']}; late {r['commands_late']}; "
+                  f"latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms")
+        print(f"load average (1 min) {res['machine']['load_avg_1min_at_start']:.2f} -> "
+              f"{res['machine']['load_avg_1min_at_end']:.2f} on {res['machine']['cpus']} cores")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

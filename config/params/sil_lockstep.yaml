@@ -1,0 +1,28 @@
+# ROS --params-file for the three SIL nodes, lockstep (the default timing).
+#   ros2 run orni_control pilot --ros-args --params-file config/params/sil_lockstep.yaml
+#   ros2 run orni_control mrac  --ros-args --params-file config/params/sil_lockstep.yaml
+#   ros2 run orni_sim plant     --ros-args --params-file config/params/sil_lockstep.yaml
+# Each node reads its own section.  Unset values come from the scenario (README "Nodes and parameters").
+plant:
+  ros__parameters:
+    scenario: default            # name (config/scenarios/<name>.yaml) or path
+    timing: lockstep
+    command_timeout_s: 0.5       # wall time without a valid tail command -> failsafe
+    failsafe_command: hold       # hold (last valid command) | trim
+    failsafe_action: end         # end (after failsafe_end_after_s of sim time, exit 3) | continue
+    failsafe_end_after_s: 2.0
+    min_state_subscribers: 2     # mrac + pilot (+1 per recorder / viewer you want to see state 0)
+    result_file: ""              # e.g. state.npz
+mrac:
+  ros__parameters:
+    scenario: default
+    timing: lockstep
+    # mode: pi                   # override the scenario's controller.mode
+    # adaptation: true           # override controller.adaptation
+    # pi_kp_per_s: 10.386        # gain overrides (see mrac_node.py)
+    pilot_timeout_s: 0.5
+pilot:
+  ros__parameters:
+    scenario: default
+    timing: lockstep
+    lookahead: true              # send the command for step k+1 on State k (off the critical path)
