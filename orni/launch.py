@@ -74,6 +74,17 @@ class Proc:
     def poll(self) -> "int | None":
         return self.popen.poll()
 
+    def how_it_ended(self) -> str:
+        rc = self.popen.poll()
+        if rc is None:
+            return "is running"
+        if rc < 0:
+            try:
+                return f"was killed by {signal.Signals(-rc).name}"
+            except ValueError:
+                return f"was killed by signal {-rc}"
+        return f"exited with status {rc}"
+
     def log_tail(self, n: int = 5) -> str:
         try:
             lines = [ln for ln in self.log.read_text(errors="replace").splitlines() if ln.strip()]
@@ -90,8 +101,10 @@ class Proc:
         errs = [ln.strip() for ln in lines if ": error: " in ln]
         if errs:
             return errs[-1]
-        tb = [ln.strip() for ln in lines if ln.strip()]
-        return tb[-1] if tb else ""
+        if any(ln.startswith("Traceback") for ln in lines):   # a crash: its last line names the exception
+            tb = [ln.strip() for ln in lines if ln.strip()]
+            return tb[-1] if tb else ""
+        return ""
 
 
 class Launcher:
@@ -116,6 +129,7 @@ class Launcher:
         fh.close()
         p = Proc(name, cmd, log, pop)
         self.procs[name] = p
+        (self.log_dir / f"{name}.pid").write_text(f"{pop.pid}\n")
         return p
 
     def alive(self) -> "list[Proc]":

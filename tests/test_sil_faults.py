@@ -172,3 +172,37 @@ def test_realtime_run_is_paced_by_the_wall_clock(tmp_path, venv_prefix, ros_env)
     ticks = st["rt.tick_wall_s"]
     assert len(ticks) == 401 and np.median(np.diff(ticks)) == pytest.approx(0.005, abs=0.0005)
     assert j["metrics"]["diverged"] is False
+
+
+def test_orni_run_node_crash_named_recording_kept(tmp_path, venv_prefix, ros_env):
+    """`orni run`: the mrac node killed mid-run -> one error line naming it, exit 1, and the
+    recording finished (readable) with the states up to the crash."""
+    import subprocess
+    import time
+
+    sc = write_scenario(tmp_path, duration_s=30.0)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([str(venv_prefix / "bin" / "orni"), "run", str(sc), "-o", str(out), "--no-viewer"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env)
+    try:
+        wait_log(out / "logs" / "plant.log", "controller matched: running", timeout_s=60)
+        time.sleep(1.0)
+        pid = int((out / "logs" / "mrac.pid").read_text())
+        import os
+        os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    errs = [ln for ln in err.splitlines() if ": error: " in ln]
+    assert len(errs) == 1 and errs[0].startswith("orni run: error: node 'mrac' was killed by SIGKILL"), err
+    assert "Traceback" not in err
+    from orni.recording.mcap_reader import read_recording
+
+    rec = read_recording(out / "run.mcap")                    # finished: footer and summary present
+    n = rec.counts["/orni/state"]
+    assert 50 < n < 6001 and rec.counts["/orni/controller_status"] >= n - 5
+    import json
+    j = json.loads((out / "metrics.json").read_text())
+    assert j["exit_status"] == 1 and j["nodes"]["recorder"]["exit_status"] == 0 and "mrac" in j["error"]

@@ -471,6 +471,26 @@ def check(venv: Path) -> int:
     return 0
 
 
+def kernels_key(venv: Path) -> str:
+    model = ROOT / "orni_sim" / "orni_sim" / "model"
+    return hash_files(sorted(model.glob("*.py")), extra=lock_key(venv))
+
+
+def step_kernels(venv: Path, stamps: Stamps) -> bool:
+    """Compile the numba kernels once into their on-disk cache, so the first node or
+    test process does not spend 10-20 s compiling (and trip a start-up timeout)."""
+    key = kernels_key(venv)
+    if stamps.ok("kernels", key):
+        return False
+    log("compiling the flight-model kernels (numba cache, once)")
+    t0 = time.monotonic()
+    run_logged([venv_python(venv), "-m", "orni_sim.model.backend"], venv / ".orni" / "kernels.log",
+               clean_env(venv), "numba kernel warm-up", cwd=ROOT)
+    stamps.set("kernels", key)
+    log(f"  compiled in {time.monotonic() - t0:.1f} s")
+    return True
+
+
 def ensure(venv: Path, recreate: bool = False) -> int:
     t0 = time.monotonic()
     stamps = Stamps(venv)
@@ -481,6 +501,7 @@ def ensure(venv: Path, recreate: bool = False) -> int:
         changed |= step_py(venv, stamps)
         changed |= step_index(venv, stamps, force=changed)
         changed |= step_shim(venv)
+        step_kernels(venv, stamps)
         reason = health(venv)
         if reason is None:
             break

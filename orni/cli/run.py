@@ -174,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
             dead = [p for p in L.exited() if p.name != "plant"]
             if dead:
                 p = dead[0]
-                failure = (f"node '{p.name}' exited with status {p.poll()} before the scenario ended"
+                failure = (f"node '{p.name}' {p.how_it_ended()} before the scenario ended"
                            f" ({p.last_error_line() or 'no output'}; log {p.log})")
                 break
             if time.monotonic() - last_note > 10.0:
@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
                 failure = f"node 'plant' ended the run in failsafe ({plant.last_error_line()})"
                 status = 3
             elif rc != 0:
-                failure = (f"node 'plant' exited with status {rc} ({plant.last_error_line() or 'no output'}; "
+                failure = (f"node 'plant' {plant.how_it_ended()} ({plant.last_error_line() or 'no output'}; "
                            f"log {plant.log})")
         if not failure:
             time.sleep(0.3)  # let the recorder and viewer take the last messages in flight
