@@ -17,7 +17,8 @@ Measured in ONE run, on this machine:
 3. **Real time**: ``orni run`` of the default scenario lengthened to ``--rt-duration-s`` (the doublet
    stays at 20 s) with ``--timing realtime``, recorder and viewer on: step-period jitter
    |period - 5 ms| p50 / p99, overruns, late commands, state-to-command latency p50 / p99
-   (targets: p99 jitter <= 1 ms, zero overruns).
+   (targets: p99 jitter <= 1 ms, zero overruns) -- once with normal scheduling and once with
+   plant, mrac and pilot under SCHED_FIFO (``orni run --rt-priority``, ``--rt-priority`` here; 0 skips).
 
 Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set) and a ROS_DOMAIN_ID of its
 own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
@@ -137,6 +138,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pingpong-n", type=int, default=3000)
     ap.add_argument("--rt-duration-s", type=float, default=60.0)
     ap.add_argument("--skip-rt", action="store_true")
+    ap.add_argument("--rt-priority", type=int, default=20,
+                    help="also run real time with plant/mrac/pilot under SCHED_FIFO at this priority (0: skip)")
     ap.add_argument("--skip-record", action="store_true", help="lockstep: skip the run with recorder + viewer")
     a = ap.parse_args(argv)
 
@@ -190,13 +193,19 @@ def main(argv=None) -> int:
         raw["duration_s"] = float(a.rt_duration_s)
         sc = work / f"default_{int(a.rt_duration_s)}s.yaml"
         sc.write_text(yaml.safe_dump(raw))
-        print(f"bench_sil: real time, {a.rt_duration_s:g} s with recorder + viewer ...", file=sys.stderr, flush=True)
-        j = orni_run([sc, "-o", work / "rt", "--timing", "realtime"], env, timeout=a.rt_duration_s * 3 + 120)
-        pm = j["plant"]
-        res["realtime"] = {"duration_s": pm["sim_time_s"], "steps": pm["steps"], "plant_wall_s": pm["wall_time_s"],
-                           "period_jitter_ms": pm.get("period_jitter_ms"), "step_overruns": pm["step_overruns"],
-                           "commands_late": pm["commands_late"], "state_to_command_latency_ms": pm["latency_ms"],
-                           "recording": j.get("recording"), "recorder_and_viewer": True}
+        for key, prio in (("realtime", 0), ("realtime_sched_fifo", a.rt_priority)):
+            if key == "realtime_sched_fifo" and not prio:
+                continue
+            print(f"bench_sil: real time, {a.rt_duration_s:g} s with recorder + viewer, rt priority {prio} ...",
+                  file=sys.stderr, flush=True)
+            j = orni_run([sc, "-o", work / key, "--timing", "realtime", "--rt-priority", prio], env,
+                         timeout=a.rt_duration_s * 3 + 120)
+            pm = j["plant"]
+            res[key] = {"duration_s": pm["sim_time_s"], "steps": pm["steps"], "plant_wall_s": pm["wall_time_s"],
+                        "rt_priority": prio, "period_jitter_ms": pm.get("period_jitter_ms"),
+                        "step_overruns": pm["step_overruns"], "commands_late": pm["commands_late"],
+                        "state_to_command_latency_ms": pm["latency_ms"], "recording": j.get("recording"),
+                        "recorder_and_viewer": True, "plant_cpu_s": pm.get("cpu_s")}
     res["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
 
     if a.json:
@@ -212,12 +221,14 @@ def main(argv=None) -> int:
                   f"{r['ratio_to_floor_mean']:.2f}x the SingleThreaded floor, {r['ratio_to_events_floor_mean']:.2f}x the "
                   f"Events floor; {r['real_time_factor']:.2f}x real time); "
                   f"orni run total {r['orni_run_wall_s']:.1f} s")
-        if "realtime" in res:
-            r = res["realtime"]
+        for key in ("realtime", "realtime_sched_fifo"):
+            if key not in res:
+                continue
+            r = res[key]
             j, lat = r["period_jitter_ms"], r["state_to_command_latency_ms"]
-            print(f"realtime {r['duration_s']:.0f} s (+recorder+viewer): jitter p50 {j['p50']:.3f} ms p99 {j['p99']:.3f} ms "
-                  f"max {j['max']:.3f} ms; overruns {r['step_overruns']}; late {r['commands_late']}; "
-                  f"latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms")
+            print(f"{key} {r['duration_s']:.0f} s (+recorder+viewer, rt priority {r['rt_priority']}): jitter p50 "
+                  f"{j['p50']:.3f} ms p99 {j['p99']:.3f} ms max {j['max']:.3f} ms; overruns {r['step_overruns']}; "
+                  f"late {r['commands_late']}; latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms")
         print(f"load average (1 min) {res['machine']['load_avg_1min_at_start']:.2f} -> "
               f"{res['machine']['load_avg_1min_at_end']:.2f} on {res['machine']['cpus']} cores")
     return 0

@@ -50,6 +50,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra node parameter, e.g. plant:command_timeout_s:=1.0 (repeatable)")
     p.add_argument("--startup-timeout-s", type=float, default=60.0, help="wall time for the graph to connect (s)")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run plant, mrac and pilot (and their DDS threads) under SCHED_FIFO priority N (1..99; "
+                        "needs CAP_SYS_NICE; default 0 = normal scheduling). Recorder and viewer stay normal.")
 
 
 def _log(msg: str) -> None:
@@ -102,8 +105,11 @@ def run(args: argparse.Namespace) -> int:
 
     ensure_ros_env()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not 0 <= args.rt_priority <= 99:
+        raise ConfigError(f"--rt-priority: {args.rt_priority} is not in 0..99")
     src = resolve_scenario_path(args.scenario).resolve()
     sc = load_scenario(src)                      # bad scenario -> one line, exit 2, nothing started
+    ac = load_aircraft()                         # bad aircraft config -> the same, before anything is written
     extra = _parse_extra(args.param)
     if "ROS_DOMAIN_ID" not in os.environ or not os.environ["ROS_DOMAIN_ID"].strip():
         os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
@@ -118,7 +124,6 @@ def run(args: argparse.Namespace) -> int:
         (out / stale).unlink(missing_ok=True)
     (out / "scenario.yaml").write_text(src.read_text(encoding="utf-8"), encoding="utf-8")
 
-    ac = load_aircraft()
     dt = sc.physics_dt_s if sc.physics_dt_s is not None else ac.sim.physics_dt_s
     ns = sc.substeps if sc.substeps is not None else ac.sim.substeps
     record = not args.no_record and find_executable("orni", "recorder") is not None
@@ -165,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
             if not L.wait_file(ready, vp, 30.0):
                 raise OrniError(f"node 'viewer' did not start ({vp.last_error_line() or 'no output'}; log {vp.log})")
         ros = ["--ros-args", "--params-file", pfile]
+        if args.rt_priority:
+            L.env["ORNI_RT_PRIORITY"] = str(args.rt_priority)
         L.start("pilot", "orni_control", "pilot", ros)
         L.start("mrac", "orni_control", "mrac", ros)
         plant = L.start("plant", "orni_sim", "plant", ros)
@@ -190,13 +197,17 @@ def run(args: argparse.Namespace) -> int:
                 failure = (f"node 'plant' {plant.how_it_ended()} ({plant.last_error_line() or 'no output'}; "
                            f"log {plant.log})")
         if not failure:
-            time.sleep(0.3)  # let the recorder and viewer take the last messages in flight
+            # the recorder / viewer may be seconds behind a fast lockstep run: stop the control
+            # nodes, then wait until their output files stop growing (they have drained their queues)
+            for n in ("pilot", "mrac"):
+                rcs.update(L.stop([n], grace_s=3.0))
+            _wait_quiet([f for f, on in ((mcap, record), (rrd, view)) if on], quiet_s=1.0, max_s=30.0)
     except KeyboardInterrupt:
         failure, status = "interrupted (Ctrl-C)", 130
     except OrniError as err:
         failure = str(err)
     finally:
-        order = [n for n in ("plant", "pilot", "mrac", "viewer", "recorder") if n in L.procs]
+        order = [n for n in ("plant", "pilot", "mrac", "viewer", "recorder") if n in L.procs and n not in rcs]
         for n in order:
             rcs.update(L.stop([n], grace_s=8.0 if n in ("recorder", "viewer") else 3.0))
     wall = time.monotonic() - t0
@@ -208,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
     from orni.metrics import compute_metrics
 
     summary = {"scenario": sc.name, "description": sc.description, "timing": args.timing,
+               "rt_priority": args.rt_priority,
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]), "output_dir": str(out),
                "wall_time_s": round(wall, 3), "exit_status": status, "error": failure or None,
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}
@@ -271,6 +283,24 @@ def run(args: argparse.Namespace) -> int:
               + (", run.rrd" if (view and rrd.is_file()) else "")
               + (", report.md, run.png" if "report" in summary else "") + ", logs/)", file=sys.stderr)
     return status
+
+
+def _wait_quiet(paths, quiet_s: float = 1.0, max_s: float = 30.0) -> None:
+    """Wait until none of ``paths`` has grown for ``quiet_s`` (at most ``max_s``)."""
+    def sizes():
+        return [p.stat().st_size if p.exists() else -1 for p in paths]
+
+    if not paths:
+        return
+    t_end = time.monotonic() + max_s
+    last, since = sizes(), time.monotonic()
+    while time.monotonic() < t_end:
+        time.sleep(0.1)
+        now = sizes()
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
 
 
 def _write_report(out: Path, sc, series: dict, summary: dict) -> Path:

@@ -135,6 +135,12 @@ def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict |
     path = controller_config_path(mode_or_path)
     raw = load_yaml(path)
     src = str(path)
+    # a config FILE names every section (a truncated file would otherwise run on defaults; issue 7)
+    mode_key = raw.get("mode") if raw.get("mode") in MODES else None
+    for sec in ("reference_model", *((mode_key,) if mode_key else ()), "adaptive_bias", "inverse", "lateral"):
+        if not isinstance(raw.get(sec), dict):
+            what = "missing required section" if sec not in raw else f"must be a mapping, got {raw[sec]!r}"
+            raise ConfigError(f"{src}: '{sec}': {what} (truncated file?)")
     if overrides:
         from orni.scenario import deep_merge  # noqa: WPS433  (orni is above; only for the merge helper)
         raw = deep_merge(raw, overrides)

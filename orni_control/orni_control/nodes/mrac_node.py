@@ -183,6 +183,14 @@ def _make_node_class():
         # -- callbacks ----------------------------------------------------------------------
         def _on_pilot(self, msg):
             q = -msg.pitch_rate_cmd_flu_radps  # FLU +y -> thesis nose-up +
+            if not (q == q and abs(q) != float("inf")):
+                # NaN / inf would poison the reference model and the integrator for good (issue 7,
+                # tests/test_fault_matrix.py): reject it, count it, hold the last pilot command
+                self.pilot_rejected = getattr(self, "pilot_rejected", 0) + 1
+                if self.pilot_rejected == 1:
+                    self.get_logger().warning(f"pilot command for step {int(msg.step)} is not finite "
+                                              f"({msg.pitch_rate_cmd_flu_radps!r}); holding the last one")
+                q = self.q_cmd_last
             if self.lockstep:
                 k = int(msg.step)
                 if k > self.last_answered:
@@ -318,8 +326,17 @@ def _make_node_class():
             return 0
 
         def on_shutdown(self):
+            from rclpy.duration import Duration
+
+            for pub in (self.pub_cmd, self.pub_status):   # a lagging recorder gets the last messages
+                try:
+                    if pub is not None:
+                        pub.wait_for_all_acked(Duration(seconds=1.0))
+                except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
+                    pass
             print(f"{PROG}: answered {self.n_answers} states; pilot fallbacks {self.fallbacks}; "
-                  f"pilot time mismatches {self.time_mismatches}",
+                  f"pilot time mismatches {self.time_mismatches}; "
+                  f"pilot commands rejected {getattr(self, 'pilot_rejected', 0)}; cpu {_cpu_s():.2f} s",
                   file=sys.stderr, flush=True)
             if self.log is not None:
                 self.log.save(self.params["status_file"], {"answers": self.n_answers, "pilot_fallbacks": self.fallbacks,
@@ -327,6 +344,13 @@ def _make_node_class():
                                                            "mode": self.params["mode"]})
 
     return MracNode
+
+
+def _cpu_s() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def main(argv: "list[str] | None" = None) -> int:

@@ -198,9 +198,16 @@ def _make_node_class():
             self._publish(int(round(t / self.params["control_dt_s"])), msg.clock, t)
 
         def on_shutdown(self):
-            print(f"{PROG}: published {self.n} pilot commands", file=sys.stderr, flush=True)
+            print(f"{PROG}: published {self.n} pilot commands; cpu {_cpu_s():.2f} s", file=sys.stderr, flush=True)
 
     return PilotNode
+
+
+def _cpu_s() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def main(argv: "list[str] | None" = None) -> int:

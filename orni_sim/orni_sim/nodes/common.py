@@ -157,6 +157,36 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+#: environment variable: SCHED_FIFO priority (1..99) for a node and the DDS threads it starts;
+#: unset / 0 = the normal scheduler.  ``orni run --rt-priority N`` sets it for plant, mrac, pilot.
+RT_PRIORITY_ENV = "ORNI_RT_PRIORITY"
+
+
+def set_rt_priority_from_env(prog: str) -> int:
+    """Apply $ORNI_RT_PRIORITY (SCHED_FIFO) to this process; returns the priority in force (0 = none).
+    Not permitted (no CAP_SYS_NICE) -> one warning line, normal scheduling."""
+    import os
+
+    raw = os.environ.get(RT_PRIORITY_ENV, "").strip()
+    if not raw:
+        return 0
+    try:
+        prio = int(raw)
+    except ValueError:
+        raise OrniError(f"{RT_PRIORITY_ENV}: {raw!r} is not an integer in 0..99") from None
+    if not 0 <= prio <= 99:
+        raise OrniError(f"{RT_PRIORITY_ENV}: {prio} is not in 0..99")
+    if prio == 0:
+        return 0
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (OSError, AttributeError) as exc:
+        print(f"{prog}: warning: {RT_PRIORITY_ENV}={prio}: cannot use SCHED_FIFO ({type(exc).__name__}); "
+              f"normal scheduling", file=sys.stderr, flush=True)
+        return 0
+    return prio
+
+
 def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
@@ -182,6 +212,11 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        set_rt_priority_from_env(prog)   # before rclpy.init: the DDS threads inherit it
+    except OrniError as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
     except Exception as exc:  # noqa: BLE001 -- RCLError etc. for malformed --ros-args
         msg = _one_line(exc).split(", at /")[0]  # drop rcl's C source locations
@@ -201,6 +236,10 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
                             f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")
         node = factory()
         executor.add_node(node)
+        import gc
+
+        gc.collect()
+        gc.freeze()  # start-up objects (model, config, rclpy) leave the collector's generations: shorter pauses
         loop = getattr(node, "spin_loop", None)
         if callable(loop):
             # the node runs its own loop (plant: lockstep / real-time stepping); it must call

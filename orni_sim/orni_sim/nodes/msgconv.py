@@ -88,33 +88,54 @@ class SeriesLog:
     """Append messages of one type as rows of their numeric leaf fields; save as ``.npz``.
 
     Keys: flattened field names (``header.stamp.sec`` ...) plus ``t_s`` (the stamp in s), the
-    same scheme as ``orni.recording.mcap_reader.read_recording``'s per-topic dicts."""
+    same scheme as ``orni.recording.mcap_reader.read_recording``'s per-topic dicts.  Rows go into
+    preallocated float64 blocks (integers up to 2**53 and bools round-trip exactly), so a long
+    run creates no objects for the cyclic garbage collector to walk (a gen-2 collection over
+    hundreds of thousands of row tuples took milliseconds: real-time jitter)."""
+
+    BLOCK_ROWS = 4096
 
     def __init__(self):
         self.names = None
         self.getters = None
-        self.rows = []
+        self.kinds = None
+        self.blocks = []
+        self.block = None
+        self.i = 0
 
     def add(self, msg) -> None:
+        import numpy as np
+
         if self.names is None:
             self.names = _leaves(msg)
             self.getters = [_getter(n) for n in self.names]
-        self.rows.append(tuple(g(msg) for g in self.getters))
+            self.kinds = [type(g(msg)) for g in self.getters]
+        if self.block is None or self.i == self.BLOCK_ROWS:
+            self.block = np.empty((self.BLOCK_ROWS, len(self.names)), dtype=np.float64)
+            self.blocks.append(self.block)
+            self.i = 0
+        self.block[self.i] = [g(msg) for g in self.getters]
+        self.i += 1
 
     def __len__(self) -> int:
-        return len(self.rows)
+        return 0 if not self.blocks else (len(self.blocks) - 1) * self.BLOCK_ROWS + self.i
 
     def arrays(self) -> dict:
         import numpy as np
 
-        if not self.rows:
+        n = len(self)
+        if not n:
             return {}
-        cols = list(zip(*self.rows))
+        data = np.concatenate(self.blocks, axis=0)[:n]
         out = {}
-        for n, c in zip(self.names, cols):
-            first = c[0]
-            dt = bool if isinstance(first, bool) else (np.int64 if isinstance(first, int) else np.float64)
-            out[n] = np.asarray(c, dtype=dt)
+        for j, (name, kind) in enumerate(zip(self.names, self.kinds)):
+            col = data[:, j]
+            if kind is bool:
+                out[name] = col != 0.0
+            elif kind is int:
+                out[name] = col.astype(np.int64)
+            else:
+                out[name] = col.copy()
         if "header.stamp.sec" in out:
             ns = out["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + out["header.stamp.nanosec"]
             out["t_s"] = ns.astype(np.float64) * 1e-9

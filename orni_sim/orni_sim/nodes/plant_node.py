@@ -166,8 +166,8 @@ def resolve(v) -> dict:
     return out
 
 
-def resolve_with_scenario(p: dict) -> "tuple[dict, object]":
-    """Fill the "(scenario)" parameters from the scenario; returns (params, scenario)."""
+def resolve_with_scenario(p: dict) -> tuple:
+    """Fill the "(scenario)" parameters from the scenario; returns (params, scenario, aircraft)."""
     sc = load_scenario_for_node(p["scenario"] or "default")
     from orni_sim.model.aircraft import load_aircraft
 
@@ -462,7 +462,19 @@ def _make_node_class():
             else:
                 self._loop_realtime(ex)
             self.t_wall1 = time.perf_counter()
+            self._flush()
             return self.exit_status or 0
+
+        def _flush(self, timeout_s: float = 2.0):
+            """Before exiting: wait until every subscriber (a lagging recorder) acknowledged the last
+            States and clocks -- a destroyed writer cannot re-send them."""
+            from rclpy.duration import Duration
+
+            for pub in (self.pub_state, self.pub_clock):
+                try:
+                    pub.wait_for_all_acked(Duration(seconds=timeout_s))
+                except Exception:  # noqa: BLE001 -- shutting down anyway
+                    pass
 
         def _loop_lockstep(self, ex):
             p = self.params
@@ -554,7 +566,7 @@ def _make_node_class():
                  "ended_by": self.ended_by or "stopped", "exit_status": self.exit_status,
                  "commands_rejected": self.rejected, "commands_late": self.late,
                  "step_overruns": self.overruns, "failsafe_steps": self.failsafe_steps,
-                 "failsafe_active": self.failsafe, "diverged": self.diverged,
+                 "failsafe_active": self.failsafe, "diverged": self.diverged, "cpu_s": _cpu_s(),
                  "divergence_time_s": self.divergence_time_s, "divergence_reason": self.divergence_reason,
                  "latency_ms": {k: (v * 1e3 if v is not None else None)
                                 for k, v in _percentiles(self.latency_s).items()}}
@@ -572,7 +584,7 @@ def _make_node_class():
             lat = s["latency_ms"]
             msg = (f"{s['ended_by']}: {s['steps']} steps, {s['sim_time_s']:.3f} s sim in {s['wall_time_s']:.2f} s wall; "
                    f"rejected {s['commands_rejected']}, late {s['commands_late']}, overruns {s['step_overruns']}, "
-                   f"failsafe steps {s['failsafe_steps']}")
+                   f"failsafe steps {s['failsafe_steps']}; cpu {s['cpu_s']:.2f} s")
             if lat["p50"] is not None:
                 msg += f"; state->command latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms"
             if "period_jitter_ms" in s:
@@ -590,6 +602,14 @@ def _make_node_class():
                 _save(self.log, self.params["result_file"], s, extra)
 
     return PlantNode
+
+
+def _cpu_s() -> float:
+    """CPU time (user + system) of this process so far (s)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def _save(log, path, meta, extra):
