@@ -15,7 +15,8 @@ bench_campaign  campaign                total simulated time / campaign wall tim
 bench_sil   lockstep SIL                per-step wall time / bare rclpy ping-pong round trip,
                                         the floor measured in the SAME run (both executors)
             real time                   jitter p99 / control period; overruns / steps;
-                                        state-to-command latency p99 / control period
+                                        state-to-command latency p99 / control period --
+                                        normal scheduling and (when bench_sil runs it) SCHED_FIFO
 bench_record recorder                   messages recorded / published; CPU per 1000 msg/s
             replay                      replay speed (x real time) unthrottled
 ==========  ==========================  ===================================================
@@ -161,19 +162,23 @@ def rows_sil(j: dict) -> list:
                      f"{_f(fs.get('mean_ms'), '{:.3f}')} ms (SingleThreaded)",
                      f"{_f(r.get('ratio_to_events_floor_mean'), '{:.2f}')}x / {_f(r.get('ratio_to_floor_mean'), '{:.2f}')}x floor",
                      "<= 1.5x floor"))
-    rt = j.get("realtime")
-    if rt:
+    for key, sched in (("realtime", "normal scheduling"), ("realtime_sched_fifo", "SCHED_FIFO")):
+        rt = j.get(key)
+        if not rt:
+            continue
+        if rt.get("rt_priority"):
+            sched = f"SCHED_FIFO {rt['rt_priority']}"
         steps = rt.get("steps") or 0
         dt_ms = 5.0   # the control period of the default scenario (200 Hz) that bench_sil runs
         jit, lat = rt.get("period_jitter_ms") or {}, rt.get("state_to_command_latency_ms") or {}
-        rows.append((f"Real time, {rt.get('duration_s', 0):.0f} s + recorder + viewer: jitter",
+        rows.append((f"Real time, {rt.get('duration_s', 0):.0f} s + recorder + viewer, {sched}: jitter",
                      f"p99 {_f(jit.get('p99'), '{:.3f}')} ms (p50 {_f(jit.get('p50'), '{:.3f}')}, max {_f(jit.get('max'), '{:.2f}')})",
                      f"period {dt_ms:g} ms", f"{jit['p99'] / dt_ms:.1%} of period" if jit.get("p99") is not None else "n/a",
                      "p99 <= 1 ms"))
-        rows.append(("Real time: overruns / late commands",
+        rows.append((f"Real time, {sched}: overruns / late commands",
                      f"{rt.get('step_overruns')} overruns, {rt.get('commands_late')} late",
                      f"{steps} steps", f"{(rt.get('step_overruns') or 0) / max(steps, 1):.2%} overrun", "0 overruns"))
-        rows.append(("Real time: state-to-command latency",
+        rows.append((f"Real time, {sched}: state-to-command latency",
                      f"p99 {_f(lat.get('p99'), '{:.3f}')} ms (p50 {_f(lat.get('p50'), '{:.3f}')})",
                      f"period {dt_ms:g} ms", f"{lat['p99'] / dt_ms:.1%} of period" if lat.get("p99") is not None else "n/a",
                      "< 1 period"))

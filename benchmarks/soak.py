@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Soak: a real-time SIL run of N minutes; is memory flat, does the jitter drift?  (manual benchmark)
 
-    python benchmarks/soak.py [--minutes 10] [--sample-s 5] [--no-record] [--no-viewer] [--json] [-o DIR]
+    python benchmarks/soak.py [--minutes 10] [--sample-s 5] [--no-record] [--no-viewer] [--rt-priority N] [--json] [-o DIR]
 
 Runs ``orni run`` on the default scenario (PI, Cm_alpha x 0.5, ABC on) lengthened to ``--minutes``
 with ``--timing realtime`` -- recorder and viewer on unless switched off, as a user runs it -- and
@@ -69,6 +69,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sample-s", type=float, default=5.0, help="RSS sampling period (s)")
     ap.add_argument("--no-record", action="store_true")
     ap.add_argument("--no-viewer", action="store_true")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="orni run --rt-priority N: plant, mrac, pilot under SCHED_FIFO N (needs CAP_SYS_NICE; 0 = normal)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("-o", "--output-dir", default=None, help="run directory (default: a temp dir, kept)")
     a = ap.parse_args(argv)
@@ -108,6 +110,8 @@ def main(argv=None) -> int:
         cmd.append("--no-record")
     if a.no_viewer:
         cmd.append("--no-viewer")
+    if a.rt_priority:
+        cmd += ["--rt-priority", str(a.rt_priority)]
     print(f"soak: {a.minutes:g} min real time, outputs in {run_dir}; ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}",
           file=sys.stderr, flush=True)
     load0 = os.getloadavg()[0]
@@ -190,7 +194,7 @@ def main(argv=None) -> int:
             n_fields = sum(1 for k in z.files if not k.startswith("rt.") and k != "meta_json")
     except OSError:
         pass
-    res = {"minutes": a.minutes, "timing": "realtime", "recorder": not a.no_record, "viewer": not a.no_viewer,
+    res = {"minutes": a.minutes, "timing": "realtime", "rt_priority": a.rt_priority, "recorder": not a.no_record, "viewer": not a.no_viewer,
            "steps": pm["steps"], "plant_wall_s": pm["wall_time_s"], "step_overruns": pm["step_overruns"],
            "commands_late": pm["commands_late"], "failsafe_steps": pm["failsafe_steps"],
            "latency_ms": pm["latency_ms"], "period_jitter_ms": pm.get("period_jitter_ms"),
@@ -205,7 +209,7 @@ def main(argv=None) -> int:
         print(json.dumps(res, indent=2))
         return 0
     print(f"soak {a.minutes:g} min real time ({pm['steps']} steps; recorder {not a.no_record}, viewer "
-          f"{not a.no_viewer}); load {load0:.2f} -> {res['load_avg_1min_end']:.2f} on {os.cpu_count()} cores")
+          f"{not a.no_viewer}, rt priority {a.rt_priority}); load {load0:.2f} -> {res['load_avg_1min_end']:.2f} on {os.cpu_count()} cores")
     nodes = [n for n in NODES if n in growth]
     print(f"{'min':>3s} {'jit p50':>8s} {'jit p99':>8s} {'jit max':>8s} {'overruns':>8s}  "
           + " ".join(f"{n[:8] + ' MiB':>12s}" for n in nodes))

@@ -159,7 +159,7 @@ def test_controller_killed_and_restarted_nothing_lost(tmp_path, ros_env):
     mrac = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac.log")
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",
                                          "failsafe_step_wait_s": 0.06, "min_state_subscribers": 3,
-                                         "min_clock_subscribers": 1, "result_file": str(tmp_path / "state.npz")},
+                                         "min_clock_subscribers": 1, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")
     mrac2 = None
     try:
@@ -193,9 +193,19 @@ def test_controller_killed_and_restarted_nothing_lost(tmp_path, ros_env):
     assert recd.counts["/orni/state"] == 501 and list(s["step"]) == list(range(501))
     assert np.array_equal(s["tail_pitch_applied_rad"], st["tail_pitch_applied_rad"])
     assert np.array_equal(s["failsafe_active"].astype(bool), st["failsafe_active"].astype(bool))
-    # controller status from both controller processes: none during the gap, all the rest
-    n_status = recd.counts["/orni/controller_status"]
-    assert 501 - (k_off - k_on) - 5 <= n_status < 501
+    # ControllerStatus: every answer of the killed controller is recorded (the failsafe began while
+    # the plant waited on state k_on - 1; startup_settle_s gives DDS 1 s to match the recorder with
+    # the controller before state 0); none for the states flown without a controller; no duplicate.
+    # The RESTARTED controller's status reaches the recorder only once the recorder has matched its
+    # new publisher (volatile QoS; the plant does not wait for that): some or all of it may be
+    # missing from the recording -- documented in docs/faults.md.
+    ss = recd.series("/orni/controller_status")
+    t_status = np.round(ss["header.stamp.sec"] + 1e-9 * ss["header.stamp.nanosec"], 6)
+    t_state = np.round(st["sim_time_s"], 6)
+    n_first = int(np.count_nonzero(t_status < t_state[k_on - 1]))
+    assert n_first == k_on - 1
+    assert len(np.unique(t_status)) == len(t_status) <= 502 - (k_off - k_on)
+    assert not set(t_status) & set(t_state[k_on:k_off - 1])
 
 
 # =============================================================================================

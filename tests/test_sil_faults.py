@@ -202,7 +202,9 @@ def test_orni_run_node_crash_named_recording_kept(tmp_path, venv_prefix, ros_env
 
     rec = read_recording(out / "run.mcap")                    # finished: footer and summary present
     n = rec.counts["/orni/state"]
-    assert 50 < n < 6001 and rec.counts["/orni/controller_status"] >= n - 5
+    # what the killed mrac had not yet delivered to the (lagging) recorder is lost with it
+    assert 50 < n < 6001 and 0 < rec.counts.get("/orni/controller_status", 0) <= n
+    assert list(rec.series("/orni/state")["step"]) == list(range(n))   # every state up to the stop, in order
     import json
     j = json.loads((out / "metrics.json").read_text())
     assert j["exit_status"] == 1 and j["nodes"]["recorder"]["exit_status"] == 0 and "mrac" in j["error"]

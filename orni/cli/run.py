@@ -196,17 +196,18 @@ def run(args: argparse.Namespace) -> int:
             elif rc != 0:
                 failure = (f"node 'plant' {plant.how_it_ended()} ({plant.last_error_line() or 'no output'}; "
                            f"log {plant.log})")
-        if not failure:
-            # the recorder / viewer may be seconds behind a fast lockstep run: stop the control
-            # nodes, then wait until their output files stop growing (they have drained their queues)
-            for n in ("pilot", "mrac"):
-                rcs.update(L.stop([n], grace_s=3.0))
-            _wait_quiet([f for f, on in ((mcap, record), (rrd, view)) if on], quiet_s=1.0, max_s=30.0)
     except KeyboardInterrupt:
         failure, status = "interrupted (Ctrl-C)", 130
     except OrniError as err:
         failure = str(err)
     finally:
+        # the recorder / viewer may be seconds behind a fast lockstep run: stop the control nodes
+        # first, then wait until the output files stop growing (the queues are drained), then stop them
+        for n in ("plant", "pilot", "mrac"):
+            if n in L.procs:
+                rcs.update(L.stop([n], grace_s=3.0))
+        if status != 130:
+            _wait_quiet([f for f, on in ((mcap, record), (rrd, view)) if on], quiet_s=1.0, max_s=30.0)
         order = [n for n in ("plant", "pilot", "mrac", "viewer", "recorder") if n in L.procs and n not in rcs]
         for n in order:
             rcs.update(L.stop([n], grace_s=8.0 if n in ("recorder", "viewer") else 3.0))

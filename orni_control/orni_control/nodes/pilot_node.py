@@ -198,6 +198,12 @@ def _make_node_class():
             self._publish(int(round(t / self.params["control_dt_s"])), msg.clock, t)
 
         def on_shutdown(self):
+            from rclpy.duration import Duration
+
+            try:   # a lagging recorder gets the last commands
+                self.pub.wait_for_all_acked(Duration(seconds=1.0))
+            except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
+                pass
             print(f"{PROG}: published {self.n} pilot commands; cpu {_cpu_s():.2f} s", file=sys.stderr, flush=True)
 
     return PilotNode
