@@ -138,6 +138,7 @@ def main(argv=None) -> int:
     ap.add_argument("--pingpong-n", type=int, default=3000)
     ap.add_argument("--rt-duration-s", type=float, default=60.0)
     ap.add_argument("--skip-rt", action="store_true")
+    ap.add_argument("--keep", action="store_true", help="keep the run directories (recordings, logs)")
     ap.add_argument("--rt-priority", type=int, default=20,
                     help="also run real time with plant/mrac/pilot under SCHED_FIFO at this priority (0: skip)")
     ap.add_argument("--skip-record", action="store_true", help="lockstep: skip the run with recorder + viewer")
@@ -207,6 +208,14 @@ def main(argv=None) -> int:
                         "state_to_command_latency_ms": pm["latency_ms"], "recording": j.get("recording"),
                         "recorder_and_viewer": True, "plant_cpu_s": pm.get("cpu_s")}
     res["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
+    if a.keep:
+        res["work_dir"] = str(work)
+    else:
+        import shutil
+
+        shutil.rmtree(work, ignore_errors=True)
+    shutil_rm = __import__("shutil").rmtree
+    shutil_rm(home, ignore_errors=True)
 
     if a.json:
         print(json.dumps(res, indent=2))

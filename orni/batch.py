@@ -36,16 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from orni_sim.errors import ConfigError, OrniError
-
-#: run stops when any of these is exceeded (thesis units); generous: the thesis's plots stay
-#: within |alpha| < 0.1 rad, |theta| < 0.2 rad, u in 14.7..15.5 ft/s, |q| < 0.2 rad/s
-DIVERGENCE_LIMITS = {
-    "abs_alpha_rad": 1.0,
-    "abs_theta_rad": 1.2,
-    "abs_q_radps": 5.0,
-    "min_airspeed_fts": 3.0,
-    "max_airspeed_fts": 60.0,
-}
+from orni_sim.scenario import DIVERGENCE_LIMITS, initial_state  # noqa: F401 (re-exported)
+from orni_sim.scenario import diverged_reason as _diverged
 
 #: every recorded series and its unit (name suffix carries the unit too)
 SERIES_UNITS = {
@@ -136,36 +128,6 @@ def _resolve(scenario):
     return load_scenario(scenario)
 
 
-def initial_state(plant, sc):
-    """The plant's initial state for a scenario: trim, or trim with explicit fields replaced."""
-    from orni_sim.model.kinematics import quat_from_euler
-    from orni_sim.model.plant import PlantState
-
-    ic = sc.initial_condition
-    if ic.get("type", "trim") == "trim":
-        return None
-    tr = plant.trim.state
-    vel = list(tr.vel_body_fts)
-    om = list(tr.omega_body_radps)
-    q = getattr(tr, "quat_ned_frd", None)
-    from orni_sim.model.kinematics import quat_to_euler
-    eul = list(quat_to_euler(q)) if q is not None else list(tr.euler_rad)
-    for i, k in enumerate(("u_fts", "v_fts", "w_fts")):
-        if k in ic:
-            vel[i] = ic[k]
-    for i, k in enumerate(("p_radps", "q_radps", "r_radps")):
-        if k in ic:
-            om[i] = ic[k]
-    for i, k in enumerate(("phi_rad", "theta_rad", "psi_rad")):
-        if k in ic:
-            eul[i] = ic[k]
-    return PlantState(pos_ned_ft=tuple(tr.pos_ned_ft), quat_ned_frd=tuple(quat_from_euler(*eul)),
-                      vel_body_fts=tuple(vel), omega_body_radps=tuple(om),
-                      flap_phase_rad=ic.get("flap_phase_rad", getattr(tr, "flap_phase_rad", 0.0)),
-                      t_s=0.0, tail_pitch_rad=ic.get("tail_pitch_rad", getattr(tr, "tail_pitch_rad", 0.0)),
-                      tail_roll_rad=getattr(tr, "tail_roll_rad", 0.0))
-
-
 _CACHE: dict = {}
 
 
@@ -201,7 +163,9 @@ def build(sc, aircraft=None):
         raise ConfigError(f"{sc.source}: 'controller.mode': {sc.mode!r} but the controller config "
                           f"{cfg.source} is mode {cfg.mode!r}")
     ctrl = MRAC(cfg, ac, plant.control_dt_s)
-    return ac, plant, ctrl, sc.make_pilot()
+    from orni_control.core.pilot import make_pilot
+
+    return ac, plant, ctrl, make_pilot(sc.pilot, sc.source)
 
 
 def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
@@ -258,21 +222,6 @@ def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
                      divergence_time_s=t_div, divergence_reason=reason, wall_time_s=wall,
                      sim_time_s=float(out.t_s - S["t_s"][0]), control_dt_s=dt,
                      meta={"controller": ctrl.config.as_dict(), "pilot_window_s": list(win)})
-
-
-def _diverged(out, lim) -> str:
-    vals = (out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], out.airspeed_fts)
-    if not all(math.isfinite(x) for x in vals):
-        return "non-finite state"
-    if abs(out.alpha_rad) > lim["abs_alpha_rad"]:
-        return f"|alpha| > {lim['abs_alpha_rad']} rad"
-    if abs(out.euler_rad[1]) > lim["abs_theta_rad"]:
-        return f"|theta| > {lim['abs_theta_rad']} rad"
-    if abs(out.omega_body_radps[1]) > lim["abs_q_radps"]:
-        return f"|q| > {lim['abs_q_radps']} rad/s"
-    if not lim["min_airspeed_fts"] <= out.airspeed_fts <= lim["max_airspeed_fts"]:
-        return f"airspeed outside [{lim['min_airspeed_fts']}, {lim['max_airspeed_fts']}] ft/s"
-    return ""
 
 
 def _record(S, k, out, st, failures) -> None:

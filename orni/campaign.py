@@ -20,7 +20,7 @@ Claim thresholds (stated once, used by the report and the tests):
 * ABC REDUCES: the doublet-window RMS of q - q_model (raw, as the issue states it) is lower
   with the ABC than without, by at least 1 % (below that the difference is numerical
   noise of the flapping ripple).
-* DIVERGES: the run left the envelope in ``orni.batch.DIVERGENCE_LIMITS``.
+* DIVERGES: the run left the envelope in ``orni_sim.scenario.DIVERGENCE_LIMITS``.
 * ABC OUTPUT AWAY FROM ZERO EARLY: the mean |u_ad| in the second before the doublet is
   above 0.05 rad/s^2 (the thesis's Figs 73/75 start at about -0.4).
 * NO TRIM (open loop): diverged, or the cycle-averaged theta drifts by more than 0.05 rad

@@ -1,247 +1,29 @@
-"""Scenario files (config/scenarios/*.yaml): load, validate, resolve.
+"""Scenarios for the orchestration layer.
 
-A scenario fixes everything a closed-loop run needs.  Keys (units in the names)::
-
-    description: "PI, 50 % Cm_alpha modelling error, ABC on"    # free text
-    thesis:                        # optional, for the report
-      figures: "Figs 44-46"
-      claim: "the ABC reduces the tracking error"
-    case: cma_0.5                  # optional grouping key for the campaign table
-    controller:
-      mode: pi                     # pi | pd
-      adaptation: true             # Adaptive Bias Corrector on/off
-      feedback: true               # false = inverse only (no PI/PD): the thesis's open loop
-      config: control_pi.yaml      # optional; default config/control_<mode>.yaml (name or path)
-      overrides: {}                # nested mapping deep-merged into the controller config
-    failures:                      # list; each entry takes effect at its onset t_s
-      - {t_s: 0.0, cm_alpha_scale: 0.5}
-      - {t_s: 12.0, tail_effectiveness: 0.5}
-    duration_s: 30.0
-    initial_condition:
-      type: trim                   # trim (periodic trim from the model) | explicit
-      # explicit: any of the keys in EXPLICIT_IC_KEYS, added to / replacing the trim state
-    rates:
-      physics_dt_s: 0.005          # optional; default from config/slowhawk.yaml simulation:
-      substeps: 1                  # physics steps per control step
-    pilot:
-      type: doublet                # doublet | step | ramp | csv | none
-      amplitude_radps: 0.1
-      start_s: 20.0
-      half_duration_s: 1.5
-
-Every key is validated on load (orni_sim.configio.Validator): a missing file, an unknown
-key, a wrong type or an out-of-range value raises ConfigError with ONE line naming the
-key.  ``load_scenario(name_or_path)`` accepts a bare name (looked up as
-``config/scenarios/<name>.yaml``) or a path to a YAML file.
+The loader and validator live in :mod:`orni_sim.scenario` (data only, so every layer can
+read a scenario).  This module re-exports it, and additionally checks at load time that the
+pilot can be built -- e.g. that a CSV pilot file exists and parses -- with
+:func:`orni_control.core.pilot.make_pilot`.
 """
 from __future__ import annotations
 
-import copy
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
-
-from orni_sim.configio import Validator, load_yaml
-from orni_sim.errors import ConfigError
-from orni_sim.resources import config_dir, config_file
-
-PILOT_TYPES = ("doublet", "step", "ramp", "csv", "none")
-#: explicit initial-condition keys (thesis units, FRD body / NED world); unspecified ones come from trim
-EXPLICIT_IC_KEYS = ("u_fts", "v_fts", "w_fts", "p_radps", "q_radps", "r_radps",
-                    "phi_rad", "theta_rad", "psi_rad", "tail_pitch_rad", "flap_phase_rad")
+from orni_control.core.pilot import make_pilot
+from orni_sim import scenario as _base
+from orni_sim.scenario import *  # noqa: F401,F403
+from orni_sim.scenario import (EXPLICIT_IC_KEYS, PILOT_TYPES, DIVERGENCE_LIMITS, Failure,  # noqa: F401
+                               Scenario, deep_merge, diverged_reason, initial_state, list_scenarios,
+                               resolve_scenario_path, scenario_dir)
 
 
-@dataclass(frozen=True)
-class Failure:
-    t_s: float
-    cm_alpha_scale: "float | None" = None
-    tail_effectiveness: "float | None" = None
-
-
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    source: str
-    description: str
-    mode: str
-    adaptation: bool
-    feedback: bool
-    controller_config: "str | None"
-    controller_overrides: dict
-    failures: tuple
-    duration_s: float
-    initial_condition: dict
-    physics_dt_s: "float | None"
-    substeps: "int | None"
-    pilot: dict
-    case: str = ""
-    thesis: dict = field(default_factory=dict)
-    raw: dict = field(default_factory=dict)
-
-    def make_pilot(self):
-        """The pilot object for this scenario (orni_control.core.pilot)."""
-        return make_pilot(self.pilot, self.source)
-
-    def to_dict(self) -> dict:
-        """The resolved scenario as plain data (for result files and recordings)."""
-        return {
-            "name": self.name, "source": self.source, "description": self.description,
-            "case": self.case, "mode": self.mode, "adaptation": self.adaptation,
-            "feedback": self.feedback, "controller_config": self.controller_config,
-            "controller_overrides": copy.deepcopy(self.controller_overrides),
-            "failures": [{"t_s": f.t_s, "cm_alpha_scale": f.cm_alpha_scale,
-                          "tail_effectiveness": f.tail_effectiveness} for f in self.failures],
-            "duration_s": self.duration_s, "initial_condition": dict(self.initial_condition),
-            "physics_dt_s": self.physics_dt_s, "substeps": self.substeps,
-            "pilot": dict(self.pilot), "thesis": dict(self.thesis),
-        }
-
-
-def scenario_dir() -> Path:
-    return config_dir() / "scenarios"
-
-
-def list_scenarios() -> list[str]:
-    """Names of the embedded scenarios (sorted)."""
-    d = scenario_dir()
-    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
-
-
-def resolve_scenario_path(name_or_path: "str | Path") -> Path:
-    s = str(name_or_path)
-    p = Path(s)
-    if p.suffix in (".yaml", ".yml") or "/" in s or p.is_file():
-        if not p.is_file():
-            raise ConfigError(f"scenario {s}: file not found")
-        return p
-    cand = config_file(f"scenarios/{s}.yaml")
-    if not cand.is_file():
-        names = list_scenarios()
-        hint = f"; available: {', '.join(names)}" if names else ""
-        raise ConfigError(f"scenario '{s}': not found in {scenario_dir()}{hint}")
-    return cand
-
-
-def load_scenario(name_or_path: "str | Path") -> Scenario:
-    path = resolve_scenario_path(name_or_path)
-    raw = load_yaml(path)
-    return parse_scenario(raw, source=str(path), name=path.stem)
-
-
-def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") -> Scenario:
-    v = Validator(raw, source=source)
-    description = v.string("description", "")
-    case = v.string("case", "")
-    thesis = {}
-    if v.has("thesis"):
-        v.mapping("thesis")
-        for k in ("figures", "claim", "expect"):
-            if v.has(f"thesis.{k}"):
-                thesis[k] = v.string(f"thesis.{k}")
-    nm = v.string("name", name)
-
-    mode = v.choice("controller.mode", ["pi", "pd"])
-    adaptation = v.boolean("controller.adaptation")
-    feedback = v.boolean("controller.feedback", True)
-    ctrl_cfg = v.string("controller.config", "") or None
-    overrides = copy.deepcopy(v.mapping("controller.overrides", {}))
-    # overrides are validated later against the controller schema; mark them read here
-    _mark_tree(v, "controller.overrides", overrides)
-
-    failures = []
-    fl = v.raw("failures", [])
-    if not isinstance(fl, list):
-        raise ConfigError(f"{source}: 'failures': must be a list, got {type(fl).__name__}")
-    for i, item in enumerate(fl):
-        key = f"failures[{i}]"
-        if not isinstance(item, dict):
-            raise ConfigError(f"{source}: '{key}': must be a mapping, got {type(item).__name__}")
-        fv = Validator({key: item}, source=source)
-        fv._mark(key)
-        # the key contains no dots, so Validator's dotted lookup works with the bracketed name
-        t = fv.number(f"{key}.t_s", min=0.0)
-        cma = fv.number(f"{key}.cm_alpha_scale", min=-10.0, max=10.0) if "cm_alpha_scale" in item else None
-        te = fv.number(f"{key}.tail_effectiveness", min=0.0, max=10.0) if "tail_effectiveness" in item else None
-        fv.no_unknown_keys()
-        if cma is None and te is None:
-            raise ConfigError(f"{source}: '{key}': needs cm_alpha_scale and/or tail_effectiveness")
-        failures.append(Failure(t, cma, te))
-    failures.sort(key=lambda f: f.t_s)
-
-    duration = v.number("duration_s", 30.0, min=0.0, exclusive_min=True, max=3600.0)
-
-    ic_type = v.choice("initial_condition.type", ["trim", "explicit"], "trim")
-    ic = {"type": ic_type}
-    if ic_type == "explicit":
-        for k in EXPLICIT_IC_KEYS:
-            if v.has(f"initial_condition.{k}"):
-                ic[k] = v.number(f"initial_condition.{k}", min=-1e3, max=1e3)
-        if len(ic) == 1:
-            raise ConfigError(f"{source}: 'initial_condition': type explicit needs at least one of {', '.join(EXPLICIT_IC_KEYS)}")
-
-    dt = v.number("rates.physics_dt_s", None, min=1e-5, max=0.05) if v.has("rates.physics_dt_s") else None
-    sub = v.integer("rates.substeps", None, min=1, max=1000) if v.has("rates.substeps") else None
-
-    ptype = v.choice("pilot.type", list(PILOT_TYPES), "doublet")
-    pilot: dict[str, Any] = {"type": ptype}
-    if ptype == "doublet":
-        pilot["amplitude_radps"] = v.number("pilot.amplitude_radps", 0.1, min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", 20.0, min=0.0)
-        pilot["half_duration_s"] = v.number("pilot.half_duration_s", 1.5, min=0.0, exclusive_min=True)
-    elif ptype == "step":
-        pilot["amplitude_radps"] = v.number("pilot.amplitude_radps", min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", min=0.0)
-    elif ptype == "ramp":
-        pilot["slope_radps2"] = v.number("pilot.slope_radps2", min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", min=0.0)
-        pilot["end_s"] = v.number("pilot.end_s", min=0.0)
-        if not pilot["end_s"] > pilot["start_s"]:
-            raise ConfigError(f"{source}: 'pilot.end_s': must be > pilot.start_s")
-    elif ptype == "csv":
-        f = v.string("pilot.file")
-        fp = Path(f)
-        if not fp.is_absolute():
-            fp = Path(source).resolve().parent / fp
-        pilot["file"] = str(fp)
-        pilot["interpolation"] = v.choice("pilot.interpolation", ["linear", "hold"], "linear")
-    v.no_unknown_keys()
-    sc = Scenario(name=nm, source=source, description=description, mode=mode, adaptation=adaptation,
-                  feedback=feedback, controller_config=ctrl_cfg, controller_overrides=overrides,
-                  failures=tuple(failures), duration_s=duration, initial_condition=ic,
-                  physics_dt_s=dt, substeps=sub, pilot=pilot, case=case, thesis=thesis, raw=raw)
-    if ptype == "csv":
-        sc.make_pilot()  # validate the file now: missing / malformed -> one-line error at load
+def _check_pilot(sc: Scenario) -> Scenario:
+    if sc.pilot.get("type") == "csv":
+        make_pilot(sc.pilot, sc.source)  # missing / malformed file -> one-line ConfigError now
     return sc
 
 
-def _mark_tree(v: Validator, prefix: str, node: Any) -> None:
-    if isinstance(node, dict):
-        for k, val in node.items():
-            key = f"{prefix}.{k}"
-            v._mark(key)
-            _mark_tree(v, key, val)
+def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") -> Scenario:
+    return _check_pilot(_base.parse_scenario(raw, source=source, name=name))
 
 
-def make_pilot(spec: dict, source: str = "scenario"):
-    from orni_control.core import pilot as P
-
-    t = spec["type"]
-    if t == "doublet":
-        return P.Doublet(spec["amplitude_radps"], spec["start_s"], spec["half_duration_s"])
-    if t == "step":
-        return P.Step(spec["amplitude_radps"], spec["start_s"])
-    if t == "ramp":
-        return P.Ramp(spec["slope_radps2"], spec["start_s"], spec["end_s"])
-    if t == "csv":
-        return P.TimeSeries.from_csv(spec["file"], spec.get("interpolation", "linear"))
-    return P.Zero()
-
-
-def deep_merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, val in over.items():
-        if isinstance(val, dict) and isinstance(out.get(k), dict):
-            out[k] = deep_merge(out[k], val)
-        else:
-            out[k] = copy.deepcopy(val)
-    return out
+def load_scenario(name_or_path) -> Scenario:
+    return _check_pilot(_base.load_scenario(name_or_path))

@@ -193,19 +193,20 @@ def test_controller_killed_and_restarted_nothing_lost(tmp_path, ros_env):
     assert recd.counts["/orni/state"] == 501 and list(s["step"]) == list(range(501))
     assert np.array_equal(s["tail_pitch_applied_rad"], st["tail_pitch_applied_rad"])
     assert np.array_equal(s["failsafe_active"].astype(bool), st["failsafe_active"].astype(bool))
-    # ControllerStatus: every answer of the killed controller is recorded (the failsafe began while
+    # ControllerStatus: every answer of the killed controller but possibly its last is recorded (the failsafe began while
     # the plant waited on state k_on - 1; startup_settle_s gives DDS 1 s to match the recorder with
-    # the controller before state 0); none for the states flown without a controller; no duplicate.
+    # the controller before state 0); each status belongs to a published state, none twice.
     # The RESTARTED controller's status reaches the recorder only once the recorder has matched its
-    # new publisher (volatile QoS; the plant does not wait for that): some or all of it may be
-    # missing from the recording -- documented in docs/faults.md.
+    # new publisher (volatile QoS; the plant does not wait for that), so some of it may be missing;
+    # and it may answer states still flown in failsafe (its status is out before its TailCommand
+    # publisher has matched the plant) -- both documented in docs/faults.md.
     ss = recd.series("/orni/controller_status")
     t_status = np.round(ss["header.stamp.sec"] + 1e-9 * ss["header.stamp.nanosec"], 6)
     t_state = np.round(st["sim_time_s"], 6)
-    n_first = int(np.count_nonzero(t_status < t_state[k_on - 1]))
-    assert n_first == k_on - 1
-    assert len(np.unique(t_status)) == len(t_status) <= 502 - (k_off - k_on)
-    assert not set(t_status) & set(t_state[k_on:k_off - 1])
+    # (the killed controller publishes its status after its TailCommand: a SIGKILL between the two
+    # loses that one status -- at most one)
+    assert k_on - 2 <= int(np.count_nonzero(t_status < t_state[k_on - 1])) <= k_on - 1
+    assert len(np.unique(t_status)) == len(t_status) and set(t_status) <= set(t_state)
 
 
 # =============================================================================================

@@ -36,10 +36,10 @@ def doublet_window(rec, series) -> "tuple[tuple[float, float], str]":
     scen = meta.get("scenario")
     if isinstance(scen, dict):
         try:
-            from orni.scenario import parse_scenario
+            from orni.scenario import make_pilot, parse_scenario
 
             sc = parse_scenario(scen, source=f"{rec.path}: embedded scenario")
-            return tuple(float(x) for x in sc.make_pilot().window_s()), "embedded scenario"
+            return tuple(float(x) for x in make_pilot(sc.pilot, sc.source).window_s()), "embedded scenario"
         except Exception:  # noqa: BLE001 -- maybe Scenario.to_dict() form; else the recorded command
             try:
                 from orni.scenario import make_pilot

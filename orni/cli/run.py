@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     from orni_sim.model.aircraft import load_aircraft
 
     from orni.launch import Launcher, claim_domain_id, find_executable
-    from orni.scenario import load_scenario, resolve_scenario_path
+    from orni.scenario import load_scenario, make_pilot, resolve_scenario_path
 
     ensure_ros_env()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -253,7 +253,7 @@ def run(args: argparse.Namespace) -> int:
     if plant_meta:
         summary["plant"] = plant_meta
     if series is not None and len(series.get("t_s", ())) >= 2:
-        m = compute_metrics(series, doublet_window_s=sc.make_pilot().window_s(),
+        m = compute_metrics(series, doublet_window_s=make_pilot(sc.pilot, sc.source).window_s(),
                             diverged=bool(plant_meta.get("diverged", False)),
                             divergence_time_s=plant_meta.get("divergence_time_s"))
         summary["metrics_source"] = source

@@ -13,6 +13,7 @@ read, so :meth:`Validator.no_unknown_keys` can reject typos.
 """
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -164,3 +165,14 @@ class Validator:
 
         start = self._get(under, {}) if under else self.data
         walk(start, under)
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """A deep copy of ``base`` with the nested mapping ``over`` merged in (``over`` wins)."""
+    out = copy.deepcopy(base)
+    for k, val in over.items():
+        if isinstance(val, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], val)
+        else:
+            out[k] = copy.deepcopy(val)
+    return out

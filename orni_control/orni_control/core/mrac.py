@@ -142,7 +142,7 @@ def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict |
             what = "missing required section" if sec not in raw else f"must be a mapping, got {raw[sec]!r}"
             raise ConfigError(f"{src}: '{sec}': {what} (truncated file?)")
     if overrides:
-        from orni.scenario import deep_merge  # noqa: WPS433  (orni is above; only for the merge helper)
+        from orni_sim.configio import deep_merge
         raw = deep_merge(raw, overrides)
         src = f"{path} (+ scenario overrides)"
     return config_from_mapping(raw, src, adaptation=adaptation, feedback=feedback)

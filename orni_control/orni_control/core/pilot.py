@@ -155,3 +155,17 @@ class TimeSeries:
 
     def window_s(self) -> tuple[float, float]:
         return (self.t[0], self.t[-1])
+
+
+def make_pilot(spec: dict, source: str = "scenario"):
+    """The pilot object for a validated scenario ``pilot`` section (orni_sim.scenario)."""
+    t = spec["type"]
+    if t == "doublet":
+        return Doublet(spec["amplitude_radps"], spec["start_s"], spec["half_duration_s"])
+    if t == "step":
+        return Step(spec["amplitude_radps"], spec["start_s"])
+    if t == "ramp":
+        return Ramp(spec["slope_radps2"], spec["start_s"], spec["end_s"])
+    if t == "csv":
+        return TimeSeries.from_csv(spec["file"], spec.get("interpolation", "linear"))
+    return Zero()

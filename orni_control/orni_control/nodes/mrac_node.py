@@ -108,10 +108,7 @@ def build_controller(p: dict):
 
     from orni_control.core.mrac import MRAC, load_controller_config
 
-    try:
-        from orni.scenario import load_scenario
-    except ImportError:
-        raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+    from orni_sim.scenario import load_scenario
     sc = load_scenario(p["scenario"] or "default")
     ac = load_aircraft(p["aircraft_config"] or None)
     p = dict(p)

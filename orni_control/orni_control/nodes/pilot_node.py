@@ -2,7 +2,7 @@
 
 Publishes ``/orni/pilot_cmd`` (orni_msgs/PilotCommand: the commanded pitch rate about body FLU +y,
 so a nose-up command is negative on the wire).  The command is ``pilot.command(t)`` of
-``orni_control.core.pilot``, built by ``orni.scenario.make_pilot`` from the scenario's ``pilot``
+``orni_control.core.pilot``, built by ``orni_control.core.pilot.make_pilot`` from the scenario's ``pilot``
 section -- exactly the object and the function the batch runner evaluates.
 
 * ``lockstep``: subscribes ``/orni/state``.  With ``lookahead`` (default) it answers State k with
@@ -92,10 +92,7 @@ def resolve(v) -> dict:
     }
     spec = {"type": "doublet"}
     if out["scenario"]:
-        try:
-            from orni.scenario import load_scenario
-        except ImportError:
-            raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+        from orni_sim.scenario import load_scenario
         sc = load_scenario(out["scenario"])
         if out["control_dt_s"] is None:
             from orni_sim.model.aircraft import load_aircraft
@@ -133,7 +130,7 @@ def resolve(v) -> dict:
 
 
 def make_pilot(spec: dict):
-    from orni.scenario import make_pilot as _mk
+    from orni_control.core.pilot import make_pilot as _mk
 
     return _mk(spec, "parameters")
 

@@ -47,7 +47,7 @@ t = 0 after the scenario's t = 0 entries); the set_failure service at run time. 
 applied at the next step boundary: State k+1's ``failures`` are the scales used from t_{k+1} on.
 
 End: after the answer to state N (N = duration_s / dt) the plant exits 0; divergence (the
-envelope of ``orni.batch.DIVERGENCE_LIMITS``) also ends the run, exit 0, with a log line.
+envelope of ``orni_sim.scenario.DIVERGENCE_LIMITS``) also ends the run, exit 0, with a log line.
 ``result_file``: every published State as columns (.npz, see ``orni_sim.nodes.msgconv``) plus a
 JSON summary (counters, divergence, real-time figures), written at exit, also on SIGINT/SIGTERM.
 
@@ -123,11 +123,8 @@ PARAMETERS = [
 
 
 def load_scenario_for_node(name_or_path: str):
-    """The scenario (orni.scenario, lazily imported: the schema lives in the orni package)."""
-    try:
-        from orni.scenario import load_scenario
-    except ImportError:
-        raise ConfigError("parameters: 'scenario': the orni package (scenario schema) is not installed") from None
+    """The scenario (orni_sim.scenario: data only, shared by every layer)."""
+    from orni_sim.scenario import load_scenario
     return load_scenario(name_or_path)
 
 
@@ -251,10 +248,9 @@ def _make_node_class():
             from orni_sim.model.plant import Plant
 
             p, sc = self.params, self.sc
-            try:
-                from orni.batch import DIVERGENCE_LIMITS, _diverged, initial_state
-            except ImportError:
-                raise ConfigError("parameters: 'scenario': the orni package is not installed") from None
+            from orni_sim.scenario import DIVERGENCE_LIMITS, initial_state
+            from orni_sim.scenario import diverged_reason as _diverged
+
             self._diverged_fn, self._lim = _diverged, DIVERGENCE_LIMITS
             self.plant = Plant(ac, physics_dt_s=p["physics_dt_s"], substeps=p["substeps"])
             # warm-up: the first step loads the compiled kernels (~15 ms); do it before the run, then
@@ -266,7 +262,7 @@ def _make_node_class():
             self.dt = self.plant.control_dt_s
             self.N = int(round(p["duration_s"] / self.dt)) if p["duration_s"] > 0 else None
             fl = list(sc.failures)
-            from orni.scenario import Failure
+            from orni_sim.scenario import Failure
 
             if p["cm_alpha_scale"] is not None or p["tail_effectiveness"] is not None:
                 zeros = [f for f in fl if f.t_s <= 0.0]
