@@ -17,8 +17,9 @@ bench_sil   lockstep SIL                per-step wall time / bare rclpy ping-pon
             real time                   jitter p99 / control period; overruns / steps;
                                         state-to-command latency p99 / control period --
                                         normal scheduling and (when bench_sil runs it) SCHED_FIFO
-bench_record recorder                   messages recorded / published; CPU per 1000 msg/s
+bench_record recorder                   messages recorded / published; msg/s per core of CPU
             replay                      replay speed (x real time) unthrottled
+bench_viewer viewer slowdown            lockstep ms/step with recorder + viewer / recorder only
 ==========  ==========================  ===================================================
 
 ``--quick``: shorter runs (open loop 10 s, ping-pong 1000, real time 10 s, recorder 3 s, no
@@ -58,6 +59,7 @@ SCRIPTS = {
     "sil": ("bench_sil.py", ["--pingpong-n", "3000", "--rt-duration-s", "60"],
             ["--pingpong-n", "1000", "--rt-duration-s", "10", "--skip-record"]),
     "record": ("bench_record.py", ["--seconds", "10"], ["--seconds", "3"]),
+    "viewer": ("bench_viewer.py", ["--pairs", "3", "--duration-s", "10"], ["--pairs", "1", "--duration-s", "5"]),
 }
 
 
@@ -208,7 +210,17 @@ def rows_record(j: dict) -> list:
     return rows
 
 
-ROWS = {"model": rows_model, "campaign": rows_campaign, "sil": rows_sil, "record": rows_record}
+def rows_viewer(j: dict) -> list:
+    s = j["summary"]
+    a, b = s["a_recorder_ms_per_step"], s["b_recorder_viewer_ms_per_step"]
+    return [(f"Viewer slowdown, lockstep {j.get('duration_s', 0):g} s, {j.get('pairs')} interleaved pairs",
+             f"recorder + viewer {b['median']:.3f} ms/step (median)",
+             f"recorder only {a['median']:.3f} ms/step (median)",
+             f"{s['slowdown_pct_of_medians']:+.1f} %", f"<= {s.get('target_pct', 10):g} %")]
+
+
+ROWS = {"model": rows_model, "campaign": rows_campaign, "sil": rows_sil, "record": rows_record,
+        "viewer": rows_viewer}
 HEADER = ("benchmark", "measured", "reference (same run)", "ratio", "target")
 
 
@@ -275,6 +287,9 @@ def main(argv=None) -> int:
                     "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "load_avg_start": os.getloadavg()[0], "results": {}}
             t0 = time.perf_counter()
             for name in (a.only or list(SCRIPTS)):
+                if not (HERE / SCRIPTS[name][0]).is_file():
+                    log(f"run_all: {SCRIPTS[name][0]} not present; skipped")
+                    continue
                 info["results"][name] = run_script(name, a.quick, env, log)
             info["wall_s"] = time.perf_counter() - t0
             info["load_avg_end"] = os.getloadavg()[0]

@@ -187,7 +187,9 @@ def main(argv=None) -> int:
         growth[n] = {"rss_first_mib": round(pts[0][1], 1), "rss_after_1min_mib": round(span[0][1], 1),
                      "rss_end_mib": round(span[-1][1], 1), "growth_after_1min_mib": round(span[-1][1] - span[0][1], 2),
                      "slope_mib_per_min": round(60.0 * (_slope([t for t, _ in span], [v for _, v in span]) or 0.0), 3)}
-    p99 = [r["jitter_p99_ms"] for r in per_min]
+    # drift figures over FULL minutes only (the last, partial minute has few ticks)
+    full_ticks = 60.0 / dt
+    p99 = [r["jitter_p99_ms"] for r in per_min if r["ticks"] >= 0.9 * full_ticks]
     n_fields = 0
     try:
         with np.load(run_dir / "state.npz") as z:
@@ -224,7 +226,7 @@ def main(argv=None) -> int:
     print(f"plant in-memory result log: expected about {res['plant_result_log_expected_growth_mib_per_min']:.2f} MiB/min "
           f"({n_fields} float64 columns at {1 / dt:.0f} Hz)")
     if res["jitter_p99_drift_ms"] is not None:
-        print(f"jitter p99 drift (last minute - first): {res['jitter_p99_drift_ms']:+.3f} ms; slope "
+        print(f"jitter p99 drift (last full minute - first): {res['jitter_p99_drift_ms']:+.3f} ms; slope "
               f"{res['jitter_p99_slope_ms_per_min']:+.4f} ms/min; overruns total {pm['step_overruns']}, "
               f"late {pm['commands_late']}; latency p99 {pm['latency_ms'].get('p99')} ms")
     return 0

@@ -680,16 +680,32 @@ def test_two_domains_do_not_hear_each_other(tmp_path, venv_prefix, ros_env):
         assert pm["steps"] == steps[n] and pm["commands_rejected"] == 0 and pm["commands_late"] == 0
         rec = read_recording(tmp_path / n / "run.mcap")
         N = steps[n] + 1
-        assert rec.counts["/orni/state"] == N and rec.counts["/orni/tail_cmd"] == N
-        assert rec.counts["/orni/controller_status"] == N and rec.counts["/clock"] == N
+        # State and /clock: complete (the plant waits for the recorder's subscriptions)
+        assert rec.counts["/orni/state"] == N and rec.counts["/clock"] == N
         s = rec.series("/orni/state")
         assert list(s["step"]) == list(range(N))
+        # TailCommand / ControllerStatus: only this run's -- each step at most once, none beyond
+        # this run's last step (the other run's would duplicate steps).  Under load the recorder
+        # can miss the first of them (its match with the mrac's publishers is not part of the
+        # plant's start-up handshake; docs/faults.md), so the counts are bounded, not equal.
+        if rec.counts.get("/orni/tail_cmd"):
+            tc = rec.series("/orni/tail_cmd")["step"]
+            assert len(tc) <= N and len(np.unique(tc)) == len(tc) and tc.max() == N - 1
+            assert list(tc) == list(range(N - len(tc), N))           # a gap-free tail of the run
+        assert rec.counts.get("/orni/controller_status", 0) <= N
+        # the plant's own record: every command it applied came from its own controller, in order
+        _, own = _load_npz(tmp_path / n / "state.npz")
+        assert len(own["step"]) == N and own["commands_rejected"][-1] == 0 and own["commands_late"][-1] == 0
+        assert np.array_equal(own["tail_pitch_applied_rad"], s["tail_pitch_applied_rad"])
         cma, te = s["failures.cm_alpha_scale"], s["failures.tail_effectiveness"]
         if n == "a":
             assert np.all(cma == 0.5) and np.all(te == 1.0)
         else:
             assert np.all(cma == 0.25) and np.all(te[s["sim_time_s"] < 1.0 - 1e-9] == 1.0)
             assert np.all(te[s["sim_time_s"] >= 1.0 + 1e-9] == 0.7)
-        st = rec.series("/orni/controller_status")
-        assert set(st["mode"]) == ({"pi"} if n == "a" else {"pd"})
-        assert set(st["adaptation_enabled"].astype(bool)) == ({True} if n == "a" else {False})
+        st_status = _load_npz(tmp_path / n / "status.npz")
+        assert st_status[0]["answers"] == N and st_status[0]["mode"] == ("pi" if n == "a" else "pd")
+        if rec.counts.get("/orni/controller_status"):
+            st = rec.series("/orni/controller_status")
+            assert set(st["mode"]) == ({"pi"} if n == "a" else {"pd"})
+            assert set(st["adaptation_enabled"].astype(bool)) == ({True} if n == "a" else {False})

@@ -7,7 +7,7 @@ ROS parameters (each also a command-line option): ``output`` (path, default
 ``orni_<UTC date-time>.mcap``), ``topics`` (extra topics), ``discover`` (bool, default true: also
 record any other ``/orni/...`` topic that appears), ``chunk_size_bytes`` (default 65536),
 ``chunk_period_s`` (default 1.0, sim time), ``compression`` (zstd|lz4|none), ``scenario_file``,
-``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 1000).
+``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 10000, as orni_sim.nodes.common.QOS_DEPTH).
 
 Messages are taken raw (CDR bytes, no deserialization); ``log_time`` is the sim time read from
 each message's own stamp (bytes 4..12; every orni type and ``/clock`` starts with one).
@@ -184,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     p.add_argument("--scenario", help="scenario YAML to embed")
     p.add_argument("--params", nargs="*", default=[], help="parameter YAML files to embed")
-    p.add_argument("--queue-depth", type=int, default=1000, help="subscription queue depth (messages)")
+    p.add_argument("--queue-depth", type=int, default=10000, help="subscription queue depth (messages)")
     p.add_argument("--ready-file", help="touch this file once the subscriptions exist (for tests/launchers)")
     return p
 

@@ -14,7 +14,9 @@ out to a viewer (loopback by default) and/or writes a file.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 
 import numpy as np
 
@@ -55,7 +57,7 @@ def _getter(path):
 
 
 class ColumnBuffer:
-    """Append-only per-field lists, drained into numpy arrays (the rerun batch)."""
+    """Append-only per-field lists of decoded messages, drained into numpy arrays (the rerun batch)."""
 
     def __init__(self, fields):
         self.fields = list(fields)
@@ -67,6 +69,9 @@ class ColumnBuffer:
         self.rows.append([g(msg) for g in self.getters])
         self.t.append(t_s)
 
+    def __len__(self):
+        return len(self.rows)
+
     def drain(self) -> "dict | None":
         if not self.rows:
             return None
@@ -74,6 +79,174 @@ class ColumnBuffer:
         out = {f: cols[i] for i, f in enumerate(self.fields)}
         out["t_s"] = np.asarray(self.t, dtype=np.float64)
         self.rows, self.t = [], []
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# Raw CDR: the callback keeps the serialized bytes; the flush decodes a whole batch with numpy
+# --------------------------------------------------------------------------------------------
+_PRIM = {"double": "<f8", "float": "<f4", "boolean": "u1", "octet": "u1", "char": "u1", "uint8": "u1",
+         "int8": "i1", "uint16": "<u2", "int16": "<i2", "uint32": "<u4", "int32": "<i4", "uint64": "<u8",
+         "int64": "<i8"}
+_CDR_HEADER = 4          # encapsulation header (CDR_LE: 00 01 00 00); alignment counts from its end
+
+
+def _leaves(msg_type, prefix=""):
+    """[(flattened field name, primitive type or 'string')] in wire order; raises on arrays/sequences."""
+    import importlib
+
+    out = []
+    for name, typ in msg_type.get_fields_and_field_types().items():
+        full = f"{prefix}{name}"
+        if typ in _PRIM:
+            out.append((full, typ))
+        elif typ == "string" or typ.startswith("string<="):
+            out.append((full, "string"))
+        elif "/" in typ and "[" not in typ and "<" not in typ:
+            pkg, t = typ.split("/")
+            out += _leaves(getattr(importlib.import_module(f"{pkg}.msg"), t), full + ".")
+        else:
+            raise TypeError(f"{full}: {typ} is not supported by the raw decoder")
+    return out
+
+
+def _walk(leaves, data: bytes):
+    """Byte offsets {field: (offset, numpy dtype)} of one serialized message, and the offsets of
+    its string-length words (XCDR1 plain, little endian)."""
+    pos = 0
+    offs, str_len_offs = {}, []
+    for name, typ in leaves:
+        if typ == "string":
+            pos = (pos + 3) & ~3
+            str_len_offs.append(_CDR_HEADER + pos)
+            n = int.from_bytes(data[_CDR_HEADER + pos:_CDR_HEADER + pos + 4], "little")
+            pos += 4 + n
+            continue
+        dt = _PRIM[typ]
+        size = int(dt[-1])
+        pos = (pos + size - 1) & ~(size - 1)
+        offs[name] = (_CDR_HEADER + pos, dt)
+        pos += size
+    return offs, str_len_offs
+
+
+class RawColumnBuffer:
+    """Serialized messages of one type (the subscription's ``raw=True`` bytes), decoded per batch.
+
+    ``add`` only appends the bytes (no message object, no getattr chain).  ``drain`` joins the
+    batch and reads every wanted field of every message as one strided numpy view (all messages of
+    a batch normally have the same layout: the only variable parts are strings such as
+    ``header.frame_id``, checked per message).  The output is the same dict :class:`ColumnBuffer`
+    gives (float64 columns + ``t_s`` = header stamp in s), bit for bit: :meth:`self_check` proves it
+    on a probe message at start-up, and a message type the decoder cannot handle falls back to
+    ``rclpy.serialization.deserialize_message`` at flush time.
+    """
+
+    def __init__(self, msg_type, fields):
+        self.msg_type = msg_type
+        self.fields = list(fields)
+        self.raw: list = []
+        try:
+            self.leaves = _leaves(msg_type)
+            names = {n for n, _ in self.leaves}
+            missing = [f for f in self.fields + ["header.stamp.sec", "header.stamp.nanosec"] if f not in names]
+            if missing:
+                raise TypeError(f"no field {missing[0]}")
+            self.fast = True
+        except TypeError:
+            self.leaves, self.fast = [], False
+        self._fallback = ColumnBuffer(self.fields)
+
+    def add(self, data: bytes) -> None:
+        self.raw.append(data)
+
+    def __len__(self):
+        return len(self.raw)
+
+    def self_check(self) -> bool:
+        """Decode a probe message with distinct values in every field; False -> use the fallback."""
+        if not self.fast:
+            return False
+        from rclpy.serialization import serialize_message
+
+        m = self.msg_type()
+        vals = {}
+        for k, (name, typ) in enumerate(self.leaves):
+            parts = name.split(".")
+            obj = m
+            for p_ in parts[:-1]:
+                obj = getattr(obj, p_)
+            if typ == "string":
+                setattr(obj, parts[-1], "x" * (3 + k % 5))
+                continue
+            v = {"<f8": 0.1 + k * 1.0000001, "<f4": float(np.float32(0.5 + k)), "u1": k % 2 == 1} \
+                .get(_PRIM[typ], 7 + k)
+            if typ == "boolean":
+                v = bool(k % 2)
+            elif typ in ("octet", "char"):
+                v = bytes([k % 200]) if typ == "octet" else chr(65 + k % 26)
+            setattr(obj, parts[-1], v)
+            vals[name] = v
+        data = serialize_message(m)
+        if data[:2] != b"\x00\x01":          # not CDR little endian
+            self.fast = False
+            return False
+        ref = ColumnBuffer(self.fields)
+        ref.add(m, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+        a = ref.drain()
+        self.raw = [data, data]
+        b = self.drain()
+        ok = all(np.array_equal(np.repeat(a[f], 2), b[f]) for f in self.fields) and \
+            np.array_equal(np.repeat(a["t_s"], 2), b["t_s"])
+        self.fast = bool(ok)
+        return self.fast
+
+    def _decode(self, joined: bytes, n: int, size: int, offs: dict, out: dict, idx=None) -> None:
+        def col(name):
+            o, dt = offs[name]
+            return np.ndarray((n,), dtype=dt, buffer=joined, offset=o, strides=(size,)).astype(np.float64)
+
+        sec, nsec = col("header.stamp.sec"), col("header.stamp.nanosec")
+        cols = {f: col(f) for f in self.fields}
+        cols["t_s"] = sec + nsec * 1e-9
+        for k, v in cols.items():
+            if idx is None:
+                out[k] = v
+            else:
+                out[k][idx] = v
+
+    def drain(self) -> "dict | None":
+        raw, self.raw = self.raw, []
+        if not raw:
+            return None
+        if not self.fast:
+            from rclpy.serialization import deserialize_message
+
+            for d in raw:
+                m = deserialize_message(d, self.msg_type)
+                self._fallback.add(m, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+            return self._fallback.drain()
+        n = len(raw)
+        offs, slens = _walk(self.leaves, raw[0])
+        size = len(raw[0])
+        joined = b"".join(raw)
+        same = len(joined) == n * size and all(len(d) == size for d in raw)
+        if same and slens:
+            for o in slens:
+                w = np.ndarray((n,), dtype="<u4", buffer=joined, offset=o, strides=(size,))
+                if not (w == w[0]).all():
+                    same = False
+                    break
+        out: dict = {}
+        if same:
+            self._decode(joined, n, size, offs, out)
+            return out
+        # mixed layouts (strings of different lengths in one batch): decode message by message
+        for k in self.fields + ["t_s"]:
+            out[k] = np.empty(n, dtype=np.float64)
+        for i, d in enumerate(raw):
+            o, _ = _walk(self.leaves, d)
+            self._decode(d, 1, len(d), o, out, idx=i)
         return out
 
 
@@ -107,35 +280,54 @@ def make_viewer_node(opts):
             super().__init__("orni_viewer")
             self.stream = make_stream(None if opts.no_connect else opts.connect, opts.save)
             rv.log_static(self.stream)
-            self.state_buf = ColumnBuffer(STATE_FIELDS)
-            self.status_buf = ColumnBuffer(STATUS_FIELDS)
+            self.state_buf = RawColumnBuffer(State, STATE_FIELDS)
+            self.status_buf = RawColumnBuffer(ControllerStatus, STATUS_FIELDS)
+            for b in (self.state_buf, self.status_buf):
+                if not b.self_check():
+                    print(f"{PROG}: warning: raw decoder off for {b.msg_type.__name__} (slower path)",
+                          file=sys.stderr, flush=True)
             self.path = rv.PathLogger()
+            self.pose = rv.PoseDecimator(opts.pose_hz)
             self.rows = 0
+            self.status_rows = 0
+            self.cpu_first = None          # process CPU time (s) at the first message
+            self.cpu_flush = 0.0           # CPU spent in flush() (s, this thread)
+            self.wall_first = None
             qos = QoSProfile(depth=opts.queue_depth, reliability=ReliabilityPolicy.RELIABLE)
-            self.create_subscription(State, "/orni/state", self._on_state, qos)
-            self.create_subscription(ControllerStatus, "/orni/controller_status", self._on_status, qos)
+            self.create_subscription(State, "/orni/state", self._on_state, qos, raw=True)
+            self.create_subscription(ControllerStatus, "/orni/controller_status", self.status_buf.add, qos, raw=True)
             self.create_timer(opts.flush_period_s, self.flush)
 
-        def _on_state(self, m):
-            self.state_buf.add(m, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
-
-        def _on_status(self, m):
-            self.status_buf.add(m, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+        def _on_state(self, data):
+            if self.cpu_first is None:
+                self.cpu_first, self.wall_first = time.process_time(), time.monotonic()
+            self.state_buf.add(data)
 
         def flush(self):
+            c0 = time.thread_time()
             s = self.state_buf.drain()
             if s is not None:
-                self.rows += rv.send_state(s, self.stream)
+                self.rows += rv.send_state(s, self.stream, pose_mask=self.pose.mask(s["t_s"]))
                 pos = np.stack([s["position_enu_m.x"], s["position_enu_m.y"], s["position_enu_m.z"]], axis=1)
                 self.path.update(s["t_s"], pos, self.stream)
             st = self.status_buf.drain()
             if st is not None:
-                rv.send_status(st, self.stream)
+                self.status_rows += rv.send_status(st, self.stream)
+            self.cpu_flush += time.thread_time() - c0
 
         def close(self):
             self.flush()
             self.stream.flush()
             self.stream.disconnect()
+
+        def summary(self) -> str:
+            if self.cpu_first is None:
+                return f"{PROG}: logged 0 state rows"
+            cpu = time.process_time() - self.cpu_first
+            wall = time.monotonic() - self.wall_first
+            return (f"{PROG}: logged {self.rows} state rows, {self.status_rows} status rows; "
+                    f"cpu_streaming_s={cpu:.3f} wall_streaming_s={wall:.3f} cpu_flush_s={self.cpu_flush:.3f} "
+                    f"nice={os.nice(0)}")
 
     return ViewerNode()
 
@@ -145,33 +337,63 @@ def build_parser():
     p.add_argument("--connect", default=DEFAULT_URL, help=f"viewer URL (default {DEFAULT_URL})")
     p.add_argument("--no-connect", action="store_true", help="do not stream to a viewer (use with --save)")
     p.add_argument("--save", help="also write everything to this .rrd file")
-    p.add_argument("--flush-period-s", type=float, default=0.1, help="wall seconds between batches")
+    p.add_argument("--flush-period-s", type=float, default=0.1, help="wall seconds between batches (default 0.1)")
+    p.add_argument("--pose-hz", type=float, default=50.0,
+                   help="3-D pose/wing/tail updates per second of SIM time (default 50; 0 = every State). "
+                        "Plots always get every sample")
+    p.add_argument("--nice", type=int, default=10,
+                   help="raise this process's nice value by N (default 10; 0 = unchanged) so that the lockstep "
+                        "nodes (plant, mrac, pilot) win the CPU")
     p.add_argument("--queue-depth", type=int, default=1000)
     p.add_argument("--ready-file", help="touch this file once subscribed (tests/launchers)")
     return p
 
 
+def _fail(msg: str) -> int:
+    print(f"{PROG}: error: {msg}", file=sys.stderr)
+    return 2
+
+
 def main(argv=None) -> int:
     ensure_ros_env()
-    import os
+    import signal
     from pathlib import Path
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
+
+    from orni_sim.nodes.common import SPIN_POLL_S, make_executor
 
     full = sys.argv if argv is None else [PROG] + list(argv)
     opts = build_parser().parse_args(remove_ros_args(full)[1:])
-    if opts.flush_period_s <= 0:
-        print(f"{PROG}: error: --flush-period-s must be > 0", file=sys.stderr)
-        return 2
-    rclpy.init(args=full)
+    if not opts.flush_period_s > 0:
+        return _fail("--flush-period-s must be > 0")
+    if not opts.pose_hz >= 0:
+        return _fail("--pose-hz must be >= 0")
+    if not 0 <= opts.nice <= 19:
+        return _fail("--nice must be in 0..19")
+    if opts.queue_depth < 1:
+        return _fail("--queue-depth must be >= 1")
+    if opts.nice:
+        # before rclpy.init: the DDS threads inherit it (Linux nice is per thread, copied at creation)
+        os.nice(opts.nice)
+    term = []
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # SIGINT: KeyboardInterrupt; SIGTERM: a flag polled by the spin loop (as orni_sim.nodes.common)
+    rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.SIGINT)
+    signal.signal(signal.SIGTERM, lambda signum, frame: term.append(signum))
     node = None
+    executor = None
     try:
+        executor = make_executor()
         node = make_viewer_node(opts)
+        executor.add_node(node)
         if opts.ready_file:
             Path(opts.ready_file).write_text(str(os.getpid()))
-        rclpy.spin(node)
+        while not term and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except OrniError as err:
@@ -179,9 +401,21 @@ def main(argv=None) -> int:
         return err.exit_code
     finally:
         if node is not None:
+            # everything still queued in DDS (a lockstep run may be ahead of us) is taken first
+            try:
+                t_end = time.monotonic() + 2.0
+                while time.monotonic() < t_end:
+                    n0 = len(node.state_buf) + len(node.status_buf)
+                    executor.spin_once(timeout_sec=0.05)
+                    if len(node.state_buf) + len(node.status_buf) == n0:
+                        break
+            except Exception:  # noqa: BLE001 -- the context may be shut down already
+                pass
             node.close()
-            print(f"{PROG}: logged {node.rows} state rows", file=sys.stderr)
+            print(node.summary(), file=sys.stderr)
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -114,8 +114,10 @@ SRV_SET_FAILURE = "/orni/plant/set_failure"
 
 #: history depth of every orni publisher / subscription: one message per control step is in
 #: flight in lockstep, but the recorder and viewer may lag behind by many steps; a reliable
-#: writer keeps this many samples for them (1000 = 5 s of sim time at 200 Hz)
-QOS_DEPTH = 1000
+#: writer keeps this many samples for them (10000 = 50 s of sim time at 200 Hz, longer than the
+#: default 30-s scenario: a recorder that lags behind a lockstep run on a loaded 2-core machine
+#: still receives every sample; with 1000 a loaded CI run lost ~2 % of the states)
+QOS_DEPTH = 10000
 
 
 def qos_reliable(depth: int = QOS_DEPTH):
