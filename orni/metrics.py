@@ -178,3 +178,12 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     m["diverged"] = bool(diverged)
     m["divergence_time_s"] = _f(divergence_time_s) if divergence_time_s is not None else None
     return m
+
+
+def format_metric(v) -> str:
+    """A metric value for people: floats to 4 significant digits (JSON output keeps full precision)."""
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)

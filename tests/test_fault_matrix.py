@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 import yaml
 
-from sil_util import SHORT, FakeController, exe, nonblank, orni_run, start, stop, wait_log, write_scenario
+from sil_util import SHORT, FakeController, exe, nonblank, start, stop, wait_log, write_scenario
 
 
 def _errors(text: str) -> list:
@@ -151,7 +151,7 @@ class FakePilot:
 # =============================================================================================
 # 1. controller killed, then restarted, mid-run -- with the recorder running
 # =============================================================================================
-def test_controller_killed_and_restarted_nothing_lost(tmp_path, ros_env):
+def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     sc = write_scenario(tmp_path, duration_s=2.5)
     common = {"scenario": str(sc)}
     rec = _start_recorder(tmp_path / "run.mcap", ros_env, tmp_path / "recorder.log", tmp_path / "ready")
@@ -460,7 +460,7 @@ def test_nan_inf_pilot_command_and_set_failure(tmp_path, ros_env):
         assert r.active.cm_alpha_scale == 1.0 and r.active.tail_effectiveness == 1.0
     assert r_ok.success and r_ok.active.cm_alpha_scale == 0.5 and r_ok.active.tail_effectiveness == 1.0
     meta, st = _load_npz(tmp_path / "state.npz")
-    cma = st["failures.cm_alpha_scale"] if "failures.cm_alpha_scale" in st else st["failures_cm_alpha_scale"]
+    cma = st["failures.cm_alpha_scale"]
     assert np.count_nonzero(np.diff(cma)) == 1 and cma[0] == 1.0 and cma[-1] == 0.5 and cma[n_ok + 1] == 0.5
     # PilotCommand NaN / inf: rejected by the mrac node, counted, the last pilot command held --
     # nothing non-finite reaches the controller, the tail or the plant

@@ -23,6 +23,8 @@ node; whatever was recorded is kept); 2 for bad input; 130 on Ctrl-C.
 """
 from __future__ import annotations
 
+from orni.metrics import format_metric
+
 import argparse
 import datetime as _dt
 import json
@@ -271,14 +273,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"{sc.name}: {sc.description}", file=sys.stderr)
         if m:
             for k, v in m.items():
-                print(f"  {k:45s} {v}", file=sys.stderr)
+                print(f"  {k:45s} {format_metric(v)}", file=sys.stderr)
         if plant_meta:
             pm = plant_meta
             lat = pm.get("latency_ms", {})
             print(f"  SIL: {pm.get('steps')} steps in {pm.get('wall_time_s', 0):.2f} s wall "
                   f"({pm.get('wall_per_step_ms', float('nan')):.3f} ms/step); rejected {pm.get('commands_rejected')}, "
                   f"late {pm.get('commands_late')}, overruns {pm.get('step_overruns')}; "
-                  f"state->command latency p50 {lat.get('p50')} ms", file=sys.stderr)
+                  f"state->command latency p50 {format_metric(lat.get('p50'))} ms, p99 {format_metric(lat.get('p99'))} ms", file=sys.stderr)
         print(f"  outputs in {out}/ (metrics.json"
               + (", run.mcap" if (record and mcap.is_file()) else "")
               + (", run.rrd" if (view and rrd.is_file()) else "")

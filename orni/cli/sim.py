@@ -1,6 +1,8 @@
 """``orni sim SCENARIO [-o OUT] [--json]``: run one scenario closed loop without ROS."""
 from __future__ import annotations
 
+from orni.metrics import format_metric
+
 import argparse
 import json
 import sys
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         m = res.metrics
         print(f"{sc.name}: {sc.description}", file=sys.stderr)
         for k, v in m.items():
-            print(f"  {k:45s} {v}", file=sys.stderr)
+            print(f"  {k:45s} {format_metric(v)}", file=sys.stderr)
         print(f"  wrote {path} ({res.sim_time_s:.1f} s simulated in {res.wall_time_s:.2f} s, "
               f"{res.real_time_factor:.1f}x real time)", file=sys.stderr)
     return 0

@@ -213,7 +213,7 @@ class RawColumnBuffer:
             if idx is None:
                 out[k] = v
             else:
-                out[k][idx] = v
+                out[k][idx] = v[0]
 
     def drain(self) -> "dict | None":
         raw, self.raw = self.raw, []

@@ -222,8 +222,13 @@ def _send_scalars(ent, t, y, stream, rows=BATCH_ROWS):
                         columns=rr.Scalars.columns(scalars=np.asarray(y[i:i + rows], dtype=np.float64)), **kw)
 
 
-def send_state(s: dict, stream=None, rows: int = BATCH_ROWS) -> int:
-    """Log a batch of State samples (a dict of flattened State fields, as mcap_reader gives); returns rows."""
+def send_state(s: dict, stream=None, rows: int = BATCH_ROWS, pose_mask=None) -> int:
+    """Log a batch of State samples (a dict of flattened State fields, as mcap_reader gives); returns rows.
+
+    Every sample goes to the plots.  ``pose_mask`` (bool array, one per sample; None = all, as the
+    offline converter logs) picks the samples that also move the 3-D model (cg, body, wings, tail):
+    the live viewer decimates those (:class:`PoseDecimator`).
+    """
     import rerun as rr
 
     kw = {"recording": stream} if stream is not None else {}
@@ -243,9 +248,15 @@ def send_state(s: dict, stream=None, rows: int = BATCH_ROWS) -> int:
     it = np.asarray(s["tail_pitch_applied_rad"], dtype=np.float64)
     roll = np.asarray(s["tail_roll_applied_rad"], dtype=np.float64)
     # tail: roll about body x, then the setting angle about body -y (leading edge up for i_t > 0)
+    if pose_mask is not None:
+        pose_mask = np.asarray(pose_mask, dtype=bool)
+        if not pose_mask.any():
+            return n
+        t, pos, quat, flap, it, roll = (x[pose_mask] for x in (np.asarray(t), pos, quat, flap, it, roll))
+    m = len(t)
     q_it = np.stack([np.zeros_like(it), -np.sin(it / 2), np.zeros_like(it), np.cos(it / 2)], axis=1)
     q_tail = _qmul(_quat_x(roll), q_it)
-    for i in range(0, n, rows):
+    for i in range(0, m, rows):
         sl = slice(i, i + rows)
         idx = [rr.TimeColumn(TIMELINE, duration=t[sl])]
         rr.send_columns("world/follow", indexes=idx, columns=rr.Transform3D.columns(translation=pos[sl]), **kw)
@@ -270,6 +281,28 @@ def send_status(st: dict, stream=None, rows: int = BATCH_ROWS) -> int:
             if src in th and src not in STATE_KEYS:
                 _send_scalars(f"{ent}/{name}", th["t_s"], th[src], stream, rows)
     return n
+
+
+class PoseDecimator:
+    """Live 3-D decimation: keeps the first sample of every 1/``hz`` s bin of sim time, across batches
+    (``hz`` <= 0: every sample).  Deterministic: depends on the stamps only, not on wall time."""
+
+    def __init__(self, hz: float = 50.0):
+        self.hz = float(hz)
+        self.last_bin = None
+
+    def mask(self, t_s) -> "np.ndarray | None":
+        if self.hz <= 0:
+            return None
+        t = np.asarray(t_s, dtype=np.float64)
+        if t.size == 0:
+            return np.zeros(0, dtype=bool)
+        b = np.floor(t * self.hz + 1e-6).astype(np.int64)
+        prev = np.empty_like(b)
+        prev[0] = b[0] - 1 if self.last_bin is None else self.last_bin
+        prev[1:] = b[:-1]
+        self.last_bin = int(b[-1])
+        return b != prev
 
 
 class PathLogger:
