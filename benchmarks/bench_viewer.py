@@ -14,7 +14,8 @@ both alike:
 Per run: wall time per lockstep step as the plant measures it (first state published -> last
 answer, ``state.npz`` metadata ``wall_per_step_ms``) and the CPU time (user + system, from
 ``/proc/<pid>/stat``, sampled every 20 ms while the node lives; the last sample before exit is
-kept) of every node.  Printed: the per-step wall time of (a) and (b) (mean, median, min over the
+kept; start-up imports included) of every node, and the viewer's own count from its first message
+to its exit (its last log line, ``cpu_streaming_s`` / ``wall_streaming_s``).  Printed: the per-step wall time of (a) and (b) (mean, median, min over the
 runs), the slowdown of (b) over (a) in % (from the medians, and pair by pair), and the viewer's CPU
 in s and in % of one core over the plant's wall time.  Also checks that every ``run.rrd`` holds one
 ``plots/u/u`` sample per State.  ``--json`` prints everything machine-readable.
@@ -88,6 +89,23 @@ def rrd_rows(rrd: Path) -> int:
     return int(read_rrd_scalars(rrd, "plots/u/u")[0].size)
 
 
+def _viewer_summary(log: Path) -> dict:
+    """``key=value`` figures of the viewer's exit line (cpu_streaming_s, wall_streaming_s, ...), if any."""
+    out: dict = {}
+    try:
+        lines = [ln for ln in log.read_text(errors="replace").splitlines() if "cpu_streaming_s=" in ln]
+    except OSError:
+        return out
+    for tok in (lines[-1].split() if lines else []):
+        k, sep, v = tok.partition("=")
+        if sep:
+            try:
+                out[k] = float(v)
+            except ValueError:
+                pass
+    return out
+
+
 def _stats(xs):
     return {"mean": statistics.fmean(xs), "median": statistics.median(xs), "min": min(xs), "max": max(xs),
             "runs": list(xs)}
@@ -157,6 +175,7 @@ def main(argv=None) -> int:
                 run["rrd_complete"] = run["rrd_u_rows"] == pm["steps"] + 1
                 vc = j["cpu_s"].get("viewer")
                 run["viewer_cpu_pct_of_one_core"] = None if vc is None else 100.0 * vc / pm["wall_time_s"]
+                run["viewer_log"] = _viewer_summary(out / "logs" / "viewer.log")
             res["runs"].append(run)
             if not a.keep:
                 shutil.rmtree(out, ignore_errors=True)
@@ -168,6 +187,8 @@ def main(argv=None) -> int:
     pair_pct = [100.0 * (b["wall_per_step_ms"] / x["wall_per_step_ms"] - 1.0) for x, b in zip(ra, rb)]
     vcpu = [r["cpu_s"].get("viewer") for r in rb if r["cpu_s"].get("viewer") is not None]
     vpct = [r["viewer_cpu_pct_of_one_core"] for r in rb if r.get("viewer_cpu_pct_of_one_core") is not None]
+    vstream = [100.0 * r["viewer_log"]["cpu_streaming_s"] / r["viewer_log"]["wall_streaming_s"]
+               for r in rb if r.get("viewer_log", {}).get("wall_streaming_s")]
     res["summary"] = {
         "a_recorder_ms_per_step": sa, "b_recorder_viewer_ms_per_step": sb,
         "slowdown_pct_of_medians": 100.0 * (sb["median"] / sa["median"] - 1.0),
@@ -175,6 +196,7 @@ def main(argv=None) -> int:
         "slowdown_pct_per_pair": pair_pct,
         "viewer_cpu_s": _stats(vcpu) if vcpu else None,
         "viewer_cpu_pct_of_one_core": _stats(vpct) if vpct else None,
+        "viewer_streaming_cpu_pct_of_one_core": _stats(vstream) if vstream else None,
         "rrd_complete_all": all(r.get("rrd_complete") for r in rb),
         "target_pct": 10.0,
     }
@@ -198,7 +220,11 @@ def main(argv=None) -> int:
               + ", ".join(f"{x:+.1f}" for x in pair_pct) + " %  (target <= 10 %)")
         if vcpu:
             print(f"viewer CPU             : {s['viewer_cpu_s']['median']:.2f} s per run median, "
-                  f"{s['viewer_cpu_pct_of_one_core']['median']:.1f} % of one core over the plant's wall time")
+                  f"{s['viewer_cpu_pct_of_one_core']['median']:.1f} % of one core over the plant's wall time "
+                  f"(start-up included)")
+        if vstream:
+            print(f"viewer CPU streaming   : {s['viewer_streaming_cpu_pct_of_one_core']['median']:.1f} % of one core "
+                  f"(its own count, first message -> exit)")
         for node in NODES:
             xa = [r["cpu_s"].get(node) for r in ra if r["cpu_s"].get(node) is not None]
             xb = [r["cpu_s"].get(node) for r in rb if r["cpu_s"].get(node) is not None]

@@ -139,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
                   # lockstep: mrac + pilot answer each State; real time: the pilot follows /clock
                   "min_state_subscribers": (2 if args.timing == "lockstep" else 1) + int(record) + int(view),
                   "min_clock_subscribers": (0 if args.timing == "lockstep" else 1) + int(record),
+                  "min_recorders": int(record),
                   "startup_timeout_s": float(args.startup_timeout_s)},
         "mrac": {"scenario": str(src), "timing": args.timing, "status_file": str(out / "status.npz")},
         "pilot": {"scenario": str(src), "timing": args.timing, "control_dt_s": float(dt) * int(ns)},

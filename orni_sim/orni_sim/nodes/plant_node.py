@@ -14,7 +14,9 @@ Timing (``timing``)
   ``step == k``; only then does it advance to k+1.  Start-up: the plant waits until
   ``/orni/tail_cmd`` has a matched publisher and ``/orni/state`` has ``min_state_subscribers``
   matched subscriptions (the mrac and pilot nodes; ``orni run`` adds the recorder and viewer),
-  then ``startup_settle_s`` more, then publishes state 0.  Nothing matched within
+  the graph shows ``min_recorders`` extra subscriptions on ``/orni/tail_cmd`` (beyond the plant),
+  ``/orni/pilot_cmd`` (beyond the mrac) and ``/orni/controller_status`` -- so a recording holds
+  every command from step 0 --, then ``startup_settle_s`` more, then publishes state 0.  Nothing matched within
   ``startup_timeout_s`` -> one error line, exit 2.
 * ``realtime``: the plant steps on a wall-clock grid t0 + k dt (it sleeps in ``spin_once`` until
   the deadline minus ``spin_margin_s``, then spins without blocking until the deadline) with the
@@ -75,6 +77,7 @@ tail_roll_limit_rad     1.5708      accepted |tail roll| (rad)
 startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
 min_state_subscribers   2           matched /orni/state subscriptions to wait for (mrac + pilot)
 min_clock_subscribers   0           matched /clock subscriptions to wait for (real time: the pilot)
+min_recorders           0           recorders that must be subscribed to the command/status topics too
 startup_settle_s        0.1         extra wall time after everything matched (s)
 spin_margin_s           0.0005      real time: wake this long before each deadline, then busy-spin (s)
 stop_on_divergence      true        end the run when the state leaves the divergence envelope
@@ -115,6 +118,8 @@ PARAMETERS = [
     ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
     ("min_state_subscribers", 2, "matched /orni/state subscriptions to wait for at start-up"),
     ("min_clock_subscribers", 0, "matched /clock subscriptions to wait for at start-up"),
+    ("min_recorders", 0, "start-up: recorders that must subscribe to /orni/tail_cmd, /orni/pilot_cmd and "
+                         "/orni/controller_status before state 0 (orni run: 1 when recording)"),
     ("startup_settle_s", 0.1, "wall time to wait after everything matched (s)"),
     ("spin_margin_s", 0.0005, "real time: wake this long before a deadline, then busy-spin (s)"),
     ("stop_on_divergence", True, "end the run when the state leaves the divergence envelope"),
@@ -153,6 +158,7 @@ def resolve(v) -> dict:
         "startup_timeout_s": v.number("startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "min_state_subscribers": v.integer("min_state_subscribers", min=0, max=100),
         "min_clock_subscribers": v.integer("min_clock_subscribers", min=0, max=100),
+        "min_recorders": v.integer("min_recorders", min=0, max=100),
         "startup_settle_s": v.number("startup_settle_s", min=0.0, max=60.0),
         "spin_margin_s": v.number("spin_margin_s", min=0.0, max=0.1),
         "stop_on_divergence": v.boolean("stop_on_divergence"),
@@ -419,6 +425,14 @@ def _make_node_class():
             self.exit_status = 0
             self.get_logger().warning(f"diverged at t={t:.3f} s ({why}); run ended")
 
+        def _recorders_ready(self, n: int) -> bool:
+            """The graph shows ``n`` recorder subscriptions on every command/status topic."""
+            if n <= 0:
+                return True
+            return (self.count_subscribers(C.TOPIC_TAIL_CMD) >= 1 + n
+                    and self.count_subscribers(C.TOPIC_PILOT_CMD) >= 1 + n
+                    and self.count_subscribers(C.TOPIC_STATUS) >= n)
+
         def _startup(self, ex) -> bool:
             p = self.params
             t_end = time.monotonic() + p["startup_timeout_s"]
@@ -426,7 +440,8 @@ def _make_node_class():
             while not stop_requested():
                 ok = (self.sub_cmd.get_publisher_count() >= 1
                       and self.pub_state.get_subscription_count() >= p["min_state_subscribers"]
-                      and self.pub_clock.get_subscription_count() >= p["min_clock_subscribers"])
+                      and self.pub_clock.get_subscription_count() >= p["min_clock_subscribers"]
+                      and self._recorders_ready(p["min_recorders"]))
                 now = time.monotonic()
                 if ok:
                     ready_at = ready_at or now
@@ -439,7 +454,9 @@ def _make_node_class():
                           f"{self.sub_cmd.get_publisher_count()} publishers (need 1: the mrac node) and "
                           f"/orni/state {self.pub_state.get_subscription_count()} subscriptions (need "
                           f"{p['min_state_subscribers']}: min_state_subscribers), /clock "
-                          f"{self.pub_clock.get_subscription_count()} (need {p['min_clock_subscribers']})",
+                          f"{self.pub_clock.get_subscription_count()} (need {p['min_clock_subscribers']}), "
+                          f"recorders on the command topics {'ready' if self._recorders_ready(p['min_recorders']) else 'missing'} "
+                          f"(need {p['min_recorders']}: min_recorders)",
                           file=sys.stderr, flush=True)
                     self.exit_status = 2
                     self.ended_by = "startup timeout"
