@@ -344,7 +344,8 @@ def build_parser():
     p.add_argument("--nice", type=int, default=10,
                    help="raise this process's nice value by N (default 10; 0 = unchanged) so that the lockstep "
                         "nodes (plant, mrac, pilot) win the CPU")
-    p.add_argument("--queue-depth", type=int, default=1000)
+    p.add_argument("--queue-depth", type=int, default=None,
+                   help="subscription history depth (messages; default orni_sim.nodes.common.QOS_DEPTH)")
     p.add_argument("--ready-file", help="touch this file once subscribed (tests/launchers)")
     return p
 
@@ -374,6 +375,10 @@ def main(argv=None) -> int:
         return _fail("--pose-hz must be >= 0")
     if not 0 <= opts.nice <= 19:
         return _fail("--nice must be in 0..19")
+    if opts.queue_depth is None:
+        from orni_sim.nodes.common import QOS_DEPTH
+
+        opts.queue_depth = QOS_DEPTH
     if opts.queue_depth < 1:
         return _fail("--queue-depth must be >= 1")
     if opts.nice:
