@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+from orni_sim.model.kinematics import quat_mul
+
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / FT_TO_M
 LBF_TO_N = 4.4482216152605
@@ -29,13 +31,7 @@ Q_ENU_NED = (0.0, _S2, _S2, 0.0)    # (w,x,y,z)
 Q_FRD_FLU = (0.0, 1.0, 0.0, 0.0)    # (w,x,y,z); FLU->FRD is the same rotation (180 deg about x)
 
 
-def _qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
+_qmul = quat_mul  # Hamilton product, one definition (orni_sim.model.kinematics)
 
 
 def _qconj(q):
