@@ -141,8 +141,12 @@ def run(args: argparse.Namespace) -> int:
                   "min_clock_subscribers": (0 if args.timing == "lockstep" else 1) + int(record),
                   "min_recorders": int(record),
                   "startup_timeout_s": float(args.startup_timeout_s)},
-        "mrac": {"scenario": str(src), "timing": args.timing, "status_file": str(out / "status.npz")},
-        "pilot": {"scenario": str(src), "timing": args.timing, "control_dt_s": float(dt) * int(ns)},
+        # lockstep: mrac and pilot subscribe to /orni/state only when the recorder (and viewer) are
+        # matched on what they publish, and the plant starts only then: nothing is missed from step 0
+        "mrac": {"scenario": str(src), "timing": args.timing, "status_file": str(out / "status.npz"),
+                 "min_cmd_subscribers": 1 + int(record), "min_status_subscribers": int(record) + int(view)},
+        "pilot": {"scenario": str(src), "timing": args.timing, "control_dt_s": float(dt) * int(ns),
+                  "min_cmd_subscribers": 1 + int(record)},
     }
     for node, kv in extra.items():
         params[node].update(kv)

@@ -6,8 +6,12 @@
     python -m orni.nodes.viewer_node --connect rerun+http://127.0.0.1:9876/proxy --save run.rrd
 
 Subscribes to ``/orni/state`` and ``/orni/controller_status``, buffers the messages and every
-``--flush-period-s`` (wall, default 0.1 s) sends the buffer with ``rr.send_columns`` (one call per
-entity) -- no per-message logging in the callback, which only appends a few floats to lists.
+``--flush-period-s`` (wall; default 0.1 s with a live viewer, 1 s with ``--no-connect``) sends the
+buffer with ``rr.send_columns`` (one call per entity) -- no per-message logging in the callback,
+which only keeps the serialized bytes.  Memory stays bounded: the buffers are emptied at each
+flush, the flight path is logged in bounded strips, and the one thing that grows is rerun's RRD
+footer manifest (one entry per chunk, hence the longer file-only flush period; ``--no-rrd-footer``
+removes it).
 Views and entities: :mod:`orni.recording.rerun_views`.  This node serves nothing: it connects
 out to a viewer (loopback by default) and/or writes a file.
 """
@@ -25,6 +29,11 @@ from orni_sim.errors import OrniError
 
 PROG = "viewer"
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+#: default wall seconds between batches: with a live viewer (latency) / file only (fewer, larger chunks)
+FLUSH_PERIOD_LIVE_S = 0.1
+FLUSH_PERIOD_FILE_S = 1.0
+#: flight-path points per strip (rerun_views.PathLogger): 60 s of path at 10 Hz
+PATH_STRIP_POINTS = 600
 
 #: State fields the views need (flattened names as in orni.recording.mcap_reader)
 STATE_FIELDS = [
@@ -250,7 +259,15 @@ class RawColumnBuffer:
         return out
 
 
-def make_stream(connect: "str | None", save: "str | None", application_id: str = "orni"):
+def make_stream(connect: "str | None", save: "str | None", application_id: str = "orni",
+                write_footer: bool = True):
+    """RecordingStream with a GrpcSink (``connect``) and/or a FileSink (``save``).
+
+    ``write_footer=False``: the FileSink writes no RRD footer.  With a footer, rerun keeps a
+    manifest entry for every chunk in memory until the file is closed (about 0.2 kB per chunk,
+    measured), so memory grows with the number of ``send_columns`` calls; without it memory stays
+    flat, but ``rerun rrd verify`` rejects the file until ``rerun rrd optimize`` rewrites it.
+    """
     import rerun as rr
 
     from orni.recording.rerun_views import blueprint
@@ -260,7 +277,7 @@ def make_stream(connect: "str | None", save: "str | None", application_id: str =
     if connect:
         sinks.append(rr.GrpcSink(connect))
     if save:
-        sinks.append(rr.FileSink(save))
+        sinks.append(rr.FileSink(save, write_footer=write_footer))
     if not sinks:
         raise OrniError("viewer: nothing to do: give --connect URL and/or --save FILE.rrd")
     stream.set_sinks(*sinks, default_blueprint=blueprint())
@@ -278,7 +295,8 @@ def make_viewer_node(opts):
     class ViewerNode(Node):
         def __init__(self):
             super().__init__("orni_viewer")
-            self.stream = make_stream(None if opts.no_connect else opts.connect, opts.save)
+            self.stream = make_stream(None if opts.no_connect else opts.connect, opts.save,
+                                      write_footer=not opts.no_rrd_footer)
             rv.log_static(self.stream)
             self.state_buf = RawColumnBuffer(State, STATE_FIELDS)
             self.status_buf = RawColumnBuffer(ControllerStatus, STATUS_FIELDS)
@@ -286,7 +304,7 @@ def make_viewer_node(opts):
                 if not b.self_check():
                     print(f"{PROG}: warning: raw decoder off for {b.msg_type.__name__} (slower path)",
                           file=sys.stderr, flush=True)
-            self.path = rv.PathLogger()
+            self.path = rv.PathLogger(strip_points=PATH_STRIP_POINTS)
             self.pose = rv.PoseDecimator(opts.pose_hz)
             self.rows = 0
             self.status_rows = 0
@@ -337,7 +355,13 @@ def build_parser():
     p.add_argument("--connect", default=DEFAULT_URL, help=f"viewer URL (default {DEFAULT_URL})")
     p.add_argument("--no-connect", action="store_true", help="do not stream to a viewer (use with --save)")
     p.add_argument("--save", help="also write everything to this .rrd file")
-    p.add_argument("--flush-period-s", type=float, default=0.1, help="wall seconds between batches (default 0.1)")
+    p.add_argument("--flush-period-s", type=float, default=None,
+                   help=f"wall seconds between batches (default {FLUSH_PERIOD_LIVE_S} with a live viewer, "
+                        f"{FLUSH_PERIOD_FILE_S} with --no-connect: every batch is one rerun chunk per entity, and "
+                        "chunks cost file size and, with the RRD footer, memory)")
+    p.add_argument("--no-rrd-footer", action="store_true",
+                   help="write the .rrd without its footer (chunk manifest): memory stays flat however long the "
+                        "run, but `rerun rrd verify` rejects the file until `rerun rrd optimize` rewrites it")
     p.add_argument("--pose-hz", type=float, default=50.0,
                    help="3-D pose/wing/tail updates per second of SIM time (default 50; 0 = every State). "
                         "Plots always get every sample")
@@ -369,6 +393,8 @@ def main(argv=None) -> int:
 
     full = sys.argv if argv is None else [PROG] + list(argv)
     opts = build_parser().parse_args(remove_ros_args(full)[1:])
+    if opts.flush_period_s is None:
+        opts.flush_period_s = FLUSH_PERIOD_FILE_S if opts.no_connect else FLUSH_PERIOD_LIVE_S
     if not opts.flush_period_s > 0:
         return _fail("--flush-period-s must be > 0")
     if not opts.pose_hz >= 0:

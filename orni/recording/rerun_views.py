@@ -307,12 +307,27 @@ class PoseDecimator:
 
 class PathLogger:
     """Grows the flight path (ENU, m), downsampled to PATH_HZ, re-logged whole at each new point
-    (a few hundred points for a 30-s run)."""
+    (a few hundred points for a 30-s run).
 
-    def __init__(self, hz: float = PATH_HZ):
+    ``strip_points`` (live viewer; None = unbounded, as the offline converter logs): the path is
+    cut into strips of at most this many points.  The first strip is ``world/path`` (as offline),
+    then ``world/path/1``, ``world/path/2``, ... (each starting at the last point of the one
+    before, so the line stays joined); only the current strip is re-logged, so the data per log and
+    the points kept in memory stay bounded however long the run is (without it, a 10-min live run
+    at 10 Hz re-logs up to 6000 points ten times a second: quadratic file growth).
+    """
+
+    def __init__(self, hz: float = PATH_HZ, strip_points: "int | None" = None):
+        if strip_points is not None and strip_points < 2:
+            raise ValueError("strip_points must be >= 2 (points per path strip)")
         self.dt = 1.0 / hz
         self.t_next = -math.inf
         self.pts: list = []
+        self.strip_points = strip_points
+        self.strip = 0
+
+    def entity(self) -> str:
+        return "world/path" if self.strip == 0 else f"world/path/{self.strip}"
 
     def update(self, t, pos, stream=None):
         import rerun as rr
@@ -320,11 +335,14 @@ class PathLogger:
         kw = {"recording": stream} if stream is not None else {}
         for ti, p in zip(t, pos):
             if ti + 1e-9 >= self.t_next:
+                if self.strip_points is not None and len(self.pts) >= self.strip_points:
+                    self.pts = self.pts[-1:]          # next strip starts where this one ended
+                    self.strip += 1
                 self.pts.append([float(p[0]), float(p[1]), float(p[2])])
                 self.t_next = ti + self.dt
                 if len(self.pts) >= 2:
                     rr.set_time(TIMELINE, duration=float(ti), **kw)
-                    rr.log("world/path", rr.LineStrips3D([self.pts], colors=[(30, 90, 200)], radii=[0.25]), **kw)
+                    rr.log(self.entity(), rr.LineStrips3D([self.pts], colors=[(30, 90, 200)], radii=[0.25]), **kw)
 
 
 def recording_to_rrd(mcap_path: "str | Path", rrd_path: "str | Path", application_id: str = "orni") -> dict:

@@ -77,6 +77,10 @@ PARAMETERS = [
     *[(k, None, f"gain override {sec}.{key}; unset = from the controller config") for k, (sec, key) in GAIN_PARAMS.items()],
     ("pilot_timeout_s", 0.5, "lockstep: wall time to wait for the pilot command of a state (s)"),
     ("status_file", "", "every ControllerStatus at exit (.npz); empty = none"),
+    ("min_cmd_subscribers", 1, "lockstep: matched /orni/tail_cmd subscriptions (plant + recorders) before "
+                               "subscribing to /orni/state"),
+    ("min_status_subscribers", 0, "lockstep: matched /orni/controller_status subscriptions (recorders, viewers) "
+                                  "before subscribing to /orni/state"),
 ]
 
 
@@ -96,6 +100,8 @@ def resolve(v) -> dict:
         "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
         "pilot_timeout_s": v.number("pilot_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "status_file": v.string("status_file"),
+        "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
+        "min_status_subscribers": v.integer("min_status_subscribers", min=0, max=100),
     }
     for k in GAIN_PARAMS:
         out[k] = opt(k, lambda k=k: v.number(k, min=0.0, max=1e4))
@@ -156,7 +162,11 @@ def _make_node_class():
             self.get_logger().info(f"resolved parameters: {format_params(p)}")
             self.lockstep = p["timing"] == "lockstep"
             self.qos = C.qos_reliable()
-            self.sub_state = self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos)
+            # lockstep: /orni/state is subscribed only once every command/status subscriber
+            # (plant, recorder, viewer) is matched -- the plant waits for this subscription, so a
+            # recording holds every command from step 0 (spin_loop)
+            self.sub_state = (None if self.lockstep else
+                              self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos))
             self.sub_pilot = self.create_subscription(PilotCommand, C.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
             self.pub_status = self.create_publisher(ControllerStatus, C.TOPIC_STATUS, self.qos)
             self.pub_cmd = None
@@ -307,10 +317,19 @@ def _make_node_class():
             if self.lockstep:
                 from orni_msgs.msg import TailCommand as _TC
 
+                from orni_msgs.msg import State as _State
+
+                p = self.params
                 while not stop_requested() and self.pub_cmd is None:
-                    if self.sub_state.get_publisher_count() >= 1 and self.sub_pilot.get_publisher_count() >= 1:
+                    if self.count_publishers(C.TOPIC_STATE) >= 1 and self.sub_pilot.get_publisher_count() >= 1:
                         self.pub_cmd = self.create_publisher(_TC, C.TOPIC_TAIL_CMD, self.qos)
-                        self.get_logger().info("state and pilot command matched: answering")
+                        break
+                    spin(timeout_sec=0.01)
+                while not stop_requested() and self.sub_state is None:
+                    if (self.pub_cmd.get_subscription_count() >= p["min_cmd_subscribers"]
+                            and self.pub_status.get_subscription_count() >= p["min_status_subscribers"]):
+                        self.sub_state = self.create_subscription(_State, C.TOPIC_STATE, self._on_state, self.qos)
+                        self.get_logger().info("state, pilot command and subscribers matched: answering")
                         break
                     spin(timeout_sec=0.01)
             while not stop_requested():

@@ -61,6 +61,8 @@ PARAMETERS = [
     ("rate_hz", 200.0, "realtime: most commands per sim second (Hz)"),
     ("control_dt_s", None, "control step (s); unset = from the scenario rates (physics_dt_s * substeps)"),
     ("lookahead", True, "lockstep: answer State k with the commands for k+1 (t_k + control_dt_s) ahead of time"),
+    ("min_cmd_subscribers", 1, "lockstep: matched /orni/pilot_cmd subscriptions (mrac + recorders) before "
+                               "subscribing to /orni/state"),
 ]
 
 #: parameter -> key of the scenario's pilot section
@@ -89,6 +91,7 @@ def resolve(v) -> dict:
         "rate_hz": v.number("rate_hz", min=0.0, exclusive_min=True, max=10000.0),
         "control_dt_s": opt("control_dt_s", lambda: v.number("control_dt_s", min=1e-5, max=1.0)),
         "lookahead": v.boolean("lookahead"),
+        "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
     }
     spec = {"type": "doublet"}
     if out["scenario"]:
@@ -161,7 +164,17 @@ def _make_node_class():
 
             self.stamp = Time()
             if p["timing"] == "lockstep":
-                self.sub = self.create_subscription(State, C.TOPIC_STATE, self._on_state, qos)
+                # /orni/state is subscribed only once the mrac and the recorders are matched on
+                # /orni/pilot_cmd: the plant waits for this subscription, so nothing is missed
+                self.sub = None
+                self._qos = qos
+
+                def _gate():
+                    if self.sub is None and self.pub.get_subscription_count() >= p["min_cmd_subscribers"]:
+                        self.sub = self.create_subscription(State, C.TOPIC_STATE, self._on_state, self._qos)
+                        self._gate_timer.cancel()
+
+                self._gate_timer = self.create_timer(0.01, _gate)
             else:
                 self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock, qos)
 
