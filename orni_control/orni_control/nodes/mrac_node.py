@@ -53,6 +53,7 @@ import time
 
 from orni_sim.errors import ConfigError
 from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
+from orni_sim.nodes.common import cpu_s as _cpu_s
 
 PROG = "mrac"
 NODE_NAME = "mrac"
@@ -360,13 +361,6 @@ def _make_node_class():
                                                            "mode": self.params["mode"]})
 
     return MracNode
-
-
-def _cpu_s() -> float:
-    import resource
-
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
 
 
 def main(argv: "list[str] | None" = None) -> int:

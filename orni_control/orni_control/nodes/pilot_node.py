@@ -43,6 +43,7 @@ import sys
 
 from orni_sim.errors import ConfigError
 from orni_sim.nodes.common import declare_parameters, format_params, run_node
+from orni_sim.nodes.common import cpu_s as _cpu_s
 
 PROG = "pilot"
 NODE_NAME = "pilot"
@@ -217,13 +218,6 @@ def _make_node_class():
             print(f"{PROG}: published {self.n} pilot commands; cpu {_cpu_s():.2f} s", file=sys.stderr, flush=True)
 
     return PilotNode
-
-
-def _cpu_s() -> float:
-    import resource
-
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
 
 
 def main(argv: "list[str] | None" = None) -> int:

@@ -286,3 +286,11 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
                 pass
         rclpy.try_shutdown()
     return status
+
+
+def cpu_s() -> float:
+    """CPU time (user + system, s) this process has used so far (for the nodes' exit summaries)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime

@@ -92,6 +92,7 @@ import time
 
 from orni_sim.errors import ConfigError, OrniError
 from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
+from orni_sim.nodes.common import cpu_s as _cpu_s
 
 PROG = "plant"
 NODE_NAME = "plant"
@@ -615,14 +616,6 @@ def _make_node_class():
                 _save(self.log, self.params["result_file"], s, extra)
 
     return PlantNode
-
-
-def _cpu_s() -> float:
-    """CPU time (user + system) of this process so far (s)."""
-    import resource
-
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
 
 
 def _save(log, path, meta, extra):
