@@ -155,8 +155,11 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     sc = write_scenario(tmp_path, duration_s=2.5)
     common = {"scenario": str(sc)}
     rec = _start_recorder(tmp_path / "run.mcap", ros_env, tmp_path / "recorder.log", tmp_path / "ready")
-    pilot = start("orni_control", "pilot", common, ros_env, tmp_path / "pilot.log")
-    mrac = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac.log")
+    # the start-up gating orni run uses: mrac and pilot subscribe to /orni/state only once the
+    # recorder (and the plant / mrac) are matched on what they publish
+    gate = {"min_cmd_subscribers": 2, "min_status_subscribers": 1}
+    pilot = start("orni_control", "pilot", {**common, "min_cmd_subscribers": 2}, ros_env, tmp_path / "pilot.log")
+    mrac = start("orni_control", "mrac", {**common, **gate}, ros_env, tmp_path / "mrac.log")
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",
                                          "failsafe_step_wait_s": 0.06, "min_state_subscribers": 3,
                                          "min_clock_subscribers": 1, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
@@ -167,7 +170,7 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
         time.sleep(0.15)
         mrac.send_signal(signal.SIGKILL)
         wait_log(tmp_path / "plant.log", "failsafe: no valid tail command", plant, timeout_s=10)
-        mrac2 = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac2.log")
+        mrac2 = start("orni_control", "mrac", {**common, **gate}, ros_env, tmp_path / "mrac2.log")
         rc = plant.wait(120)
     finally:
         for p in (plant, pilot, mrac) + ((mrac2,) if mrac2 else ()):
@@ -291,10 +294,16 @@ def test_pilot_killed_nodes_alone_mrac_holds_last_pilot_command(tmp_path, ros_en
     assert "pilot command for step" in mlog and "holding the last one" in mlog
     smeta, ss = _load_npz(tmp_path / "status.npz")
     assert smeta["answers"] == 301
-    # at most a few states were answered by the pilot after the kill; all the rest are fallbacks
-    assert 301 - k_kill - 5 <= smeta["pilot_fallbacks"] <= 301 - k_kill + 5
+    # the first state without a pilot command (named in the mrac's log) comes after the kill; the
+    # watcher's count k_kill lags the plant by a variable number of steps (lockstep ~1 ms/step), so
+    # it only bounds it from below.  From that state on EVERY state is a counted fallback.
+    import re
+
+    k_first = int(re.search(r"pilot command for step (\d+) missing", mlog).group(1))
+    assert k_kill <= k_first < 301
+    assert smeta["pilot_fallbacks"] == 301 - k_first
     q = ss["pitch_rate_cmd_flu_radps"]
-    assert q[-1] == -0.05 and np.all(q[k_kill + 5:] == -0.05)    # the step command, held
+    assert q[-1] == -0.05 and np.all(q[k_first:] == -0.05)    # the step command, held
 
 
 # =============================================================================================
