@@ -55,14 +55,7 @@ STATUS_FIELDS = [
 ]
 
 
-def _getter(path):
-    parts = path.split(".")
-
-    def get(m):
-        for p in parts:
-            m = getattr(m, p)
-        return m
-    return get
+from orni_sim.nodes.msgconv import field_getter as _getter  # noqa: E402
 
 
 class ColumnBuffer:

@@ -26,6 +26,7 @@ from typing import Iterable
 import numpy as np
 
 from orni.recording.mcap_writer import RecordingError
+from orni_sim.nodes.msgconv import field_getter as _getter
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -93,14 +94,6 @@ def _flatten_fields(msg, prefix: str = ""):
     return out
 
 
-def _getter(path: str):
-    parts = path.split(".")
-
-    def get(m):
-        for p in parts:
-            m = getattr(m, p)
-        return m
-    return get
 
 
 def _stamp_ns(msg) -> "int | None":

@@ -74,7 +74,8 @@ def _leaves(msg, prefix=""):
     return out
 
 
-def _getter(path: str):
+def field_getter(path: str):
+    """A function returning the (nested, dotted) field ``path`` of a message, e.g. "header.stamp.sec"."""
     parts = path.split(".")
 
     def get(m):
@@ -108,7 +109,7 @@ class SeriesLog:
 
         if self.names is None:
             self.names = _leaves(msg)
-            self.getters = [_getter(n) for n in self.names]
+            self.getters = [field_getter(n) for n in self.names]
             self.kinds = [type(g(msg)) for g in self.getters]
         if self.block is None or self.i == self.BLOCK_ROWS:
             self.block = np.empty((self.BLOCK_ROWS, len(self.names)), dtype=np.float64)
