@@ -18,7 +18,13 @@ Measured in ONE run, on this machine:
    stays at 20 s) with ``--timing realtime``, recorder and viewer on: step-period jitter
    |period - 5 ms| p50 / p99, overruns, late commands, state-to-command latency p50 / p99
    (targets: p99 jitter <= 1 ms, zero overruns) -- once with normal scheduling and once with
-   plant, mrac and pilot under SCHED_FIFO (``orni run --rt-priority``, ``--rt-priority`` here; 0 skips).
+   plant, mrac and pilot under SCHED_FIFO (``orni run --rt-priority``, ``--rt-priority`` here; 0 skips;
+   the plant runs one level higher).
+4. **Real-time floor**: before those runs, the plant's timing loop alone -- no ROS, no work: sleep
+   to deadline - 0.5 ms, busy-wait to the deadline, the same jitter and overrun rules -- for
+   ``--rt-duration-s`` at normal scheduling and at the plant's SCHED_FIFO priority.  It shows what
+   the machine's scheduler (on a VM: the hypervisor) gives any process: if the floor has overruns,
+   no stack on this machine can have zero.
 
 Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set) and a ROS_DOMAIN_ID of its
 own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
@@ -116,6 +122,54 @@ def pingpong(n: int, env: dict, kind: str = "single") -> dict:
 
 
 # ------------------------------------------------------------------------------------------
+# real-time floor: what this machine's scheduler gives any process, ROS or not
+def _timer_floor_main(duration_s: float, dt: float, margin: float, prio: int) -> int:
+    """Child: the plant's real-time timing with no ROS and no work -- sleep until deadline - margin,
+    busy-wait to the deadline, tick; the same overrun rule (a tick a full period late, or a step
+    past the next deadline).  Prints one JSON line."""
+    import numpy as np
+
+    if prio:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except OSError:
+            prio = 0
+    clock = time.perf_counter
+    n = int(round(duration_s / dt))
+    ticks = np.empty(n)
+    overruns = 0
+    t0 = clock()
+    k = 1
+    for i in range(n):
+        deadline = t0 + k * dt
+        rem = deadline - clock()
+        if rem > margin:
+            time.sleep(rem - margin)
+        while clock() < deadline:
+            pass
+        now = clock()
+        ticks[i] = now
+        if now - deadline >= dt:
+            overruns += 1
+            t0 = now - k * dt
+        k += 1
+    per = np.diff(ticks)
+    jit = np.abs(per - dt) * 1e3
+    print(json.dumps({"ticks": n, "rt_priority": prio, "period_jitter_ms": {
+        "p50": float(np.percentile(jit, 50)), "p99": float(np.percentile(jit, 99)), "max": float(jit.max())},
+        "step_overruns": overruns, "periods_over_1ms_off": int((jit > 1.0).sum())}))
+    return 0
+
+
+def timer_floor(duration_s: float, prio: int, dt: float = 0.005, margin: float = 0.0005) -> dict:
+    r = subprocess.run([sys.executable, __file__, "--timer-floor", str(duration_s), str(dt), str(margin), str(prio)],
+                       capture_output=True, text=True, timeout=duration_s * 2 + 60)
+    if r.returncode != 0:
+        raise SystemExit(f"bench_sil: timer floor failed: {r.stderr[-500:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+# ------------------------------------------------------------------------------------------
 def orni_run(args: list, env: dict, timeout=900) -> dict:
     venv_orni = Path(sys.prefix) / "bin" / "orni"
     cmd = [str(venv_orni)] if venv_orni.exists() else [sys.executable, "-m", "orni"]
@@ -133,6 +187,8 @@ def orni_run(args: list, env: dict, timeout=900) -> dict:
 def main(argv=None) -> int:
     if argv is None and "--echo" in sys.argv:
         return _echo_main(sys.argv[-1])
+    if argv is None and len(sys.argv) == 6 and sys.argv[1] == "--timer-floor":
+        return _timer_floor_main(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5]))
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--pingpong-n", type=int, default=3000)
@@ -194,6 +250,12 @@ def main(argv=None) -> int:
         raw["duration_s"] = float(a.rt_duration_s)
         sc = work / f"default_{int(a.rt_duration_s)}s.yaml"
         sc.write_text(yaml.safe_dump(raw))
+        for key, prio in (("timer_floor", 0), ("timer_floor_sched_fifo", a.rt_priority + 1 if a.rt_priority else 0)):
+            if key == "timer_floor_sched_fifo" and not prio:
+                continue
+            print(f"bench_sil: timer floor (no ROS, the plant's timing loop), {a.rt_duration_s:g} s, rt priority "
+                  f"{prio} ...", file=sys.stderr, flush=True)
+            res[key] = timer_floor(a.rt_duration_s, prio)
         for key, prio in (("realtime", 0), ("realtime_sched_fifo", a.rt_priority)):
             if key == "realtime_sched_fifo" and not prio:
                 continue
@@ -230,6 +292,14 @@ def main(argv=None) -> int:
                   f"{r['ratio_to_floor_mean']:.2f}x the SingleThreaded floor, {r['ratio_to_events_floor_mean']:.2f}x the "
                   f"Events floor; {r['real_time_factor']:.2f}x real time); "
                   f"orni run total {r['orni_run_wall_s']:.1f} s")
+        for key in ("timer_floor", "timer_floor_sched_fifo"):
+            if key not in res:
+                continue
+            r = res[key]
+            j = r["period_jitter_ms"]
+            print(f"{key} ({r['ticks']} ticks of 5 ms, no ROS, rt priority {r['rt_priority']}): jitter p50 {j['p50']:.3f} "
+                  f"ms p99 {j['p99']:.3f} ms max {j['max']:.3f} ms; overruns {r['step_overruns']}; periods > 1 ms off "
+                  f"{r['periods_over_1ms_off']}")
         for key in ("realtime", "realtime_sched_fifo"):
             if key not in res:
                 continue

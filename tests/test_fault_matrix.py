@@ -161,8 +161,8 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     pilot = start("orni_control", "pilot", {**common, "min_cmd_subscribers": 2}, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", {**common, **gate}, ros_env, tmp_path / "mrac.log")
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",
-                                         "failsafe_step_wait_s": 0.06, "min_state_subscribers": 3,
-                                         "min_clock_subscribers": 1, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
+                                         "failsafe_step_wait_s": 0.06, "min_state_subscribers": 2,
+                                         "min_clock_subscribers": 2, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")
     mrac2 = None
     try:
@@ -268,14 +268,16 @@ class _Watcher:
 
 
 def test_pilot_killed_nodes_alone_mrac_holds_last_pilot_command(tmp_path, ros_env):
-    sc = write_scenario(tmp_path, duration_s=1.5,
+    # 3 s: the pilot publishes up to 200 steps ahead of the plant, so the mrac runs out of commands
+    # up to 1 s of sim time after the kill
+    sc = write_scenario(tmp_path, duration_s=3.0,
                         pilot={"type": "step", "amplitude_radps": 0.05, "start_s": 0.1})
     common = {"scenario": str(sc)}
     w = _Watcher()
     pilot = start("orni_control", "pilot", common, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", {**common, "pilot_timeout_s": 0.02, "status_file": str(tmp_path / "status.npz")},
                  ros_env, tmp_path / "mrac.log")
-    plant = start("orni_sim", "plant", {**common, "min_state_subscribers": 3, "result_file": str(tmp_path / "state.npz")},
+    plant = start("orni_sim", "plant", {**common, "min_state_subscribers": 2, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")
     try:
         assert w.spin_until(lambda: len(w.states) >= 60 or plant.poll() is not None, timeout_s=60)
@@ -288,20 +290,20 @@ def test_pilot_killed_nodes_alone_mrac_holds_last_pilot_command(tmp_path, ros_en
         w.close()
     assert plant.returncode == 0, (tmp_path / "plant.log").read_text()
     meta, st = _load_npz(tmp_path / "state.npz")
-    assert meta["ended_by"] == "end of scenario" and len(st["step"]) == 301
+    assert meta["ended_by"] == "end of scenario" and len(st["step"]) == 601
     assert meta["failsafe_steps"] == 0 and meta["commands_late"] == 0 and meta["commands_rejected"] == 0
     mlog = (tmp_path / "mrac.log").read_text()
     assert "pilot command for step" in mlog and "holding the last one" in mlog
     smeta, ss = _load_npz(tmp_path / "status.npz")
-    assert smeta["answers"] == 301
+    assert smeta["answers"] == 601
     # the first state without a pilot command (named in the mrac's log) comes after the kill; the
     # watcher's count k_kill lags the plant by a variable number of steps (lockstep ~1 ms/step), so
     # it only bounds it from below.  From that state on EVERY state is a counted fallback.
     import re
 
     k_first = int(re.search(r"pilot command for step (\d+) missing", mlog).group(1))
-    assert k_kill <= k_first < 301
-    assert smeta["pilot_fallbacks"] == 301 - k_first
+    assert k_kill <= k_first < 601
+    assert smeta["pilot_fallbacks"] == 601 - k_first
     q = ss["pitch_rate_cmd_flu_radps"]
     assert q[-1] == -0.05 and np.all(q[k_first:] == -0.05)    # the step command, held
 
@@ -398,7 +400,8 @@ def _script(k):
 def test_dropped_delayed_misaddressed_out_of_range_commands(tmp_path, ros_env):
     sc = write_scenario(tmp_path, duration_s=1.0)
     fc = ScriptedController(_script)
-    plant = start("orni_sim", "plant", {"scenario": str(sc), "min_state_subscribers": 1, "command_timeout_s": 0.25,
+    plant = start("orni_sim", "plant", {"scenario": str(sc), "min_state_subscribers": 1, "min_clock_subscribers": 0,
+                                        "command_timeout_s": 0.25,
                                         "failsafe_action": "continue", "tail_pitch_min_rad": -0.6,
                                         "tail_pitch_max_rad": 0.6, "tail_roll_limit_rad": 0.3,
                                         "result_file": str(tmp_path / "state.npz")}, ros_env, tmp_path / "plant.log")
@@ -446,8 +449,9 @@ def test_nan_inf_pilot_command_and_set_failure(tmp_path, ros_env):
     fp = FakePilot(_pilot)
     mrac = start("orni_control", "mrac", {"scenario": str(sc), "status_file": str(tmp_path / "status.npz")}, ros_env,
                  tmp_path / "mrac.log")
-    plant = start("orni_sim", "plant", {"scenario": str(sc), "result_file": str(tmp_path / "state.npz")}, ros_env,
-                  tmp_path / "plant.log")
+    # the fake pilot answers each State (no /clock subscriber)
+    plant = start("orni_sim", "plant", {"scenario": str(sc), "min_state_subscribers": 2, "min_clock_subscribers": 0,
+                                        "result_file": str(tmp_path / "state.npz")}, ros_env, tmp_path / "plant.log")
     try:
         assert fp.spin_until(lambda: len(fp.states) >= 80 or plant.poll() is not None, timeout_s=60)
         r_nan = fp.set_failure(cm_alpha_scale=math.nan, tail_effectiveness=math.nan)   # NaN = leave unchanged

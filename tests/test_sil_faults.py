@@ -88,7 +88,9 @@ def test_controller_restarted_takes_over(tmp_path, ros_env):
 
 def _plant_alone(tmp_path, ros_env, **kw):
     sc = write_scenario(tmp_path, duration_s=kw.pop("duration_s", 0.2))
-    p = {"scenario": str(sc), "min_state_subscribers": 1, "result_file": str(tmp_path / "state.npz"), **kw}
+    # no pilot: nobody subscribes /clock
+    p = {"scenario": str(sc), "min_state_subscribers": 1, "min_clock_subscribers": 0,
+         "result_file": str(tmp_path / "state.npz"), **kw}
     return start("orni_sim", "plant", p, ros_env, tmp_path / "plant.log")
 
 

@@ -11,7 +11,8 @@ plant:
     failsafe_command: hold       # hold (last valid command) | trim
     failsafe_action: end         # end (after failsafe_end_after_s of sim time, exit 3) | continue
     failsafe_end_after_s: 2.0
-    min_state_subscribers: 2     # mrac + pilot (+1 per recorder / viewer you want to see state 0)
+    min_state_subscribers: 1     # the mrac (+1 per recorder / viewer you want to see state 0)
+    min_clock_subscribers: 1     # the pilot (+1 per recorder)
     result_file: ""              # e.g. state.npz
 mrac:
   ros__parameters:
@@ -25,4 +26,5 @@ pilot:
   ros__parameters:
     scenario: default
     timing: lockstep
-    lookahead: true              # send the command for step k+1 on State k (off the critical path)
+    lookahead: true              # publish commands ahead of the plant, topped up twice per sim second
+    lookahead_steps: 200         # how far ahead (steps)

@@ -53,8 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="extra node parameter, e.g. plant:command_timeout_s:=1.0 (repeatable)")
     p.add_argument("--startup-timeout-s", type=float, default=60.0, help="wall time for the graph to connect (s)")
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
-                   help="run plant, mrac and pilot (and their DDS threads) under SCHED_FIFO priority N (1..99; "
-                        "needs CAP_SYS_NICE; default 0 = normal scheduling). Recorder and viewer stay normal.")
+                   help="run mrac and pilot (and their DDS threads) under SCHED_FIFO priority N and the plant at N+1 "
+                        "(1..98; needs CAP_SYS_NICE; default 0 = normal scheduling). Recorder and viewer stay normal.")
 
 
 def _log(msg: str) -> None:
@@ -107,8 +107,8 @@ def run(args: argparse.Namespace) -> int:
 
     ensure_ros_env()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if not 0 <= args.rt_priority <= 99:
-        raise ConfigError(f"--rt-priority: {args.rt_priority} is not in 0..99")
+    if not 0 <= args.rt_priority <= 98:
+        raise ConfigError(f"--rt-priority: {args.rt_priority} is not in 0..98 (the plant runs at N+1)")
     src = resolve_scenario_path(args.scenario).resolve()
     sc = load_scenario(src)                      # bad scenario -> one line, exit 2, nothing started
     ac = load_aircraft()                         # bad aircraft config -> the same, before anything is written
@@ -136,13 +136,14 @@ def run(args: argparse.Namespace) -> int:
         _log("no 'viewer' executable (ament index): no .rrd file")
     params = {
         "plant": {"scenario": str(src), "timing": args.timing, "result_file": str(out / "state.npz"),
-                  # lockstep: mrac + pilot answer each State; real time: the pilot follows /clock
-                  "min_state_subscribers": (2 if args.timing == "lockstep" else 1) + int(record) + int(view),
-                  "min_clock_subscribers": (0 if args.timing == "lockstep" else 1) + int(record),
+                  # the mrac answers each State; the pilot follows /clock (lockstep: ahead of the plant)
+                  "min_state_subscribers": 1 + int(record) + int(view),     # mrac (+ recorder, viewer)
+                  "min_clock_subscribers": 1 + int(record),                 # pilot (+ recorder)
                   "min_recorders": int(record),
                   "startup_timeout_s": float(args.startup_timeout_s)},
-        # lockstep: mrac and pilot subscribe to /orni/state only when the recorder (and viewer) are
-        # matched on what they publish, and the plant starts only then: nothing is missed from step 0
+        # lockstep: the mrac subscribes to /orni/state and the pilot to /clock only when the recorder
+        # (and viewer) are matched on what they publish, and the plant starts only then: nothing is
+        # missed from step 0
         "mrac": {"scenario": str(src), "timing": args.timing, "status_file": str(out / "status.npz"),
                  "min_cmd_subscribers": 1 + int(record), "min_status_subscribers": int(record) + int(view)},
         "pilot": {"scenario": str(src), "timing": args.timing, "control_dt_s": float(dt) * int(ns),
@@ -181,6 +182,10 @@ def run(args: argparse.Namespace) -> int:
             L.env["ORNI_RT_PRIORITY"] = str(args.rt_priority)
         L.start("pilot", "orni_control", "pilot", ros)
         L.start("mrac", "orni_control", "mrac", ros)
+        if args.rt_priority:
+            # the plant is the clock: one level above the controller and the pilot, so that a plant
+            # waking for its deadline preempts them (20-s real-time runs: 51-66 -> 20 late ticks)
+            L.env["ORNI_RT_PRIORITY"] = str(min(99, args.rt_priority + 1))
         plant = L.start("plant", "orni_sim", "plant", ros)
         _log(f"started {', '.join(L.procs)}; logs in {logs}")
         last_note = time.monotonic()

@@ -338,7 +338,7 @@ def make_viewer_node(opts):
             wall = time.monotonic() - self.wall_first
             return (f"{PROG}: logged {self.rows} state rows, {self.status_rows} status rows; "
                     f"cpu_streaming_s={cpu:.3f} wall_streaming_s={wall:.3f} cpu_flush_s={self.cpu_flush:.3f} "
-                    f"nice={os.nice(0)}")
+                    f"nice={os.nice(0)} sched={'idle' if os.sched_getscheduler(0) == os.SCHED_IDLE else 'normal'}")
 
     return ViewerNode()
 
@@ -361,6 +361,11 @@ def build_parser():
     p.add_argument("--nice", type=int, default=10,
                    help="raise this process's nice value by N (default 10; 0 = unchanged) so that the lockstep "
                         "nodes (plant, mrac, pilot) win the CPU")
+    p.add_argument("--sched", choices=("idle", "normal"), default="idle",
+                   help="CPU scheduling class of this process and its DDS / rerun threads: 'idle' (default, Linux "
+                        "SCHED_IDLE: runs only on CPU time nothing else wants, so it cannot slow the simulation "
+                        "down; it catches up from the DDS history, keep-last 10000, when the run pauses or ends) "
+                        "or 'normal'")
     p.add_argument("--queue-depth", type=int, default=None,
                    help="subscription history depth (messages; default orni_sim.nodes.common.QOS_DEPTH)")
     p.add_argument("--ready-file", help="touch this file once subscribed (tests/launchers)")
@@ -403,6 +408,13 @@ def main(argv=None) -> int:
     if opts.nice:
         # before rclpy.init: the DDS threads inherit it (Linux nice is per thread, copied at creation)
         os.nice(opts.nice)
+    if opts.sched == "idle":
+        # also before rclpy.init and rerun's threads: they inherit the policy
+        try:
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        except (OSError, AttributeError) as exc:
+            print(f"{PROG}: warning: --sched idle: cannot use SCHED_IDLE ({type(exc).__name__}); normal scheduling",
+                  file=sys.stderr, flush=True)
     term = []
     signal.signal(signal.SIGINT, signal.default_int_handler)
     # SIGINT: KeyboardInterrupt; SIGTERM: a flag polled by the spin loop (as orni_sim.nodes.common)

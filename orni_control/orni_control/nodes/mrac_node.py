@@ -51,7 +51,8 @@ from __future__ import annotations
 import sys
 import time
 
-from orni_sim.errors import ConfigError
+from orni_sim.errors import ConfigError, OrniError
+from orni_sim.frames import LBFFT_TO_NM as _LBFFT_TO_NM
 from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
 from orni_sim.nodes.common import cpu_s as _cpu_s
 
@@ -141,6 +142,34 @@ def build_controller(p: dict):
     return sc, ac, MRAC(cfg, ac, control_dt), control_dt, p
 
 
+#: ControllerStatus field -> its value from (header stamp (sec, nanosec), orni_control.core.mrac status);
+#: FLU signs on the wire (thesis nose-up + -> FLU -y), N*m per rad for the effectiveness
+_STATUS_SOURCE = {
+    "header.stamp.sec": lambda t, s: t[0],
+    "header.stamp.nanosec": lambda t, s: t[1],
+    "step": lambda t, s: int(s.step),
+    "adaptation_enabled": lambda t, s: bool(s.adaptation_enabled),
+    "pitch_rate_cmd_flu_radps": lambda t, s: -s.q_cmd_radps,
+    "pitch_rate_model_flu_radps": lambda t, s: -s.q_model_radps,
+    "pitch_accel_model_flu_radps2": lambda t, s: -s.qdot_model_radps2,
+    "pitch_rate_flu_radps": lambda t, s: -s.q_radps,
+    "pid_output_flu_radps2": lambda t, s: -s.u_pid_radps2,
+    "adaptive_bias_flu_radps2": lambda t, s: -s.u_ad_radps2,
+    "pseudo_control_flu_radps2": lambda t, s: -s.v_radps2,
+    "tracking_error_flu_radps": lambda t, s: -s.tracking_error_radps,
+    "modelling_error_flu_radps2": lambda t, s: -s.modelling_error_radps2,
+    "control_effectiveness_nm_per_rad": lambda t, s: s.control_effectiveness_lbf_ft_per_rad * _LBFFT_TO_NM,
+    "tail_pitch_cmd_rad": lambda t, s: s.tail_pitch_cmd_rad,
+    "tail_roll_cmd_rad": lambda t, s: s.tail_roll_cmd_rad,
+    "sideslip_error_rad": lambda t, s: s.sideslip_error_rad,
+    "tail_pitch_saturated": lambda t, s: bool(s.tail_pitch_saturated),
+    "tail_pitch_rate_limited": lambda t, s: bool(s.tail_pitch_rate_limited),
+    "tail_roll_saturated": lambda t, s: bool(s.tail_roll_saturated),
+    "inverse_guard_active": lambda t, s: bool(s.inverse_guard_active),
+    "adaptive_bias_limited": lambda t, s: bool(s.adaptive_bias_limited),
+}
+
+
 def _make_node_class():
     from rclpy.node import Node
 
@@ -148,11 +177,10 @@ def _make_node_class():
 
     from orni_sim import frames
     from orni_sim.nodes import common as C
-    from orni_sim.nodes.msgconv import SeriesLog, state_msg_to_dict
+    from orni_sim.nodes.msgconv import SeriesLog, StateValues, WirePublisher, WireReader
 
     from orni_control.core.mrac import controller_input_from_model
 
-    K = frames.LBFFT_TO_NM
 
     class MracNode(Node):
         def __init__(self):
@@ -166,13 +194,20 @@ def _make_node_class():
             # lockstep: /orni/state is subscribed only once every command/status subscriber
             # (plant, recorder, viewer) is matched -- the plant waits for this subscription, so a
             # recording holds every command from step 0 (spin_loop)
+            # serialized messages (orni_sim.nodes.cdr): State read straight from CDR, TailCommand and
+            # ControllerStatus packed straight to it (self-checked; message objects otherwise)
+            self.state_reader = WireReader(State, {"header.frame_id": "world"})
+            self.state_values = StateValues(self.state_reader.names)
             self.sub_state = (None if self.lockstep else
-                              self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos))
+                              self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos, raw=True))
             self.sub_pilot = self.create_subscription(PilotCommand, C.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
             self.pub_status = self.create_publisher(ControllerStatus, C.TOPIC_STATUS, self.qos)
+            self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.config.mode})
             self.pub_cmd = None
+            self.cmd_wire = None
             if not self.lockstep:
                 self.pub_cmd = self.create_publisher(TailCommand, C.TOPIC_TAIL_CMD, self.qos)
+                self.cmd_wire = WirePublisher(self.pub_cmd, TailCommand)
             self.states = {}         # step -> State (waiting for its pilot command)
             self.pilot = {}          # step -> q_cmd (thesis sign, rad/s)
             self.state_wall = {}     # step -> wall time it arrived
@@ -183,9 +218,13 @@ def _make_node_class():
             self.time_mismatches = 0
             self.pilot_stamp = {}
             self.n_answers = 0
-            self.log = SeriesLog() if p["status_file"] else None
-            self.cmd_msg = TailCommand()
-            self.status_msg = ControllerStatus()
+            # spills to disk in 4096-row blocks beside status_file: memory stays flat however long the run
+            from pathlib import Path
+
+            self.log = SeriesLog(spill_dir=Path(p["status_file"]).resolve().parent) if p["status_file"] else None
+            if self.log is not None:
+                self.log.set_layout(self.status_wire.names, self.status_wire.kinds)
+            self._status_order = [_STATUS_SOURCE[n] for n in self.status_wire.names]
             self.exit_status = None
 
         # -- callbacks ----------------------------------------------------------------------
@@ -209,14 +248,17 @@ def _make_node_class():
             else:
                 self.q_cmd_last = q
 
-        def _on_state(self, msg):
-            k = int(msg.step)
+        def _on_state(self, data):
+            v = self.state_reader.read(data)
+            sv = self.state_values
+            msg = (int(v[sv.index["step"]]), sv.stamp(v), v)      # (step, (sec, nanosec), values)
+            k = msg[0]
             if not self.lockstep:
                 self._answer(msg, self.q_cmd_last)
                 return
             if k in self.answered:   # a repeated state: the same answer again
                 it, roll = self.answered[k]
-                self._publish_cmd(k, msg.header.stamp, it, roll)
+                self._publish_cmd(k, msg[1], it, roll)
                 return
             if k < self.last_answered:
                 return
@@ -236,13 +278,13 @@ def _make_node_class():
             q = self.pilot.pop(k, None)
             ps = self.pilot_stamp.pop(k, None)
             if q is not None and ps is not None:
-                st = self.states[k].header.stamp
-                if ps != (st.sec, st.nanosec):
+                st = self.states[k][1]
+                if ps != st:
                     self.time_mismatches += 1
                     if self.time_mismatches == 1:
                         self.get_logger().warning(
                             f"pilot command for step {k} is stamped {ps[0]}.{ps[1]:09d} s but the state "
-                            f"{st.sec}.{st.nanosec:09d} s: the pilot's control_dt_s differs from the plant's")
+                            f"{st[0]}.{st[1]:09d} s: the pilot's control_dt_s differs from the plant's")
             if q is None:
                 if time.perf_counter() - self.state_wall[k] < self.params["pilot_timeout_s"]:
                     return
@@ -256,61 +298,42 @@ def _make_node_class():
             self.state_wall.clear()
             self.q_cmd_last = q
             self._answer(msg, q)
-            for old in [s for s in self.pilot if s <= k]:
-                del self.pilot[old]
-                self.pilot_stamp.pop(old, None)
+            # commands arrive in step order (the pilot publishes ahead): drop the answered ones from
+            # the front, O(1) per step however far ahead the pilot is
+            pilot = self.pilot
+            while pilot:
+                first = next(iter(pilot))
+                if first > k:
+                    break
+                del pilot[first]
+                self.pilot_stamp.pop(first, None)
 
         # -- the step -----------------------------------------------------------------------
         def _answer(self, msg, q_cmd):
-            inp = controller_input_from_model(frames.ros_to_model(state_msg_to_dict(msg)))
+            k, stamp, v = msg
+            inp = controller_input_from_model(frames.ros_to_model(self.state_values.to_dict(v)))
             cmd = self.ctrl.update(inp, q_cmd)
-            k = int(msg.step)
-            self._publish_cmd(k, msg.header.stamp, cmd.tail_pitch_rad, cmd.tail_roll_rad)
+            self._publish_cmd(k, stamp, cmd.tail_pitch_rad, cmd.tail_roll_rad)
             if self.lockstep:
                 self.answered[k] = (cmd.tail_pitch_rad, cmd.tail_roll_rad)
                 if len(self.answered) > 64:
                     del self.answered[min(self.answered)]
             self.last_answered = max(self.last_answered, k)
             self.n_answers += 1
-            self._publish_status(msg.header.stamp, cmd.status)
+            self._publish_status(stamp, cmd.status)
 
         def _publish_cmd(self, k, stamp, it, roll):
-            if self.pub_cmd is None:
+            if self.cmd_wire is None:
                 return
-            m = self.cmd_msg
-            m.header.stamp = stamp
-            m.step = k
-            m.tail_pitch_rad = it
-            m.tail_roll_rad = roll
-            self.pub_cmd.publish(m)
+            self.cmd_wire.publish((stamp[0], stamp[1], k, it, roll))
 
         def _publish_status(self, stamp, st):
-            m = self.status_msg
-            m.header.stamp = stamp
-            m.step = int(st.step)
-            m.mode = st.mode
-            m.adaptation_enabled = bool(st.adaptation_enabled)
-            m.pitch_rate_cmd_flu_radps = -st.q_cmd_radps
-            m.pitch_rate_model_flu_radps = -st.q_model_radps
-            m.pitch_accel_model_flu_radps2 = -st.qdot_model_radps2
-            m.pitch_rate_flu_radps = -st.q_radps
-            m.pid_output_flu_radps2 = -st.u_pid_radps2
-            m.adaptive_bias_flu_radps2 = -st.u_ad_radps2
-            m.pseudo_control_flu_radps2 = -st.v_radps2
-            m.tracking_error_flu_radps = -st.tracking_error_radps
-            m.modelling_error_flu_radps2 = -st.modelling_error_radps2
-            m.control_effectiveness_nm_per_rad = st.control_effectiveness_lbf_ft_per_rad * K
-            m.tail_pitch_cmd_rad = st.tail_pitch_cmd_rad
-            m.tail_roll_cmd_rad = st.tail_roll_cmd_rad
-            m.sideslip_error_rad = st.sideslip_error_rad
-            m.tail_pitch_saturated = bool(st.tail_pitch_saturated)
-            m.tail_pitch_rate_limited = bool(st.tail_pitch_rate_limited)
-            m.tail_roll_saturated = bool(st.tail_roll_saturated)
-            m.inverse_guard_active = bool(st.inverse_guard_active)
-            m.adaptive_bias_limited = bool(st.adaptive_bias_limited)
-            self.pub_status.publish(m)
+            if st.mode != self.status_wire.codec.strings["mode"]:
+                raise OrniError(f"controller mode {st.mode!r} is not the node's {self.ctrl.config.mode!r}")
+            vals = [f(stamp, st) for f in self._status_order]
+            self.status_wire.publish(vals)
             if self.log is not None:
-                self.log.add(m)
+                self.log.add_values(vals)
 
         # -- loop ---------------------------------------------------------------------------
         def spin_loop(self, ex) -> int:
@@ -324,12 +347,14 @@ def _make_node_class():
                 while not stop_requested() and self.pub_cmd is None:
                     if self.count_publishers(C.TOPIC_STATE) >= 1 and self.sub_pilot.get_publisher_count() >= 1:
                         self.pub_cmd = self.create_publisher(_TC, C.TOPIC_TAIL_CMD, self.qos)
+                        self.cmd_wire = WirePublisher(self.pub_cmd, _TC)
                         break
                     spin(timeout_sec=0.01)
                 while not stop_requested() and self.sub_state is None:
                     if (self.pub_cmd.get_subscription_count() >= p["min_cmd_subscribers"]
                             and self.pub_status.get_subscription_count() >= p["min_status_subscribers"]):
-                        self.sub_state = self.create_subscription(_State, C.TOPIC_STATE, self._on_state, self.qos)
+                        self.sub_state = self.create_subscription(_State, C.TOPIC_STATE, self._on_state, self.qos,
+                                                                  raw=True)
                         self.get_logger().info("state, pilot command and subscribers matched: answering")
                         break
                     spin(timeout_sec=0.01)
@@ -359,6 +384,7 @@ def _make_node_class():
                 self.log.save(self.params["status_file"], {"answers": self.n_answers, "pilot_fallbacks": self.fallbacks,
                                                            "pilot_time_mismatches": self.time_mismatches,
                                                            "mode": self.params["mode"]})
+                self.log.close()
 
     return MracNode
 

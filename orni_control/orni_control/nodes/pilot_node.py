@@ -5,14 +5,17 @@ so a nose-up command is negative on the wire).  The command is ``pilot.command(t
 ``orni_control.core.pilot``, built by ``orni_control.core.pilot.make_pilot`` from the scenario's ``pilot``
 section -- exactly the object and the function the batch runner evaluates.
 
-* ``lockstep``: subscribes ``/orni/state``.  With ``lookahead`` (default) it answers State k with
-  the PilotCommand for ``step == k+1``, evaluated at ``t_{k+1} = t_k + control_dt_s`` -- the same
-  float addition the plant makes (``Plant.step``), so the value is the one ``q_cmd(t_{k+1})`` the
-  batch runner uses -- and answers the first State it sees with its own ``step == k`` command as
-  well.  The mrac node then has command k+1 before State k+1 arrives: the pilot is off the
-  critical path of a lockstep step (one message hop fewer per step).  ``lookahead:=false``: State k
-  gets the command ``step == k`` at ``t_k``.  The mrac node checks that each command's stamp equals
-  its State's stamp (a pilot with another control step would be caught).
+* ``lockstep``: subscribes ``/clock`` (the plant publishes one tick per step, stamped t_k) and
+  stays ahead of the plant: with ``lookahead`` (default) it publishes the PilotCommands for every
+  step up to ``lookahead_steps`` ahead (default 200 = 1 s at 200 Hz) and tops them up twice per
+  second of sim time.  A content filter on the subscription (``clock.nanosec`` in the first 1.5
+  control steps of each half second) means the other ticks are never delivered to it: the pilot
+  wakes twice per sim second instead of every step, and it is off the lockstep critical path
+  (measured: 1.02 -> 0.89 ms per step on the default run).  Command k is ``pilot.command(t_k)``
+  with ``t_k`` accumulated as the plant does (t_0 = 0, t_{k+1} = t_k + control_dt_s, Plant.step),
+  so the value is the one the batch runner uses; a clock that disagrees re-anchors it (one
+  warning).  ``lookahead:=false``: every tick k is answered with the command for k (the pilot is
+  then on the critical path).  The mrac node checks each command's stamp against its State's.
 * ``realtime``: subscribes ``/clock`` and publishes the command for each tick's sim time (at most
   ``rate_hz`` per sim second); ``step`` = round(t / control step).  The mrac node uses the latest.
 
@@ -31,14 +34,17 @@ half_duration_s    (scenario)   doublet: duration of each half (s) [1.5]
 slope_radps2       (scenario)   ramp: slope (rad/s^2) [0.1]
 end_s              (scenario)   ramp: sim time the ramp stops rising (s) [start_s + 1]
 csv_file           (scenario)   csv: file of ``t_s, q_cmd_radps`` rows
-timing             lockstep     ``lockstep`` (answer each State) or ``realtime`` (on /clock)
+timing             lockstep     ``lockstep`` (commands by step, ahead of the plant) or ``realtime`` (on /clock)
 rate_hz            200.0        realtime: most commands per sim second (Hz)
 control_dt_s       (scenario)   control step (s): lockstep look-ahead time, realtime ``step`` field
-lookahead          true         lockstep: send the command for k+1 on State k (see above)
+lookahead          true         lockstep: publish ahead of the plant (see above); false: answer tick k with k
+lookahead_steps    200          lockstep: how far ahead (steps; raised to 1.5 x the steps in 0.5 s if smaller)
+min_cmd_subscribers 1           lockstep: /orni/pilot_cmd subscriptions (mrac + recorders) before subscribing /clock
 =================  ===========  ===================================================
 """
 from __future__ import annotations
 
+import math
 import sys
 
 from orni_sim.errors import ConfigError
@@ -61,9 +67,12 @@ PARAMETERS = [
     ("timing", "lockstep", "lockstep | realtime"),
     ("rate_hz", 200.0, "realtime: most commands per sim second (Hz)"),
     ("control_dt_s", None, "control step (s); unset = from the scenario rates (physics_dt_s * substeps)"),
-    ("lookahead", True, "lockstep: answer State k with the commands for k+1 (t_k + control_dt_s) ahead of time"),
+    ("lookahead", True, "lockstep: publish the commands up to lookahead_steps ahead, topped up twice per sim "
+                        "second (false: answer each /clock tick k with the command for k)"),
+    ("lookahead_steps", 200, "lockstep look-ahead: commands published ahead of the plant (steps; at least "
+                             "1.5 x the steps in 0.5 s)"),
     ("min_cmd_subscribers", 1, "lockstep: matched /orni/pilot_cmd subscriptions (mrac + recorders) before "
-                               "subscribing to /orni/state"),
+                               "subscribing to /clock"),
 ]
 
 #: parameter -> key of the scenario's pilot section
@@ -92,6 +101,7 @@ def resolve(v) -> dict:
         "rate_hz": v.number("rate_hz", min=0.0, exclusive_min=True, max=10000.0),
         "control_dt_s": opt("control_dt_s", lambda: v.number("control_dt_s", min=1e-5, max=1.0)),
         "lookahead": v.boolean("lookahead"),
+        "lookahead_steps": v.integer("lookahead_steps", min=1, max=5000),
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
     }
     spec = {"type": "doublet"}
@@ -143,9 +153,10 @@ def _make_node_class():
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
-    from orni_msgs.msg import PilotCommand, State
+    from orni_msgs.msg import PilotCommand
 
     from orni_sim.nodes import common as C
+    from orni_sim.nodes.msgconv import WirePublisher, WireReader, stamp_ns
 
     class PilotNode(Node):
         def __init__(self):
@@ -156,57 +167,134 @@ def _make_node_class():
             shown = {k: val for k, val in p.items() if k != "spec" and val is not None}
             self.get_logger().info(f"resolved parameters: {format_params(shown)}")
             qos = C.qos_reliable()
-            self.pub = self.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, qos)
-            self.msg = PilotCommand()
+            # lockstep: a subscriber that joins late (a restarted mrac) gets the look-ahead window again
+            from rclpy.event_handler import PublisherEventCallbacks
+
+            self._n_matched = 0
+            self.pub = self.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, qos,
+                                             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
+            # PilotCommand packed straight to CDR (orni_sim.nodes.cdr; self-checked, message objects otherwise)
+            self.wire = WirePublisher(self.pub, PilotCommand)
             self.n = 0
             self.last_t = None
-            self.next_step = None
-            from builtin_interfaces.msg import Time
-
-            self.stamp = Time()
+            dt = p["control_dt_s"]
+            self.dt_ns = dt * 1e9
+            half = int(math.ceil(0.5 / dt - 1e-9))               # steps per half second of sim time
+            self.lookahead_steps = max(p["lookahead_steps"], half + max(2, half // 2))
+            self.published_upto = -1     # lockstep: highest step commanded so far
+            self.last_tick = None        # lockstep: the step of the last /clock tick received
+            self.republished = 0
+            self._acc = (0, 0.0)         # lockstep: (k, t_k) -- t_k accumulated as the plant does
+            self._anchor_warned = False
             if p["timing"] == "lockstep":
-                # /orni/state is subscribed only once the mrac and the recorders are matched on
+                # /clock is subscribed only once the mrac and the recorders are matched on
                 # /orni/pilot_cmd: the plant waits for this subscription, so nothing is missed
                 self.sub = None
                 self._qos = qos
 
                 def _gate():
                     if self.sub is None and self.pub.get_subscription_count() >= p["min_cmd_subscribers"]:
-                        self.sub = self.create_subscription(State, C.TOPIC_STATE, self._on_state, self._qos)
+                        self._subscribe_lockstep()
                         self._gate_timer.cancel()
 
                 self._gate_timer = self.create_timer(0.01, _gate)
             else:
                 self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock, qos)
 
+        def _subscribe_lockstep(self):
+            p = self.params
+            cfo = None
+            if p["lookahead"]:
+                # wake only on the ticks in the first 1.5 control steps of each half second of sim
+                # time (a content filter: the other ticks are never delivered to this process)
+                from rclpy.subscription_content_filter_options import ContentFilterOptions
+
+                w = int(math.ceil(1.5 * self.dt_ns))
+                cfo = ContentFilterOptions(
+                    "clock.nanosec < %0 OR (clock.nanosec >= %1 AND clock.nanosec < %2)",
+                    [str(w), "500000000", str(500_000_000 + w)])
+            try:
+                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock_lockstep, self._qos,
+                                                    content_filter_options=cfo)
+            except Exception as exc:  # noqa: BLE001 -- an RMW without content filters: every tick
+                self.get_logger().warning(f"no content filter on /clock ({exc}); the pilot wakes every step")
+                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock_lockstep, self._qos)
+            if p["lookahead"]:
+                self._top_up(0)          # the plant starts at step 0, t = 0: the first block goes now
+
         def _publish(self, step, stamp, t_s):
-            m = self.msg
-            m.header.stamp = stamp
-            m.step = step
-            m.pitch_rate_cmd_flu_radps = -float(self.pilot.command(t_s))  # thesis nose-up + -> FLU +y
-            self.pub.publish(m)
+            # thesis nose-up + -> FLU +y: the wire carries -q_cmd
+            self.wire.publish((stamp[0], stamp[1], step, -float(self.pilot.command(t_s))))
             self.n += 1
 
-        def _on_state(self, msg):
-            k, t = int(msg.step), msg.sim_time_s
-            if not self.params["lookahead"]:
-                self._publish(k, msg.header.stamp, t)
-                return
-            if self.next_step != k:          # first state (or the plant restarted): answer k itself
-                self._publish(k, msg.header.stamp, t)
-            # then the command for k+1, at t_{k+1} = t_k + dt -- the plant's own accumulation
-            # (Plant.step: t = t + control_dt_s), so it is the exact float the plant will publish
-            t1 = t + self.params["control_dt_s"]
-            C.stamp_from_s(self.stamp, t1)
-            self._publish(k + 1, self.stamp, t1)
-            self.next_step = k + 1
+        def _t_of(self, k):
+            """t_k as the plant computes it: t_0 = 0, t_{j+1} = t_j + control_dt_s (Plant.step), so
+            the command is evaluated at the exact float the plant will publish."""
+            j, t = self._acc
+            if k < j:
+                j, t = 0, 0.0
+            dt = self.params["control_dt_s"]
+            while j < k:
+                t = t + dt
+                j += 1
+            self._acc = (j, t)
+            return t
+
+        def _check_anchor(self, k, sec, nsec):
+            """The clock says step k is at (sec, nsec): re-anchor the accumulation if it disagrees
+            (a plant that did not start at t = 0)."""
+            t = self._t_of(k)
+            if stamp_ns(t) != (sec, nsec):
+                self._acc = (k, sec + nsec * 1e-9)
+                if not self._anchor_warned:
+                    self._anchor_warned = True
+                    self.get_logger().warning(f"/clock step {k} is at {sec}.{nsec:09d} s, not k * control_dt_s "
+                                              f"from 0: command times follow the clock from here")
+
+        def _top_up(self, k):
+            """Commands for every step up to k + lookahead_steps (from k if the plant is past them)."""
+            if k < self.published_upto - 2 * self.lookahead_steps:   # the plant restarted
+                self.published_upto = k - 1
+            j = max(self.published_upto + 1, k)
+            end = k + self.lookahead_steps
+            while j <= end:
+                t = self._t_of(j)
+                self._publish(j, stamp_ns(t), t)
+                j += 1
+            self.published_upto = max(self.published_upto, end)
+
+        def _on_matched(self, info):
+            """A new /orni/pilot_cmd subscriber (volatile QoS: it has none of the commands already
+            sent): re-send the window from the last tick on, so a restarted mrac is not left without."""
+            n = int(info.current_count)
+            joined = n > self._n_matched
+            self._n_matched = n
+            if (joined and self.params["timing"] == "lockstep" and self.params["lookahead"]
+                    and self.last_tick is not None and self.published_upto >= self.last_tick):
+                for j in range(self.last_tick, self.published_upto + 1):
+                    t = self._t_of(j)
+                    self._publish(j, stamp_ns(t), t)
+                    self.republished += 1
+                self.get_logger().info(f"a /orni/pilot_cmd subscriber joined: re-sent steps {self.last_tick}.."
+                                       f"{self.published_upto}")
+
+        def _on_clock_lockstep(self, msg):
+            sec, nsec = msg.clock.sec, msg.clock.nanosec
+            k = int(round((sec * 1_000_000_000 + nsec) / self.dt_ns))
+            self.last_tick = k
+            self._check_anchor(k, sec, nsec)
+            if self.params["lookahead"]:
+                self._top_up(k)
+            else:
+                t = self._t_of(k)
+                self._publish(k, (sec, nsec), t)
 
         def _on_clock(self, msg):
             t = msg.clock.sec + msg.clock.nanosec * 1e-9
             if self.last_t is not None and t - self.last_t < 1.0 / self.params["rate_hz"] - 1e-9 and t >= self.last_t:
                 return
             self.last_t = t
-            self._publish(int(round(t / self.params["control_dt_s"])), msg.clock, t)
+            self._publish(int(round(t / self.params["control_dt_s"])), (msg.clock.sec, msg.clock.nanosec), t)
 
         def on_shutdown(self):
             from rclpy.duration import Duration
@@ -215,7 +303,8 @@ def _make_node_class():
                 self.pub.wait_for_all_acked(Duration(seconds=1.0))
             except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
                 pass
-            print(f"{PROG}: published {self.n} pilot commands; cpu {_cpu_s():.2f} s", file=sys.stderr, flush=True)
+            print(f"{PROG}: published {self.n} pilot commands ({self.republished} re-sent to late subscribers); "
+                  f"cpu {_cpu_s():.2f} s", file=sys.stderr, flush=True)
 
     return PilotNode
 

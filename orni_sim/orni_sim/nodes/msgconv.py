@@ -85,79 +85,179 @@ def field_getter(path: str):
     return get
 
 
+class SpillRows:
+    """Rows of ``ncols`` float64 values with flat memory: one ``block_rows`` block lives in memory,
+    every full block goes to an anonymous temporary file (``spill_dir``; deleted by the OS when the
+    process ends, however it ends) -- so a run of any length holds at most one block.
+
+    Blocks are written column-major, so :meth:`column` reads one column back without touching the
+    others (at exit: one column in memory at a time).  Without ``spill_dir`` the blocks stay in
+    memory (short runs, tests)."""
+
+    def __init__(self, ncols: int, spill_dir: "str | Path | None" = None, block_rows: int = 4096):
+        import numpy as np
+
+        self.ncols = int(ncols)
+        self.block_rows = int(block_rows)
+        self.block = np.empty((self.block_rows, self.ncols), dtype=np.float64)
+        self.i = 0
+        self.n_spilled_blocks = 0
+        self.mem_blocks: list = []
+        self._dir = spill_dir
+        self._f = None
+
+    def add(self, row) -> None:
+        if self.i == self.block_rows:
+            self._spill()
+        self.block[self.i] = row
+        self.i += 1
+
+    def _spill(self) -> None:
+        import numpy as np
+
+        if self._dir is None:
+            self.mem_blocks.append(self.block)
+            self.block = np.empty((self.block_rows, self.ncols), dtype=np.float64)
+        else:
+            if self._f is None:
+                import tempfile
+
+                Path(self._dir).mkdir(parents=True, exist_ok=True)
+                self._f = tempfile.TemporaryFile(dir=self._dir, prefix=".orni-spill-")
+            self._f.write(np.ascontiguousarray(self.block.T).tobytes())
+            self.n_spilled_blocks += 1
+        self.i = 0
+
+    def __len__(self) -> int:
+        return (self.n_spilled_blocks + len(self.mem_blocks)) * self.block_rows + self.i
+
+    def column(self, j: int):
+        """Column ``j`` of every row so far (a new float64 array)."""
+        import numpy as np
+
+        out = np.empty(len(self), dtype=np.float64)
+        b, pos = self.block_rows, 0
+        if self._f is not None:
+            nbytes = b * 8
+            for k in range(self.n_spilled_blocks):
+                self._f.seek((k * self.ncols + j) * nbytes)
+                out[pos:pos + b] = np.frombuffer(self._f.read(nbytes), dtype=np.float64)
+                pos += b
+            self._f.seek(0, 2)   # back to the end for the next spill
+        for blk in self.mem_blocks:
+            out[pos:pos + b] = blk[:, j]
+            pos += b
+        out[pos:pos + self.i] = self.block[:self.i, j]
+        return out
+
+    def close(self) -> None:
+        if self._f is not None:
+            self._f.close()
+            self._f = None
+
+
 class SeriesLog:
     """Append messages of one type as rows of their numeric leaf fields; save as ``.npz``.
 
     Keys: flattened field names (``header.stamp.sec`` ...) plus ``t_s`` (the stamp in s), the
     same scheme as ``orni.recording.mcap_reader.read_recording``'s per-topic dicts.  Rows go into
-    preallocated float64 blocks (integers up to 2**53 and bools round-trip exactly), so a long
-    run creates no objects for the cyclic garbage collector to walk (a gen-2 collection over
-    hundreds of thousands of row tuples took milliseconds: real-time jitter)."""
+    :class:`SpillRows` (float64: integers up to 2**53 and bools round-trip exactly): with
+    ``spill_dir`` memory stays flat however long the run (issue 7 soak), and a long run creates no
+    objects for the cyclic garbage collector to walk (a gen-2 collection over hundreds of thousands
+    of row tuples took milliseconds: real-time jitter).  :meth:`save` writes the file one column
+    at a time."""
 
     BLOCK_ROWS = 4096
 
-    def __init__(self):
+    def __init__(self, spill_dir: "str | Path | None" = None):
+        self.spill_dir = spill_dir
         self.names = None
         self.getters = None
         self.kinds = None
-        self.blocks = []
-        self.block = None
-        self.i = 0
+        self.rows = None
+
+    def set_layout(self, names, kinds) -> None:
+        """Rows will come from :meth:`add_values`: these numeric leaf names and their Python kinds
+        (bool / int / float), e.g. a WirePublisher's ``names`` and ``kinds``."""
+        self.names, self.kinds = list(names), list(kinds)
+        self.rows = SpillRows(len(self.names), self.spill_dir, self.BLOCK_ROWS)
+
+    def add_values(self, values) -> None:
+        """One row, in :meth:`set_layout` order (the serialized-message path: no message object)."""
+        self.rows.add(values)
 
     def add(self, msg) -> None:
-        import numpy as np
-
         if self.names is None:
             self.names = _leaves(msg)
             self.getters = [field_getter(n) for n in self.names]
             self.kinds = [type(g(msg)) for g in self.getters]
-        if self.block is None or self.i == self.BLOCK_ROWS:
-            self.block = np.empty((self.BLOCK_ROWS, len(self.names)), dtype=np.float64)
-            self.blocks.append(self.block)
-            self.i = 0
-        self.block[self.i] = [g(msg) for g in self.getters]
-        self.i += 1
+            self.rows = SpillRows(len(self.names), self.spill_dir, self.BLOCK_ROWS)
+        self.rows.add([g(msg) for g in self.getters])
 
     def __len__(self) -> int:
-        return 0 if not self.blocks else (len(self.blocks) - 1) * self.BLOCK_ROWS + self.i
+        return 0 if self.rows is None else len(self.rows)
+
+    def iter_arrays(self):
+        """(name, column) pairs, one column materialized at a time (typed: bool, int64, float64)."""
+        import numpy as np
+
+        if not len(self):
+            return
+        sec = nsec = None
+        for j, (name, kind) in enumerate(zip(self.names, self.kinds)):
+            col = self.rows.column(j)
+            if kind is bool:
+                col = col != 0.0
+            elif kind is int:
+                col = col.astype(np.int64)
+            if name == "header.stamp.sec":
+                sec = col
+            elif name == "header.stamp.nanosec":
+                nsec = col
+            yield name, col
+        if sec is not None and nsec is not None:
+            ns = sec.astype(np.int64) * 1_000_000_000 + nsec
+            yield "t_s", ns.astype(np.float64) * 1e-9
 
     def arrays(self) -> dict:
-        import numpy as np
+        return dict(self.iter_arrays())
 
-        n = len(self)
-        if not n:
-            return {}
-        data = np.concatenate(self.blocks, axis=0)[:n]
-        out = {}
-        for j, (name, kind) in enumerate(zip(self.names, self.kinds)):
-            col = data[:, j]
-            if kind is bool:
-                out[name] = col != 0.0
-            elif kind is int:
-                out[name] = col.astype(np.int64)
-            else:
-                out[name] = col.copy()
-        if "header.stamp.sec" in out:
-            ns = out["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + out["header.stamp.nanosec"]
-            out["t_s"] = ns.astype(np.float64) * 1e-9
-        return out
+    def save(self, path: "str | Path", meta: "dict | None" = None, extra: "dict | None" = None) -> Path:
+        """Write ``path`` (.npz; ``meta`` as a JSON string under ``meta_json``, ``extra`` arrays
+        beside the columns); streamed one column at a time, atomic rename."""
+        return write_npz_stream(path, meta or {}, self.iter_arrays(), extra)
 
-    def save(self, path: "str | Path", meta: "dict | None" = None) -> Path:
-        """Write ``path`` (.npz; ``meta`` as a JSON string under ``meta_json``); atomic rename."""
-        import io
-        import json
-        import os
+    def close(self) -> None:
+        if self.rows is not None:
+            self.rows.close()
 
-        import numpy as np
 
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        buf = io.BytesIO()
-        np.savez(buf, meta_json=np.array(json.dumps(meta or {})), **self.arrays())
-        tmp = p.with_name(p.name + ".tmp")
-        tmp.write_bytes(buf.getvalue())
-        os.replace(tmp, p)
-        return p
+def write_npz_stream(path: "str | Path", meta: dict, columns, extra: "dict | None" = None) -> Path:
+    """An ``np.load``-able ``.npz`` written entry by entry (as ``np.savez`` does, without holding
+    every array at once): ``meta_json``, then each (name, array) of ``columns``, then ``extra``.
+    Written to ``path.tmp`` and renamed, so a reader never sees half a file."""
+    import json
+    import os
+    import zipfile
+
+    import numpy as np
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(p.name + ".tmp")
+
+    def put(zf, name, arr):
+        with zf.open(name + ".npy", "w", force_zip64=True) as f:
+            np.lib.format.write_array(f, np.asanyarray(arr), allow_pickle=False)
+
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        put(zf, "meta_json", np.array(json.dumps(meta)))
+        for name, arr in columns:
+            put(zf, name, arr)
+        for name, arr in (extra or {}).items():
+            put(zf, name, arr)
+    os.replace(tmp, p)
+    return p
 
 
 def load_series(path: "str | Path") -> "tuple[dict, dict]":
@@ -170,3 +270,133 @@ def load_series(path: "str | Path") -> "tuple[dict, dict]":
         meta = json.loads(str(z["meta_json"]))
         cols = {k: z[k] for k in z.files if k != "meta_json"}
     return meta, cols
+
+
+# --------------------------------------------------------------------------------------------
+# Serialized messages (the lockstep hot path, orni_sim.nodes.cdr): values in FixedCodec.names order
+# --------------------------------------------------------------------------------------------
+def _kind(typ: str):
+    return bool if typ == "boolean" else (float if typ in ("double", "float") else int)
+
+
+class WireReader:
+    """Serialized message (a ``raw=True`` subscription's bytes) -> its numeric values, in
+    ``names`` order.  The precompiled layout when the bytes have it (checked per message), else
+    ``rclpy.serialization.deserialize_message`` -- the same values either way."""
+
+    def __init__(self, msg_type, strings: "dict | None" = None):
+        from orni_sim.nodes.cdr import FixedCodec
+
+        self.msg_type = msg_type
+        self.codec = FixedCodec(msg_type, strings)
+        self.fast = self.codec.self_check()
+        self.names = self.codec.names
+        self.index = self.codec.index
+        self.slow_reads = 0
+
+    def read(self, data: bytes) -> tuple:
+        v = self.codec.decode(data) if self.fast else None
+        if v is None:
+            from rclpy.serialization import deserialize_message
+
+            self.slow_reads += 1
+            v = tuple(self.codec.values_of(deserialize_message(data, self.msg_type)))
+        return v
+
+
+class WirePublisher:
+    """Publish a message given its numeric values (``names`` order): packed bytes when the layout
+    passed its self-check, else a message object built field by field (same message on the wire).
+    ``strings``: the constant string fields (``header.frame_id``, ...)."""
+
+    def __init__(self, publisher, msg_type, strings: "dict | None" = None):
+        from orni_sim.nodes.cdr import FixedCodec
+
+        self.pub = publisher
+        self.msg_type = msg_type
+        self.codec = FixedCodec(msg_type, strings)
+        self.fast = self.codec.self_check()
+        self.names = self.codec.names
+        self.index = self.codec.index
+        self.kinds = [_kind(t) for n, t in self.codec.leaves if t != "string"]
+
+    def message(self, values):
+        """The message object for ``values`` (the fallback path; also for tests)."""
+        m = self.msg_type()
+        for name, val in list(zip(self.names, values)) + list(self.codec.strings.items()):
+            parts = name.split(".")
+            obj = m
+            for p in parts[:-1]:
+                obj = getattr(obj, p)
+            kind = type(getattr(obj, parts[-1]))
+            setattr(obj, parts[-1], kind(val))
+        return m
+
+    def publish(self, values) -> None:
+        self.pub.publish(self.codec.encode(values) if self.fast else self.message(values))
+
+
+def stamp_ns(t_s: float) -> "tuple[int, int]":
+    """(sec, nanosec) of sim time ``t_s`` rounded to the nearest ns (as nodes.common.stamp_from_s)."""
+    return divmod(int(round(float(t_s) * 1e9)), 1_000_000_000)
+
+
+class StateValues:
+    """orni_msgs/State values (``names`` order) <-> the :mod:`orni_sim.frames` dicts."""
+
+    def __init__(self, names):
+        self.names = list(names)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        ix = self.index
+        self._vec3 = [(k, ix[k + ".x"], ix[k + ".y"], ix[k + ".z"]) for k in _VEC3]
+        self._quat = tuple(ix["orientation_enu_flu." + c] for c in "xyzw")
+        self._wrench = [(k, tuple(ix[f"{k}.{p}.{c}"] for p in ("force", "torque") for c in "xyz")) for k in _WRENCH]
+        self._scalars = [(k, ix[k]) for k in _SCALARS]
+        self._n = len(self.names)
+
+    def values(self, d: dict, stamp, failures: dict, failsafe: bool, rejected: int, late: int, overruns: int) -> list:
+        """The State the plant publishes: ``d`` from frames.plant_output_to_ros, the header stamp
+        (sec, nanosec), the failures in force and the health counters."""
+        ix = self.index
+        v = [0.0] * self._n
+        v[ix["header.stamp.sec"]], v[ix["header.stamp.nanosec"]] = stamp
+        v[ix["step"]] = int(d["step"])
+        v[ix["sim_time_s"]] = float(d["sim_time_s"])
+        for k, a, b, c in self._vec3:
+            x = d[k]
+            v[a], v[b], v[c] = float(x[0]), float(x[1]), float(x[2])
+        q = d["orientation_enu_flu"]
+        for i, j in enumerate(self._quat):
+            v[j] = float(q[i])
+        for k, idx in self._wrench:
+            (fx, fy, fz), (tx, ty, tz) = d[k]
+            for j, val in zip(idx, (fx, fy, fz, tx, ty, tz)):
+                v[j] = float(val)
+        for k, j in self._scalars:
+            v[j] = float(d[k])
+        v[ix["failures.cm_alpha_scale"]] = float(failures["cm_alpha_scale"])
+        v[ix["failures.tail_effectiveness"]] = float(failures["tail_effectiveness"])
+        v[ix["failsafe_active"]] = bool(failsafe)
+        v[ix["commands_rejected"]] = int(rejected)
+        v[ix["commands_late"]] = int(late)
+        v[ix["step_overruns"]] = int(overruns)
+        return v
+
+    def to_dict(self, v) -> dict:
+        """What :func:`state_msg_to_dict` gives for the same message."""
+        ix = self.index
+        d = {"step": int(v[ix["step"]]), "sim_time_s": v[ix["sim_time_s"]]}
+        for k, a, b, c in self._vec3:
+            d[k] = (v[a], v[b], v[c])
+        d["orientation_enu_flu"] = tuple(v[j] for j in self._quat)
+        for k, idx in self._wrench:
+            d[k] = ((v[idx[0]], v[idx[1]], v[idx[2]]), (v[idx[3]], v[idx[4]], v[idx[5]]))
+        for k, j in self._scalars:
+            d[k] = v[j]
+        d["failures"] = {"cm_alpha_scale": v[ix["failures.cm_alpha_scale"]],
+                         "tail_effectiveness": v[ix["failures.tail_effectiveness"]]}
+        return d
+
+    def stamp(self, v) -> "tuple[int, int]":
+        ix = self.index
+        return int(v[ix["header.stamp.sec"]]), int(v[ix["header.stamp.nanosec"]])

@@ -12,8 +12,9 @@ Timing (``timing``)
 -------------------
 * ``lockstep`` (default): state k is published, then the plant waits for the TailCommand with
   ``step == k``; only then does it advance to k+1.  Start-up: the plant waits until
-  ``/orni/tail_cmd`` has a matched publisher and ``/orni/state`` has ``min_state_subscribers``
-  matched subscriptions (the mrac and pilot nodes; ``orni run`` adds the recorder and viewer),
+  ``/orni/tail_cmd`` has a matched publisher, ``/orni/state`` has ``min_state_subscribers``
+  matched subscriptions (the mrac; ``orni run`` adds the recorder and viewer) and ``/clock``
+  ``min_clock_subscribers`` (the pilot; + the recorder),
   the graph shows ``min_recorders`` extra subscriptions on ``/orni/tail_cmd`` (beyond the plant),
   ``/orni/pilot_cmd`` (beyond the mrac) and ``/orni/controller_status`` -- so a recording holds
   every command from step 0 --, then ``startup_settle_s`` more, then publishes state 0.  Nothing matched within
@@ -52,6 +53,9 @@ End: after the answer to state N (N = duration_s / dt) the plant exits 0; diverg
 envelope of ``orni_sim.scenario.DIVERGENCE_LIMITS``) also ends the run, exit 0, with a log line.
 ``result_file``: every published State as columns (.npz, see ``orni_sim.nodes.msgconv``) plus a
 JSON summary (counters, divergence, real-time figures), written at exit, also on SIGINT/SIGTERM.
+Memory stays flat however long the run: the State columns, the tick times and the latencies are
+kept in 4096-row blocks that spill to an anonymous temporary file beside ``result_file`` (or in
+the temp dir); the file is written one column at a time at exit.
 
 Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``); "(scenario)" = from the scenario.
 
@@ -75,8 +79,8 @@ tail_pitch_min_rad      -1.5708     accepted tail setting angle range (rad)
 tail_pitch_max_rad      1.5708
 tail_roll_limit_rad     1.5708      accepted |tail roll| (rad)
 startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
-min_state_subscribers   2           matched /orni/state subscriptions to wait for (mrac + pilot)
-min_clock_subscribers   0           matched /clock subscriptions to wait for (real time: the pilot)
+min_state_subscribers   1           matched /orni/state subscriptions to wait for (the mrac; + recorders, viewers)
+min_clock_subscribers   1           matched /clock subscriptions to wait for (the pilot; + recorders)
 min_recorders           0           recorders that must be subscribed to the command/status topics too
 startup_settle_s        0.1         extra wall time after everything matched (s)
 spin_margin_s           0.0005      real time: wake this long before each deadline, then busy-spin (s)
@@ -117,8 +121,8 @@ PARAMETERS = [
     ("tail_pitch_max_rad", 1.5708, "largest accepted tail setting angle (rad)"),
     ("tail_roll_limit_rad", 1.5708, "largest accepted |tail roll angle| (rad)"),
     ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
-    ("min_state_subscribers", 2, "matched /orni/state subscriptions to wait for at start-up"),
-    ("min_clock_subscribers", 0, "matched /clock subscriptions to wait for at start-up"),
+    ("min_state_subscribers", 1, "matched /orni/state subscriptions to wait for at start-up (the mrac)"),
+    ("min_clock_subscribers", 1, "matched /clock subscriptions to wait for at start-up (the pilot)"),
     ("min_recorders", 0, "start-up: recorders that must subscribe to /orni/tail_cmd, /orni/pilot_cmd and "
                          "/orni/controller_status before state 0 (orni run: 1 when recording)"),
     ("startup_settle_s", 0.1, "wall time to wait after everything matched (s)"),
@@ -205,7 +209,7 @@ def _make_node_class():
 
     from orni_sim import frames
     from orni_sim.nodes import common as C
-    from orni_sim.nodes.msgconv import SeriesLog, fill_state_msg
+    from orni_sim.nodes.msgconv import SeriesLog, SpillRows, StateValues, WirePublisher, WireReader, stamp_ns
 
     class PlantNode(Node):
         def __init__(self):
@@ -220,12 +224,25 @@ def _make_node_class():
             qos = C.qos_reliable()
             self.pub_state = self.create_publisher(State, C.TOPIC_STATE, qos)
             self.pub_clock = self.create_publisher(Clock, C.TOPIC_CLOCK, qos)
-            self.sub_cmd = self.create_subscription(TailCommand, C.TOPIC_TAIL_CMD, self._on_cmd, qos)
+            # serialized messages (orni_sim.nodes.cdr): State packed straight to CDR, TailCommand
+            # read straight from it -- no message objects on the step path; each layout is
+            # self-checked against rclpy's serializer, the message-object path otherwise
+            self.state_wire = WirePublisher(self.pub_state, State, {"header.frame_id": "world"})
+            self.state_values = StateValues(self.state_wire.names)
+            self.clock_wire = WirePublisher(self.pub_clock, Clock)
+            self.cmd_reader = WireReader(TailCommand)
+            ci = self.cmd_reader.index
+            self._cmd_ix = (ci["step"], ci["tail_pitch_rad"], ci["tail_roll_rad"])
+            self.sub_cmd = self.create_subscription(TailCommand, C.TOPIC_TAIL_CMD, self._on_cmd_raw, qos, raw=True)
             self.srv = self.create_service(SetFailure, C.SRV_SET_FAILURE, self._on_set_failure)
-            self.msg = State()
-            self.msg.header.frame_id = "world"
-            self.clock_msg = Clock()
-            self.log = SeriesLog() if p["result_file"] else None
+            # every series spills to disk in 4096-row blocks: memory stays flat however long the run
+            import tempfile
+            from pathlib import Path
+
+            spill = Path(p["result_file"]).resolve().parent if p["result_file"] else Path(tempfile.gettempdir())
+            self.log = SeriesLog(spill_dir=spill) if p["result_file"] else None
+            if self.log is not None:
+                self.log.set_layout(self.state_wire.names, self.state_wire.kinds)
             # health
             self.rejected = 0
             self.late = 0
@@ -241,8 +258,8 @@ def _make_node_class():
             self.latest_step = -1       # highest step answered by a received command
             self.last_valid_wall = None
             self.pub_wall = {}          # step -> wall time the state was published (latency)
-            self.latency_s = []
-            self.tick_wall = []
+            self.latency_s = SpillRows(1, spill)     # state -> command latency (s, wall)
+            self.tick_wall = SpillRows(1, spill)     # real time: wall time of every tick (s, perf_counter)
             self.diverged = False
             self.divergence_reason = ""
             self.divergence_time_s = None
@@ -295,32 +312,27 @@ def _make_node_class():
         def _publish_state(self):
             self._apply_failures()
             out = self.out
-            m = self.msg
-            fill_state_msg(m, frames.plant_output_to_ros(out))
-            C.stamp_from_s(m.header.stamp, out.t_s)
-            f = self.plant.failures
-            m.failures.cm_alpha_scale = f["cm_alpha_scale"]
-            m.failures.tail_effectiveness = f["tail_effectiveness"]
-            m.failsafe_active = self.failsafe
-            m.commands_rejected = self.rejected
-            m.commands_late = self.late
-            m.step_overruns = self.overruns
+            stamp = stamp_ns(out.t_s)
+            vals = self.state_values.values(frames.plant_output_to_ros(out), stamp, self.plant.failures,
+                                            self.failsafe, self.rejected, self.late, self.overruns)
             self.answer = None
             self.pub_wall[out.step] = time.perf_counter()
-            self.pub_state.publish(m)
-            self.clock_msg.clock = m.header.stamp
-            self.pub_clock.publish(self.clock_msg)
+            self.state_wire.publish(vals)
+            self.clock_wire.publish(stamp)
             if self.log is not None:
-                self.log.add(m)
+                self.log.add_values(vals)
             if len(self.pub_wall) > 4096:
                 for s in sorted(self.pub_wall)[:2048]:
                     del self.pub_wall[s]
 
         # -- callbacks ----------------------------------------------------------------------
-        def _on_cmd(self, msg):
+        def _on_cmd_raw(self, data):
             now = time.perf_counter()
-            step = int(msg.step)
-            it, roll = msg.tail_pitch_rad, msg.tail_roll_rad
+            v = self.cmd_reader.read(data)
+            i, j, r = self._cmd_ix
+            self._on_cmd_values(now, int(v[i]), v[j], v[r])
+
+        def _on_cmd_values(self, now, step, it, roll):
             p = self.params
             ok = (math.isfinite(it) and math.isfinite(roll)
                   and p["tail_pitch_min_rad"] <= it <= p["tail_pitch_max_rad"]
@@ -330,7 +342,7 @@ def _make_node_class():
                 ok = False  # answers a state that does not exist yet
             t_pub = self.pub_wall.get(step)
             if t_pub is not None and step > self.latest_step:
-                self.latency_s.append(now - t_pub)
+                self.latency_s.add(now - t_pub)
             if not ok:
                 self.rejected += 1
                 if step == cur and self.answer is None:
@@ -545,7 +557,7 @@ def _make_node_class():
                     now = clock()
                     rem = deadline - now
                 # tick
-                self.tick_wall.append(now)
+                self.tick_wall.add(now)
                 if now - deadline >= dt:  # started a full period late: overrun, re-anchor the grid
                     self.overruns += 1
                     t0 = now - k_grid * dt
@@ -583,11 +595,11 @@ def _make_node_class():
                  "failsafe_active": self.failsafe, "diverged": self.diverged, "cpu_s": _cpu_s(),
                  "divergence_time_s": self.divergence_time_s, "divergence_reason": self.divergence_reason,
                  "latency_ms": {k: (v * 1e3 if v is not None else None)
-                                for k, v in _percentiles(self.latency_s).items()}}
+                                for k, v in _percentiles(self.latency_s.column(0)).items()}}
             if wall > 0 and self.out.step:
                 s["wall_per_step_ms"] = wall / self.out.step * 1e3
             if len(self.tick_wall) > 2:
-                per = np.diff(np.asarray(self.tick_wall))
+                per = np.diff(self.tick_wall.column(0))
                 jit = np.abs(per - self.dt)
                 s["period_jitter_ms"] = {k: v * 1e3 for k, v in _percentiles(jit).items()}
                 s["period_jitter_ms"]["max"] = float(jit.max() * 1e3)
@@ -609,30 +621,16 @@ def _make_node_class():
                 import numpy as np
 
                 extra = {}
-                if self.tick_wall:
-                    extra["rt.tick_wall_s"] = np.asarray(self.tick_wall)
-                if self.latency_s:
-                    extra["rt.latency_s"] = np.asarray(self.latency_s)
-                _save(self.log, self.params["result_file"], s, extra)
+                if len(self.tick_wall):
+                    extra["rt.tick_wall_s"] = self.tick_wall.column(0)
+                if len(self.latency_s):
+                    extra["rt.latency_s"] = self.latency_s.column(0)
+                self.log.save(self.params["result_file"], s, extra)
+                self.log.close()
+            self.tick_wall.close()
+            self.latency_s.close()
 
     return PlantNode
-
-
-def _save(log, path, meta, extra):
-    import io
-    import json
-    import os
-    from pathlib import Path
-
-    import numpy as np
-
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    np.savez(buf, meta_json=np.array(json.dumps(meta)), **log.arrays(), **extra)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, p)
 
 
 def main(argv: "list[str] | None" = None) -> int:
