@@ -11,9 +11,10 @@ Measured in ONE run, on this machine:
    use, orni_sim.nodes.common.make_executor).  Round-trip p50 / mean / p99 over ``--pingpong-n``.
 2. **Lockstep**: ``orni run default`` (30 s of sim time at 200 Hz = 6000 steps), once without and
    once with the recorder and viewer.  Per-step wall time from the plant (first state published ->
-   last answer), and the ratio to each floor's mean round trip (target <= 1.5).  With the pilot's
-   look-ahead a lockstep step is one round trip (State -> mrac -> TailCommand -> plant) plus the
-   model, the controller, the conversions and the pilot's and status messages on the same cores.
+   last answer), and the ratio to each floor's mean round trip (target <= 1.5).  The pilot is ahead
+   of the plant (it wakes twice per sim second), so a lockstep step is one round trip (State ->
+   mrac -> TailCommand -> plant) plus the model, the controller, the (serialized) message packing
+   and the /clock and status messages on the same cores.
 3. **Real time**: ``orni run`` of the default scenario lengthened to ``--rt-duration-s`` (the doublet
    stays at 20 s) with ``--timing realtime``, recorder and viewer on: step-period jitter
    |period - 5 ms| p50 / p99, overruns, late commands, state-to-command latency p50 / p99

@@ -18,10 +18,10 @@ Summary figures: per node, RSS growth from the end of minute 1 to the end of the
 least-squares slope over the same span (MiB/min); jitter drift = p99 of the last minute minus p99
 of the first minute (ms), and the slope of the per-minute p99 (ms/min).
 
-Note on memory: the plant keeps every published State (and the mrac every ControllerStatus) in
-memory for its result file (``result_file`` / ``status_file``, which ``orni run`` always sets), so
-those two grow by design -- the expected growth (bytes per step x steps) is printed beside the
-measured one.
+Note on memory: the plant keeps every published State (and the mrac every ControllerStatus) for its
+result file (``result_file`` / ``status_file``, which ``orni run`` always sets) -- in 4096-row blocks
+that spill to an anonymous temporary file (orni_sim.nodes.msgconv.SpillRows), so their memory stays
+flat; what holding them in memory would have cost is printed beside the measured growth.
 
 Environment: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set; a ROS_DOMAIN_ID of its own
 (orni.launch.claim_domain_id); HOME/XDG in a temp dir.  Not a CI test: the figures depend on the load.
@@ -223,8 +223,8 @@ def main(argv=None) -> int:
         g = growth[n]
         print(f"RSS {n:8s}: {g['rss_after_1min_mib']:.1f} MiB after 1 min -> {g['rss_end_mib']:.1f} MiB at the end "
               f"({g['growth_after_1min_mib']:+.2f} MiB, {g['slope_mib_per_min']:+.3f} MiB/min)")
-    print(f"plant in-memory result log: expected about {res['plant_result_log_expected_growth_mib_per_min']:.2f} MiB/min "
-          f"({n_fields} float64 columns at {1 / dt:.0f} Hz)")
+    print(f"plant result log: spilled to disk; held in memory it would grow "
+          f"{res['plant_result_log_expected_growth_mib_per_min']:.2f} MiB/min ({n_fields} float64 columns at {1 / dt:.0f} Hz)")
     if res["jitter_p99_drift_ms"] is not None:
         print(f"jitter p99 drift (last full minute - first): {res['jitter_p99_drift_ms']:+.3f} ms; slope "
               f"{res['jitter_p99_slope_ms_per_min']:+.4f} ms/min; overruns total {pm['step_overruns']}, "

@@ -116,3 +116,45 @@ def test_live_viewer_node_saves_rrd(tmp_path):
     t, qm = read_rrd_scalars(rrd, "plots/q/q_model")
     ref = np.array([-step_messages(k)["/orni/controller_status"].pitch_rate_model_flu_radps for k in range(n)])
     np.testing.assert_array_equal(qm, ref)
+
+
+def test_live_viewer_footer_modes(tmp_path):
+    """--rrd-footer finalize (default) gives a verified file with a footer; 'none' leaves it out
+    (verify rejects it) and finalize_rrd() -- `rerun rrd merge` -- repairs it, values intact.
+    The viewer also reports its scheduling class (SCHED_IDLE by default)."""
+    from orni.nodes.viewer_node import finalize_rrd
+    from orni.recording.rerun_views import read_rrd_scalars
+
+    env = isolated_env(tmp_path)
+    n = 300
+    out = {}
+    for mode in ("finalize", "none"):
+        rrd = tmp_path / f"{mode}.rrd"
+        ready = tmp_path / f"ready_{mode}"
+        v = subprocess.Popen([sys.executable, "-m", "orni.nodes.viewer_node", "--no-connect", "--save", str(rrd),
+                              "--rrd-footer", mode, "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE,
+                             text=True)
+        try:
+            assert wait_for(ready.exists, 30)
+            pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(n), "--rate", "400",
+                                  "--wait-topics", "/orni/state", "/orni/controller_status", "--linger-s", "1.0"],
+                                 env=env, capture_output=True, text=True, timeout=120)
+            assert pub.returncode == 0, pub.stderr
+        finally:
+            v.send_signal(signal.SIGINT)
+            _, err = v.communicate(timeout=60)
+        assert v.returncode == 0, err
+        assert "sched=idle" in err
+        out[mode] = (rrd, err)
+    rc, txt = _verify(out["finalize"][0], env)
+    assert rc == 0, txt
+    assert "footer written" in out["finalize"][1]
+    rc, txt = _verify(out["none"][0], env)
+    assert rc != 0 and "footer" in txt.lower()
+    assert finalize_rrd(out["none"][0]) is None
+    rc, txt = _verify(out["none"][0], env)
+    assert rc == 0, txt
+    a = read_rrd_scalars(out["finalize"][0], "plots/alpha/alpha")
+    b = read_rrd_scalars(out["none"][0], "plots/alpha/alpha")
+    assert len(a[0]) == n and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert finalize_rrd(tmp_path / "nosuch.rrd") is not None

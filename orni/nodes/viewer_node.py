@@ -8,10 +8,13 @@
 Subscribes to ``/orni/state`` and ``/orni/controller_status``, buffers the messages and every
 ``--flush-period-s`` (wall; default 0.1 s with a live viewer, 1 s with ``--no-connect``) sends the
 buffer with ``rr.send_columns`` (one call per entity) -- no per-message logging in the callback,
-which only keeps the serialized bytes.  Memory stays bounded: the buffers are emptied at each
-flush, the flight path is logged in bounded strips, and the one thing that grows is rerun's RRD
-footer manifest (one entry per chunk, hence the longer file-only flush period; ``--no-rrd-footer``
-removes it).
+which only keeps the serialized bytes.  Memory stays flat: the buffers are emptied at each
+flush, the flight path is logged in bounded strips, and the ``.rrd`` is written without its footer
+while the run lasts -- rerun's FileSink keeps one manifest entry per chunk in memory until close
+(measured: +2.2 MiB/min on a 200 Hz run) -- and finalized at exit by ``rerun rrd merge``, which
+rewrites it with the footer (``--rrd-footer finalize``, the default; a 10-min, 48 MB file: 1.1 s,
+206 MB peak in that separate process).  ``--rrd-footer live`` keeps the footer in memory instead,
+``none`` leaves the file without it.
 Views and entities: :mod:`orni.recording.rerun_views`.  This node serves nothing: it connects
 out to a viewer (loopback by default) and/or writes a file.
 """
@@ -277,6 +280,35 @@ def make_stream(connect: "str | None", save: "str | None", application_id: str =
     return stream
 
 
+def finalize_rrd(path: "str | Path") -> "str | None":
+    """Rewrite a footerless ``.rrd`` with its footer (``rerun rrd merge``, atomic rename).
+    Returns None, or a one-line reason it was left as it is."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.is_file():
+        return f"{p}: not written"
+    exe = Path(sys.prefix) / "bin" / "rerun"
+    exe = str(exe) if exe.is_file() else shutil.which("rerun")
+    if exe is None:
+        return "no `rerun` command to finalize it with"
+    tmp = p.with_name(p.name + ".merge.tmp")
+    try:
+        r = subprocess.run([exe, "rrd", "merge", "-o", str(tmp), str(p)], capture_output=True, text=True,
+                           timeout=600, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        tmp.unlink(missing_ok=True)
+        return f"`rerun rrd merge` failed ({type(exc).__name__})"
+    if r.returncode != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        last = (r.stderr.strip().splitlines() or ["no output"])[-1]
+        return f"`rerun rrd merge` exited {r.returncode} ({last[:200]})"
+    os.replace(tmp, p)
+    return None
+
+
 def make_viewer_node(opts):
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -289,7 +321,7 @@ def make_viewer_node(opts):
         def __init__(self):
             super().__init__("orni_viewer")
             self.stream = make_stream(None if opts.no_connect else opts.connect, opts.save,
-                                      write_footer=not opts.no_rrd_footer)
+                                      write_footer=opts.rrd_footer == "live")
             rv.log_static(self.stream)
             self.state_buf = RawColumnBuffer(State, STATE_FIELDS)
             self.status_buf = RawColumnBuffer(ControllerStatus, STATUS_FIELDS)
@@ -352,9 +384,13 @@ def build_parser():
                    help=f"wall seconds between batches (default {FLUSH_PERIOD_LIVE_S} with a live viewer, "
                         f"{FLUSH_PERIOD_FILE_S} with --no-connect: every batch is one rerun chunk per entity, and "
                         "chunks cost file size and, with the RRD footer, memory)")
-    p.add_argument("--no-rrd-footer", action="store_true",
-                   help="write the .rrd without its footer (chunk manifest): memory stays flat however long the "
-                        "run, but `rerun rrd verify` rejects the file until `rerun rrd optimize` rewrites it")
+    p.add_argument("--rrd-footer", choices=("finalize", "live", "none"), default="finalize",
+                   help="the .rrd footer (chunk manifest): 'finalize' (default) writes the file without it while the "
+                        "run lasts (flat memory) and rewrites it with the footer at exit (`rerun rrd merge`); 'live' "
+                        "keeps the manifest in memory (about 0.2 kB per chunk) and writes it at close; 'none' leaves "
+                        "the file without it (`rerun rrd verify` rejects it until `rerun rrd merge` rewrites it)")
+    p.add_argument("--no-rrd-footer", dest="rrd_footer", action="store_const", const="none",
+                   help="same as --rrd-footer none")
     p.add_argument("--pose-hz", type=float, default=50.0,
                    help="3-D pose/wing/tail updates per second of SIM time (default 50; 0 = every State). "
                         "Plots always get every sample")
@@ -449,6 +485,14 @@ def main(argv=None) -> int:
                 pass
             node.close()
             print(node.summary(), file=sys.stderr)
+            if opts.save and opts.rrd_footer == "finalize":
+                t0 = time.monotonic()
+                why = finalize_rrd(opts.save)
+                if why is None:
+                    print(f"{PROG}: {opts.save}: footer written ({time.monotonic() - t0:.2f} s)", file=sys.stderr)
+                else:
+                    print(f"{PROG}: warning: {opts.save} left without its footer: {why}; "
+                          f"`rerun rrd merge -o OUT.rrd {opts.save}` adds it", file=sys.stderr)
             node.destroy_node()
         if executor is not None:
             executor.shutdown()
