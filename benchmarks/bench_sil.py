@@ -268,6 +268,8 @@ def main(argv=None) -> int:
             res[key] = {"duration_s": pm["sim_time_s"], "steps": pm["steps"], "plant_wall_s": pm["wall_time_s"],
                         "rt_priority": prio, "period_jitter_ms": pm.get("period_jitter_ms"),
                         "step_overruns": pm["step_overruns"], "commands_late": pm["commands_late"],
+                        "step_overruns_late_wakeup": pm.get("step_overruns_late_wakeup"),
+                        "step_overruns_past_deadline": pm.get("step_overruns_past_deadline"),
                         "state_to_command_latency_ms": pm["latency_ms"], "recording": j.get("recording"),
                         "recorder_and_viewer": True, "plant_cpu_s": pm.get("cpu_s")}
     res["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
@@ -307,7 +309,8 @@ def main(argv=None) -> int:
             r = res[key]
             j, lat = r["period_jitter_ms"], r["state_to_command_latency_ms"]
             print(f"{key} {r['duration_s']:.0f} s (+recorder+viewer, rt priority {r['rt_priority']}): jitter p50 "
-                  f"{j['p50']:.3f} ms p99 {j['p99']:.3f} ms max {j['max']:.3f} ms; overruns {r['step_overruns']}; "
+                  f"{j['p50']:.3f} ms p99 {j['p99']:.3f} ms max {j['max']:.3f} ms; overruns {r['step_overruns']} "
+                  f"({r.get('step_overruns_late_wakeup')} late wake-ups, {r.get('step_overruns_past_deadline')} past the deadline); "
                   f"late {r['commands_late']}; latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms")
         print(f"load average (1 min) {res['machine']['load_avg_1min_at_start']:.2f} -> "
               f"{res['machine']['load_avg_1min_at_end']:.2f} on {res['machine']['cpus']} cores")

@@ -59,7 +59,7 @@ SCRIPTS = {
     "sil": ("bench_sil.py", ["--pingpong-n", "3000", "--rt-duration-s", "60"],
             ["--pingpong-n", "1000", "--rt-duration-s", "10", "--skip-record"]),
     "record": ("bench_record.py", ["--seconds", "10"], ["--seconds", "3"]),
-    "viewer": ("bench_viewer.py", ["--pairs", "3", "--duration-s", "10"], ["--pairs", "1", "--duration-s", "5"]),
+    "viewer": ("bench_viewer.py", ["--pairs", "8", "--duration-s", "15"], ["--pairs", "1", "--duration-s", "5"]),
 }
 
 
@@ -160,10 +160,22 @@ def rows_sil(j: dict) -> list:
         per = r.get("wall_per_step_ms")
         rows.append((f"Lockstep SIL, 30 s default ({label})",
                      f"{_f(per, '{:.3f}')} ms/step ({_f(r.get('real_time_factor'), '{:.2f}')}x real time)",
-                     f"rclpy round trip mean {_f(fe.get('mean_ms'), '{:.3f}')} ms (Events), "
-                     f"{_f(fs.get('mean_ms'), '{:.3f}')} ms (SingleThreaded)",
-                     f"{_f(r.get('ratio_to_events_floor_mean'), '{:.2f}')}x / {_f(r.get('ratio_to_floor_mean'), '{:.2f}')}x floor",
+                     f"rclpy round trip mean {_f(fs.get('mean_ms'), '{:.3f}')} ms (SingleThreaded), "
+                     f"{_f(fe.get('mean_ms'), '{:.3f}')} ms (Events)",
+                     f"{_f(r.get('ratio_to_floor_mean'), '{:.2f}')}x SingleThreaded / {_f(r.get('ratio_to_events_floor_mean'), '{:.2f}')}x Events floor",
                      "<= 1.5x floor"))
+    for key, sched in (("timer_floor", "normal scheduling"), ("timer_floor_sched_fifo", "SCHED_FIFO")):
+        tf = j.get(key)
+        if not tf:
+            continue
+        if tf.get("rt_priority"):
+            sched = f"SCHED_FIFO {tf['rt_priority']}"
+        jit = tf.get("period_jitter_ms") or {}
+        rows.append((f"Real-time floor: the plant's timing loop alone (no ROS), {sched}",
+                     f"jitter p99 {_f(jit.get('p99'), '{:.3f}')} ms (max {_f(jit.get('max'), '{:.2f}')}); "
+                     f"{tf.get('step_overruns')} overruns",
+                     f"{tf.get('ticks')} ticks of 5 ms", f"{(tf.get('step_overruns') or 0) / max(tf.get('ticks') or 1, 1):.2%} overrun",
+                     "what the machine allows"))
     for key, sched in (("realtime", "normal scheduling"), ("realtime_sched_fifo", "SCHED_FIFO")):
         rt = j.get(key)
         if not rt:
@@ -213,10 +225,15 @@ def rows_record(j: dict) -> list:
 def rows_viewer(j: dict) -> list:
     s = j["summary"]
     a, b = s["a_recorder_ms_per_step"], s["b_recorder_viewer_ms_per_step"]
+    import statistics
+
+    per_pair = s.get("slowdown_pct_per_pair") or []
+    med_pair = f", {statistics.median(per_pair):+.1f} % median of pairs" if per_pair else ""
     return [(f"Viewer slowdown, lockstep {j.get('duration_s', 0):g} s, {j.get('pairs')} interleaved pairs",
              f"recorder + viewer {b['median']:.3f} ms/step (median)",
              f"recorder only {a['median']:.3f} ms/step (median)",
-             f"{s['slowdown_pct_of_medians']:+.1f} %", f"<= {s.get('target_pct', 10):g} %")]
+             f"{s['slowdown_pct_of_medians']:+.1f} % of medians, {s['slowdown_pct_of_means']:+.1f} % of means{med_pair}",
+             f"<= {s.get('target_pct', 10):g} %")]
 
 
 ROWS = {"model": rows_model, "campaign": rows_campaign, "sil": rows_sil, "record": rows_record,

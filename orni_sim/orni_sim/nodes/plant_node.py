@@ -23,7 +23,11 @@ Timing (``timing``)
   the deadline minus ``spin_margin_s``, then spins without blocking until the deadline) with the
   latest valid command.  A command answering state k that has not arrived by the next tick
   counts as late; a tick that starts a full period late counts as an overrun (the grid is then
-  re-anchored).  The exit summary gives step-period jitter and state-to-command latency.
+  re-anchored), and so does a step whose own work runs past the next deadline -- the summary
+  counts the two kinds apart (``step_overruns_late_wakeup``: the scheduler woke the plant late;
+  ``step_overruns_past_deadline``: the step itself -- its work, or a preemption during it --
+  ended past the next deadline).  The exit summary gives step-period jitter and state-to-command
+  latency.
 
 Failsafe (command timeout) -- documented behaviour
 --------------------------------------------------
@@ -247,6 +251,8 @@ def _make_node_class():
             self.rejected = 0
             self.late = 0
             self.overruns = 0
+            self.overruns_wakeup = 0    # real time: ticks that began a full period late (scheduling)
+            self.overruns_step = 0      # real time: steps whose own work ran past the next deadline
             self.failsafe = False
             self.failsafe_since_t = None
             self.failsafe_steps = 0
@@ -560,6 +566,7 @@ def _make_node_class():
                 self.tick_wall.add(now)
                 if now - deadline >= dt:  # started a full period late: overrun, re-anchor the grid
                     self.overruns += 1
+                    self.overruns_wakeup += 1
                     t0 = now - k_grid * dt
                 cur = self.out.step
                 if self.latest_step < cur:
@@ -581,6 +588,7 @@ def _make_node_class():
                 k_grid += 1
                 if clock() > t0 + k_grid * dt:  # the step itself ran past the next deadline
                     self.overruns += 1
+                    self.overruns_step += 1
 
         # -- exit ---------------------------------------------------------------------------
         def summary(self) -> dict:
@@ -591,7 +599,8 @@ def _make_node_class():
                  "sim_time_s": float(self.out.t_s), "wall_time_s": wall, "control_dt_s": self.dt,
                  "ended_by": self.ended_by or "stopped", "exit_status": self.exit_status,
                  "commands_rejected": self.rejected, "commands_late": self.late,
-                 "step_overruns": self.overruns, "failsafe_steps": self.failsafe_steps,
+                 "step_overruns": self.overruns, "step_overruns_late_wakeup": self.overruns_wakeup,
+                 "step_overruns_past_deadline": self.overruns_step, "failsafe_steps": self.failsafe_steps,
                  "failsafe_active": self.failsafe, "diverged": self.diverged, "cpu_s": _cpu_s(),
                  "divergence_time_s": self.divergence_time_s, "divergence_reason": self.divergence_reason,
                  "latency_ms": {k: (v * 1e3 if v is not None else None)
@@ -609,7 +618,9 @@ def _make_node_class():
             s = self.summary()
             lat = s["latency_ms"]
             msg = (f"{s['ended_by']}: {s['steps']} steps, {s['sim_time_s']:.3f} s sim in {s['wall_time_s']:.2f} s wall; "
-                   f"rejected {s['commands_rejected']}, late {s['commands_late']}, overruns {s['step_overruns']}, "
+                   f"rejected {s['commands_rejected']}, late {s['commands_late']}, overruns {s['step_overruns']} "
+                   f"({s['step_overruns_late_wakeup']} late wake-ups, {s['step_overruns_past_deadline']} steps past the "
+                   f"deadline), "
                    f"failsafe steps {s['failsafe_steps']}; cpu {s['cpu_s']:.2f} s")
             if lat["p50"] is not None:
                 msg += f"; state->command latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms"
