@@ -240,6 +240,46 @@ class WriterStats:
     per_topic: dict = field(default_factory=dict)
 
 
+class _CompactChunkIndices(list):
+    """The mcap Writer's list of ChunkIndex records (one per chunk, held for the summary written at
+    close), kept as packed bytes: about 150 bytes a chunk instead of ~2 kB of Python objects (a
+    dataclass and its dict), so a long recording's memory stays nearly flat (10-min soak: the
+    recorder grew 0.17 MiB/min with the objects).  Iterating gives ChunkIndex records again."""
+
+    _FMT = "<QQQQQQQ"   # start, end, chunk offset, chunk length, index length, compressed, uncompressed
+
+    def append(self, ci) -> None:  # noqa: D401 -- list API
+        import struct
+
+        offs = b"".join(struct.pack("<HQ", k, v) for k, v in ci.message_index_offsets.items())
+        head = struct.pack(self._FMT, ci.message_start_time, ci.message_end_time, ci.chunk_start_offset,
+                           ci.chunk_length, ci.message_index_length, ci.compressed_size, ci.uncompressed_size)
+        comp = ci.compression.encode("utf-8")
+        super().append(head + bytes([len(comp)]) + comp + offs)     # one bytes object per chunk
+
+    def __iter__(self):
+        import struct
+
+        from mcap.records import ChunkIndex
+
+        n = struct.calcsize(self._FMT)
+        for rec in list.__iter__(self):
+            st, en, off, ln, mil, cs, us = struct.unpack_from(self._FMT, rec)
+            lc = rec[n]
+            comp = rec[n + 1:n + 1 + lc].decode("utf-8")
+            mio = dict(struct.iter_unpack("<HQ", rec[n + 1 + lc:]))
+            yield ChunkIndex(message_start_time=st, message_end_time=en, chunk_start_offset=off, chunk_length=ln,
+                             message_index_offsets=mio, message_index_length=mil, compression=comp,
+                             compressed_size=cs, uncompressed_size=us)
+
+
+def _compact_chunk_indices(w) -> None:
+    """Give an mcap Writer the compact chunk-index list (if this mcap version has the attribute)."""
+    name = "_Writer__chunk_indices"
+    if isinstance(getattr(w, name, None), list) and not getattr(w, name):
+        setattr(w, name, _CompactChunkIndices())
+
+
 class RecordingWriter:
     """Write one rosbag2-profile MCAP file from serialized (CDR) messages.
 
@@ -266,6 +306,7 @@ class RecordingWriter:
             raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
         # the library's own size trigger is disabled: this class decides chunk boundaries
         self._w = Writer(self._file, chunk_size=1 << 40, compression=comp[compression])
+        _compact_chunk_indices(self._w)
         self._w.start(profile="ros2", library="orni-recorder (mcap-python)")
         self.compression = compression
         self.chunk_size_bytes = int(chunk_size_bytes)
