@@ -9,9 +9,11 @@ Measured in ONE run, on this machine:
    SIL's QoS (reliable, keep-last 1000, volatile), ``spin_once`` loops -- with the
    SingleThreadedExecutor (the classic floor) and with the EventsExecutor (what the orni nodes
    use, orni_sim.nodes.common.make_executor).  Round-trip p50 / mean / p99 over ``--pingpong-n``.
-2. **Lockstep**: ``orni run default`` (30 s of sim time at 200 Hz = 6000 steps), once without and
-   once with the recorder and viewer.  Per-step wall time from the plant (first state published ->
-   last answer), and the ratio to each floor's mean round trip (target <= 1.5).  The pilot is ahead
+2. **Lockstep**: ``orni run default`` (30 s of sim time at 200 Hz = 6000 steps) without the recorder
+   and viewer, ``--repeats`` times (default 3), each right after its own pair of floors (the floor
+   moves with the machine: 0.46-0.76 ms within one evening here), then once with the recorder and
+   viewer.  Per-step wall time from the plant (first state published -> last answer), the ratio to
+   the floors measured just before it, and the median ratio over the repeats (target <= 1.5).  The pilot is ahead
    of the plant (it wakes twice per sim second), so a lockstep step is one round trip (State ->
    mrac -> TailCommand -> plant) plus the model, the controller, the (serialized) message packing
    and the /clock and status messages on the same cores.
@@ -199,6 +201,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rt-priority", type=int, default=20,
                     help="also run real time with plant/mrac/pilot under SCHED_FIFO at this priority (0: skip)")
     ap.add_argument("--skip-record", action="store_true", help="lockstep: skip the run with recorder + viewer")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="lockstep: floors + bare run this many times, interleaved; the ratio is the median (default 3)")
     a = ap.parse_args(argv)
 
     from orni.launch import claim_domain_id
@@ -221,18 +225,40 @@ def main(argv=None) -> int:
     res = {"machine": {"cpus": os.cpu_count(), "load_avg_1min_at_start": os.getloadavg()[0]},
            "date": time.strftime("%Y-%m-%d %H:%M")}
 
-    print("bench_sil: ping-pong floors ...", file=sys.stderr, flush=True)
-    res["floor_roundtrip"] = pingpong(a.pingpong_n, env, "single")
-    res["floor_roundtrip_events"] = pingpong(a.pingpong_n, env, "events")
+    # the floor moves with the machine (0.46-0.76 ms within one evening here): each lockstep run is
+    # set against the floors measured right before it, and the run is repeated, interleaved
+    import statistics
+
+    reps = []
+    for i in range(a.repeats):
+        print(f"bench_sil: repeat {i + 1}/{a.repeats}: ping-pong floors, then lockstep_bare ...", file=sys.stderr,
+              flush=True)
+        fs_i = pingpong(a.pingpong_n, env, "single")
+        fe_i = pingpong(a.pingpong_n, env, "events")
+        j = orni_run(["default", "-o", work / f"ls_bare_{i}", "--no-record", "--no-viewer"], env)
+        per = j["plant"]["wall_per_step_ms"]
+        reps.append({"floor_single_mean_ms": fs_i["mean_ms"], "floor_events_mean_ms": fe_i["mean_ms"],
+                     "wall_per_step_ms": per, "ratio_to_floor": per / fs_i["mean_ms"],
+                     "ratio_to_events_floor": per / fe_i["mean_ms"], "floor_single": fs_i, "floor_events": fe_i,
+                     "orni_run": j})
+    res["lockstep_repeats"] = reps
+    res["lockstep_ratio_to_floor_median"] = statistics.median(r["ratio_to_floor"] for r in reps)
+    res["lockstep_ratio_to_events_floor_median"] = statistics.median(r["ratio_to_events_floor"] for r in reps)
+    # the floors and the bare run reported below: the repeat with the median ratio
+    mid = sorted(reps, key=lambda r: r["ratio_to_floor"])[len(reps) // 2]
+    res["floor_roundtrip"], res["floor_roundtrip_events"] = mid["floor_single"], mid["floor_events"]
     fl = res["floor_roundtrip"]["mean_ms"]
     fle = res["floor_roundtrip_events"]["mean_ms"]
 
-    runs = [("lockstep_bare", ["default", "-o", work / "ls_bare", "--no-record", "--no-viewer"])]
+    runs = [("lockstep_bare", None)]
     if not a.skip_record:
         runs.append(("lockstep_record_view", ["default", "-o", work / "ls_rec"]))
     for name, args in runs:
-        print(f"bench_sil: {name} (orni run default, 30 s sim) ...", file=sys.stderr, flush=True)
-        j = orni_run(args, env)
+        if args is None:
+            j = mid["orni_run"]
+        else:
+            print(f"bench_sil: {name} (orni run default, 30 s sim) ...", file=sys.stderr, flush=True)
+            j = orni_run(args, env)
         pm = j["plant"]
         res[name] = {"steps": pm["steps"], "sim_time_s": pm["sim_time_s"], "plant_wall_s": pm["wall_time_s"],
                      "orni_run_wall_s": j["orni_run_wall_s"], "wall_per_step_ms": pm["wall_per_step_ms"],
@@ -282,6 +308,8 @@ def main(argv=None) -> int:
     shutil_rm = __import__("shutil").rmtree
     shutil_rm(home, ignore_errors=True)
 
+    for r in res["lockstep_repeats"]:
+        r.pop("orni_run", None)
     if a.json:
         print(json.dumps(res, indent=2))
     else:
@@ -289,6 +317,13 @@ def main(argv=None) -> int:
             f = res[key]
             print(f"floor ({label}): rclpy ping-pong round trip mean {f['mean_ms']:.3f} ms, p50 {f['p50_ms']:.3f}, "
                   f"p99 {f['p99_ms']:.3f} ({f['n']} round trips)")
+        for i, r in enumerate(res["lockstep_repeats"]):
+            print(f"repeat {i + 1}: floor {r['floor_single_mean_ms']:.3f} ms (SingleThreaded), "
+                  f"{r['floor_events_mean_ms']:.3f} ms (Events); lockstep {r['wall_per_step_ms']:.3f} ms/step -> "
+                  f"{r['ratio_to_floor']:.2f}x / {r['ratio_to_events_floor']:.2f}x")
+        print(f"lockstep per step / floor, median of {len(res['lockstep_repeats'])} interleaved repeats: "
+              f"{res['lockstep_ratio_to_floor_median']:.2f}x SingleThreaded, "
+              f"{res['lockstep_ratio_to_events_floor_median']:.2f}x Events (target <= 1.5x)")
         for name, _ in runs:
             r = res[name]
             print(f"{name}: {r['steps']} steps in {r['plant_wall_s']:.2f} s ({r['wall_per_step_ms']:.3f} ms/step, "

@@ -164,6 +164,13 @@ def rows_sil(j: dict) -> list:
                      f"{_f(fe.get('mean_ms'), '{:.3f}')} ms (Events)",
                      f"{_f(r.get('ratio_to_floor_mean'), '{:.2f}')}x SingleThreaded / {_f(r.get('ratio_to_events_floor_mean'), '{:.2f}')}x Events floor",
                      "<= 1.5x floor"))
+    reps = j.get("lockstep_repeats") or []
+    if reps:
+        rows.append((f"Lockstep SIL, nodes only: {len(reps)} interleaved repeats (floor, run, floor, run, ...)",
+                     "per step " + ", ".join(f"{r['wall_per_step_ms']:.3f}" for r in reps) + " ms",
+                     "floor (SingleThreaded) " + ", ".join(f"{r['floor_single_mean_ms']:.3f}" for r in reps) + " ms",
+                     f"median {j['lockstep_ratio_to_floor_median']:.2f}x SingleThreaded / "
+                     f"{j['lockstep_ratio_to_events_floor_median']:.2f}x Events floor", "<= 1.5x floor"))
     for key, sched in (("timer_floor", "normal scheduling"), ("timer_floor_sched_fifo", "SCHED_FIFO")):
         tf = j.get(key)
         if not tf:
