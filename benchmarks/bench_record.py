@@ -69,6 +69,13 @@ def bench_recorder(tmp: Path, env, seconds: float) -> dict:
             "file_bytes": out.stat().st_size, "bytes_per_sim_s": out.stat().st_size / seconds}
 
 
+def _replay_json(p) -> dict:
+    if p.returncode != 0 or not p.stdout.strip():
+        tail = " | ".join(p.stderr.strip().splitlines()[-3:])
+        raise SystemExit(f"bench_record: orni replay exited {p.returncode}: {tail or 'no output'}")
+    return json.loads(p.stdout)
+
+
 def bench_replay(tmp: Path, env) -> dict:
     from orni.recording.mcap_reader import read_recording
     from orni.recording.synthetic import write_synthetic_recording
@@ -80,7 +87,7 @@ def bench_replay(tmp: Path, env) -> dict:
     res = {"recording_s": 30.0, "messages": 30005, "synthetic_write_s": write_s}
     p = subprocess.run([sys.executable, "-m", "orni", "replay", str(src), "--rate", "0", "--json"], env=env,
                        capture_output=True, text=True)
-    d = json.loads(p.stdout)
+    d = _replay_json(p)
     res["unthrottled_no_subscriber_x_real_time"] = d["speed_x_real_time"]
     out, ready = tmp / "rerec.mcap", tmp / "ready_rerec"
     rec = start([sys.executable, "-m", "orni.nodes.recorder_node", "-o", str(out), "--ready-file", str(ready)],
@@ -89,7 +96,7 @@ def bench_replay(tmp: Path, env) -> dict:
                         "--json"], env=env, capture_output=True, text=True)
     time.sleep(1.0)
     stop(rec)
-    d = json.loads(p.stdout)
+    d = _replay_json(p)
     res["unthrottled_into_recorder_x_real_time"] = d["speed_x_real_time"]
     res["unthrottled_into_recorder_lost"] = 30005 - sum(read_recording(out).counts.values())
     t = time.perf_counter()

@@ -118,3 +118,30 @@ def test_batch_run_as_recording_reports_batch_metrics(tmp_path):
             assert got == pytest.approx(v, rel=1e-9, abs=1e-12), k
         else:
             assert got == v, k
+
+
+def test_replay_publish_backpressure(ros_env, monkeypatch):
+    """A writer that refuses (history full: a lagging reliable subscriber) makes the replay wait and
+    retry instead of crashing; after PUBLISH_RETRIES refusals the message is dropped and counted."""
+    import rclpy._rclpy_pybind11 as _c
+
+    from orni.recording import replay as R
+
+    monkeypatch.setattr(R.time, "sleep", lambda s: None)
+
+    class Pub:
+        def __init__(self, refusals):
+            self.refusals, self.sent = refusals, []
+
+        def publish(self, data):
+            if self.refusals > 0:
+                self.refusals -= 1
+                raise _c.RCLError("Failed to publish: cannot publish data")
+            self.sent.append(data)
+
+    p = Pub(3)
+    assert R._publish_with_backpressure(p, b"abc", lambda: False) is True and p.sent == [b"abc"]
+    p = Pub(R.PUBLISH_RETRIES)
+    assert R._publish_with_backpressure(p, b"abc", lambda: False) is False and p.sent == []
+    p = Pub(5)
+    assert R._publish_with_backpressure(p, b"abc", lambda: True) is False      # Ctrl-C while waiting

@@ -64,5 +64,6 @@ def run(args) -> int:
         print(json.dumps(st.as_dict()))
     else:
         print(f"replayed {st.messages} messages, {st.sim_span_s:.3f} s of recording in {st.wall_s:.3f} s "
-              f"({st.speed_x:.1f}x real time)", file=sys.stderr)
+              f"({st.speed_x:.1f}x real time)" + (f"; {st.dropped} refused by the middleware (a subscriber too slow "
+              f"for this --rate) and dropped" if st.dropped else ""), file=sys.stderr)
     return 0

@@ -17,6 +17,7 @@ from orni.recording.mcap_writer import RecordingError
 @dataclass
 class ReplayStats:
     messages: int = 0
+    dropped: int = 0          # refused by the middleware PUBLISH_RETRIES times in a row
     per_topic: dict = field(default_factory=dict)
     sim_span_s: float = 0.0
     wall_s: float = 0.0
@@ -26,7 +27,8 @@ class ReplayStats:
         return self.sim_span_s / self.wall_s if self.wall_s > 0 else float("inf")
 
     def as_dict(self) -> dict:
-        return {"messages": self.messages, "per_topic": dict(self.per_topic), "sim_span_s": self.sim_span_s,
+        return {"messages": self.messages, "dropped": self.dropped, "per_topic": dict(self.per_topic),
+                "sim_span_s": self.sim_span_s,
                 "wall_s": self.wall_s, "speed_x_real_time": self.speed_x}
 
 
@@ -54,6 +56,28 @@ def _qos_for(channel, depth: int):
     except yaml.YAMLError:
         pass
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=rel, durability=dur)
+
+
+#: publish retries when the DDS writer's history is full of unacknowledged samples (a reliable
+#: subscriber lagging an unthrottled replay): Fast DDS then fails the write after blocking ~0.1 s
+PUBLISH_RETRIES = 50
+
+
+def _publish_with_backpressure(pub, data: bytes, should_stop) -> bool:
+    """Publish; when the writer refuses (history full of unacknowledged samples), wait and retry:
+    an unthrottled replay then slows to what its slowest reliable subscriber takes.  False after
+    PUBLISH_RETRIES refusals (the message is counted as dropped)."""
+    import rclpy._rclpy_pybind11 as _c   # RCLError: "cannot publish data"
+
+    for _ in range(PUBLISH_RETRIES):
+        try:
+            pub.publish(data)
+            return True
+        except _c.RCLError:
+            if should_stop():
+                return False
+            time.sleep(0.01)
+    return False
 
 
 def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0, wait_timeout_s: float = 30.0,
@@ -117,7 +141,9 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
                 clk.clock.sec, clk.clock.nanosec = divmod(message.log_time, 1_000_000_000)
                 clock_pub.publish(clk)
             topic, pub = pubs[channel.id]
-            pub.publish(message.data)
+            if not _publish_with_backpressure(pub, message.data, should_stop):
+                stats.dropped += 1
+                continue
             stats.per_topic[topic] += 1
             stats.messages += 1
             t_last = message.log_time
