@@ -331,9 +331,9 @@ def _make_node_class():
             if st.mode != self.status_wire.codec.strings["mode"]:
                 raise OrniError(f"controller mode {st.mode!r} is not the node's {self.ctrl.config.mode!r}")
             vals = [f(stamp, st) for f in self._status_order]
-            self.status_wire.publish(vals)
             if self.log is not None:
-                self.log.add_values(vals)
+                self.log.add_values(vals)      # before it is sent (see the plant's _publish_state)
+            self.status_wire.publish(vals)
 
         # -- loop ---------------------------------------------------------------------------
         def spin_loop(self, ex) -> int:

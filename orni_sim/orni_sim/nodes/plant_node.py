@@ -322,11 +322,13 @@ def _make_node_class():
             vals = self.state_values.values(frames.plant_output_to_ros(out), stamp, self.plant.failures,
                                             self.failsafe, self.rejected, self.late, self.overruns)
             self.answer = None
+            if self.log is not None:
+                # logged before it is sent: a SIGINT between the two can never leave a published
+                # (so recorded) State out of the result file
+                self.log.add_values(vals)
             self.pub_wall[out.step] = time.perf_counter()
             self.state_wire.publish(vals)
             self.clock_wire.publish(stamp)
-            if self.log is not None:
-                self.log.add_values(vals)
             if len(self.pub_wall) > 4096:
                 for s in sorted(self.pub_wall)[:2048]:
                     del self.pub_wall[s]
