@@ -152,7 +152,8 @@ class FakePilot:
 # 1. controller killed, then restarted, mid-run -- with the recorder running
 # =============================================================================================
 def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
-    sc = write_scenario(tmp_path, duration_s=2.5)
+    # 10 s of sim (2000 steps, ~1.5 s of lockstep wall time): still flying when the mrac is killed
+    sc = write_scenario(tmp_path, duration_s=10.0)
     common = {"scenario": str(sc)}
     rec = _start_recorder(tmp_path / "run.mcap", ros_env, tmp_path / "recorder.log", tmp_path / "ready")
     # the start-up gating orni run uses: mrac and pilot subscribe to /orni/state only once the
@@ -179,11 +180,11 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     log = (tmp_path / "plant.log").read_text()
     assert rc == 0 and "failsafe cleared" in log, log
     meta, st = _load_npz(tmp_path / "state.npz")
-    assert meta["ended_by"] == "end of scenario" and len(st["step"]) == 501
+    assert meta["ended_by"] == "end of scenario" and len(st["step"]) == 2001
     fs = st["failsafe_active"].astype(int)
     k_on, k_off = int(np.argmax(np.diff(fs) == 1)) + 1, int(np.argmax(np.diff(fs) == -1)) + 1
     assert np.count_nonzero(np.diff(fs) == 1) == 1 and np.count_nonzero(np.diff(fs) == -1) == 1
-    assert 0 < k_on < k_off < 500 and st["commands_late"][-1] == meta["failsafe_steps"] >= k_off - k_on
+    assert 0 < k_on < k_off < 2000 and st["commands_late"][-1] == meta["failsafe_steps"] >= k_off - k_on
     # the tail held the last command during the gap ('hold')
     held = st["tail_pitch_applied_rad"][k_on:k_off]
     assert np.all(held == held[0]) and math.isfinite(held[0])
@@ -193,7 +194,7 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     assert rc_rec == 0
     recd = read_recording(tmp_path / "run.mcap")
     s = recd.series("/orni/state")
-    assert recd.counts["/orni/state"] == 501 and list(s["step"]) == list(range(501))
+    assert recd.counts["/orni/state"] == 2001 and list(s["step"]) == list(range(2001))
     assert np.array_equal(s["tail_pitch_applied_rad"], st["tail_pitch_applied_rad"])
     assert np.array_equal(s["failsafe_active"].astype(bool), st["failsafe_active"].astype(bool))
     # ControllerStatus: every answer of the killed controller but possibly its last is recorded (the failsafe began while
