@@ -444,6 +444,9 @@ def main(argv=None) -> int:
     if opts.nice:
         # before rclpy.init: the DDS threads inherit it (Linux nice is per thread, copied at creation)
         os.nice(opts.nice)
+    if opts.rrd_footer == "finalize" and "RUST_LOG" not in os.environ:
+        # the file is footerless on purpose until finalize_rrd(): silence rerun's warning about it
+        os.environ["RUST_LOG"] = "warn,re_log_encoding::rrd::file_sink=error"
     if opts.sched == "idle":
         # also before rclpy.init and rerun's threads: they inherit the policy
         try:
