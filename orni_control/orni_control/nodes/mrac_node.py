@@ -2,8 +2,9 @@
 
 Subscribes ``/orni/state`` (orni_msgs/State) and ``/orni/pilot_cmd`` (orni_msgs/PilotCommand);
 publishes ``/orni/tail_cmd`` (orni_msgs/TailCommand) and ``/orni/controller_status``
-(orni_msgs/ControllerStatus), one of each per State answered.  QoS: reliable, keep-last 1000,
-volatile (README "Topics").
+(orni_msgs/ControllerStatus), one of each per State answered.  QoS: reliable, keep-last 10000,
+volatile (README "Topics").  State is taken and the answers are sent as serialized CDR
+(``orni_sim.nodes.cdr``, self-checked at start-up; message objects otherwise).
 
 The controller input is rebuilt from the State message with exactly the functions orni.batch
 uses -- ``controller_input_from_model(frames.ros_to_model(state_dict))`` -- and the controller is
@@ -14,7 +15,9 @@ Timing
 * ``lockstep``: the answer to State k is computed when both State k and the PilotCommand with
   ``step == k`` are here.  If the pilot's command k has not come ``pilot_timeout_s`` (wall) after
   State k, the last pilot command is held (0 before the first), the answer is sent, and the
-  fallback is counted and logged (summary at exit: ``pilot fallbacks``).  The TailCommand
+  fallback is counted and logged (summary at exit: ``pilot fallbacks``).  The pilot normally
+  publishes up to 200 steps ahead, so command k is here first (kept in step order, dropped
+  once answered).  The TailCommand
   publisher is created only once the State and PilotCommand subscriptions are matched, so the
   plant (which waits for a matched TailCommand publisher) cannot start before the whole loop is
   connected.  A repeated State k (same step) is answered again with the same, cached, command.
