@@ -376,7 +376,7 @@ def _make_node_class():
             for pub in (self.pub_cmd, self.pub_status):   # a lagging recorder gets the last messages
                 try:
                     if pub is not None:
-                        pub.wait_for_all_acked(Duration(seconds=1.0))
+                        pub.wait_for_all_acked(Duration(seconds=5.0))  # > one heartbeat period (3 s)
                 except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
                     pass
             print(f"{PROG}: answered {self.n_answers} states; pilot fallbacks {self.fallbacks}; "

@@ -300,7 +300,7 @@ def _make_node_class():
             from rclpy.duration import Duration
 
             try:   # a lagging recorder gets the last commands
-                self.pub.wait_for_all_acked(Duration(seconds=1.0))
+                self.pub.wait_for_all_acked(Duration(seconds=5.0))  # > one heartbeat period (3 s)
             except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
                 pass
             print(f"{PROG}: published {self.n} pilot commands ({self.republished} re-sent to late subscribers); "

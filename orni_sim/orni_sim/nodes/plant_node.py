@@ -499,14 +499,18 @@ def _make_node_class():
             self._flush()
             return self.exit_status or 0
 
-        def _flush(self, timeout_s: float = 2.0):
+        def _flush(self, timeout_s: float = 10.0):
             """Before exiting: wait until every subscriber (a lagging recorder) acknowledged the last
-            States and clocks -- a destroyed writer cannot re-send them."""
+            States and clocks -- a destroyed writer cannot re-send them.  10 s: a sample a lagging
+            reader dropped is re-sent only after the writer's next heartbeat (Fast DDS: every 3 s),
+            and 2 s once lost 225 of 401 States of a recording on a loaded machine.  Returns at once
+            when everyone is up to date."""
             from rclpy.duration import Duration
 
+            end = time.monotonic() + timeout_s
             for pub in (self.pub_state, self.pub_clock):
                 try:
-                    pub.wait_for_all_acked(Duration(seconds=timeout_s))
+                    pub.wait_for_all_acked(Duration(seconds=max(0.0, end - time.monotonic())))
                 except Exception:  # noqa: BLE001 -- shutting down anyway
                     pass
 
