@@ -85,17 +85,11 @@ def test_rrd_verify_rejects_junk(tmp_path):
     assert rc != 0
 
 
-def test_live_viewer_node_saves_rrd(tmp_path):
-    """The viewer node, fed over ROS, writes an .rrd whose values equal the published state."""
-    from orni.recording.rerun_views import read_rrd_scalars
-    from orni.recording.synthetic import step_messages
-
-    env = isolated_env(tmp_path)
-    rrd = tmp_path / "live.rrd"
-    ready = tmp_path / "ready"
-    n = 800
+def _feed_live_viewer(rrd, ready, n, env, *viewer_args) -> str:
+    """Run the viewer node saving ``rrd``, publish ``n`` synthetic steps to it (pubtool, 400 Hz),
+    stop it with SIGINT; asserts both exit 0 and returns the viewer's stderr."""
     v = subprocess.Popen([sys.executable, "-m", "orni.nodes.viewer_node", "--no-connect", "--save", str(rrd),
-                          "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
+                          *viewer_args, "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(ready.exists, 30)
         pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(n), "--rate", "400",
@@ -104,8 +98,20 @@ def test_live_viewer_node_saves_rrd(tmp_path):
         assert pub.returncode == 0, pub.stderr
     finally:
         v.send_signal(signal.SIGINT)
-        _, err = v.communicate(timeout=30)
+        _, err = v.communicate(timeout=60)
     assert v.returncode == 0, err
+    return err
+
+
+def test_live_viewer_node_saves_rrd(tmp_path):
+    """The viewer node, fed over ROS, writes an .rrd whose values equal the published state."""
+    from orni.recording.rerun_views import read_rrd_scalars
+    from orni.recording.synthetic import step_messages
+
+    env = isolated_env(tmp_path)
+    rrd = tmp_path / "live.rrd"
+    n = 800
+    _feed_live_viewer(rrd, tmp_path / "ready", n, env)
     rc, out = _verify(rrd, env)
     assert rc == 0, out
     t, alpha = read_rrd_scalars(rrd, "plots/alpha/alpha")
@@ -130,20 +136,7 @@ def test_live_viewer_footer_modes(tmp_path):
     out = {}
     for mode in ("finalize", "none"):
         rrd = tmp_path / f"{mode}.rrd"
-        ready = tmp_path / f"ready_{mode}"
-        v = subprocess.Popen([sys.executable, "-m", "orni.nodes.viewer_node", "--no-connect", "--save", str(rrd),
-                              "--rrd-footer", mode, "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE,
-                             text=True)
-        try:
-            assert wait_for(ready.exists, 30)
-            pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(n), "--rate", "400",
-                                  "--wait-topics", "/orni/state", "/orni/controller_status", "--linger-s", "1.0"],
-                                 env=env, capture_output=True, text=True, timeout=120)
-            assert pub.returncode == 0, pub.stderr
-        finally:
-            v.send_signal(signal.SIGINT)
-            _, err = v.communicate(timeout=60)
-        assert v.returncode == 0, err
+        err = _feed_live_viewer(rrd, tmp_path / f"ready_{mode}", n, env, "--rrd-footer", mode)
         assert "sched=idle" in err
         out[mode] = (rrd, err)
     rc, txt = _verify(out["finalize"][0], env)

@@ -96,23 +96,9 @@ _PRIM = {"double": "<f8", "float": "<f4", "boolean": "u1", "octet": "u1", "char"
 _CDR_HEADER = 4          # encapsulation header (CDR_LE: 00 01 00 00); alignment counts from its end
 
 
-def _leaves(msg_type, prefix=""):
-    """[(flattened field name, primitive type or 'string')] in wire order; raises on arrays/sequences."""
-    import importlib
-
-    out = []
-    for name, typ in msg_type.get_fields_and_field_types().items():
-        full = f"{prefix}{name}"
-        if typ in _PRIM:
-            out.append((full, typ))
-        elif typ == "string" or typ.startswith("string<="):
-            out.append((full, "string"))
-        elif "/" in typ and "[" not in typ and "<" not in typ:
-            pkg, t = typ.split("/")
-            out += _leaves(getattr(importlib.import_module(f"{pkg}.msg"), t), full + ".")
-        else:
-            raise TypeError(f"{full}: {typ} is not supported by the raw decoder")
-    return out
+# [(flattened field name, primitive type or 'string')] in wire order: the serialized-message layout
+# walker the nodes use too (TypeError on arrays / sequences)
+from orni_sim.nodes.cdr import leaves as _leaves  # noqa: E402
 
 
 def _walk(leaves, data: bytes):
