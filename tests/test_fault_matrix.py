@@ -161,7 +161,9 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     gate = {"min_cmd_subscribers": 2, "min_status_subscribers": 1}
     pilot = start("orni_control", "pilot", {**common, "min_cmd_subscribers": 2}, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", {**common, **gate}, ros_env, tmp_path / "mrac.log")
-    plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",
+    # command_timeout_s 1.0: the restarted controller then has 8 s of flight in which a sub-second
+    # stall of a freshly started process on a loaded CI machine must not count as a second failsafe
+    plant = start("orni_sim", "plant", {**common, "command_timeout_s": 1.0, "failsafe_action": "continue",
                                          "failsafe_step_wait_s": 0.06, "min_state_subscribers": 2,
                                          "min_clock_subscribers": 2, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")

@@ -170,7 +170,7 @@ def _make_node_class():
             # lockstep: a subscriber that joins late (a restarted mrac) gets the look-ahead window again
             from rclpy.event_handler import PublisherEventCallbacks
 
-            self._n_matched = 0
+            self._n_matched = 0          # subscriptions ever matched on /orni/pilot_cmd
             self.pub = self.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, qos,
                                              event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
             # PilotCommand packed straight to CDR (orni_sim.nodes.cdr; self-checked, message objects otherwise)
@@ -266,9 +266,10 @@ def _make_node_class():
         def _on_matched(self, info):
             """A new /orni/pilot_cmd subscriber (volatile QoS: it has none of the commands already
             sent): re-send the window from the last tick on, so a restarted mrac is not left without."""
-            n = int(info.current_count)
-            joined = n > self._n_matched
-            self._n_matched = n
+            # total_count only grows, one per new match: a leave and a join reported in one event
+            # (the killed mrac's reader expiring as the new one matches) still count as a join
+            joined = int(info.total_count) > self._n_matched
+            self._n_matched = int(info.total_count)
             if (joined and self.params["timing"] == "lockstep" and self.params["lookahead"]
                     and self.last_tick is not None and self.published_upto >= self.last_tick):
                 for j in range(self.last_tick, self.published_upto + 1):
