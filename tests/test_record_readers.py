@@ -140,7 +140,7 @@ def test_rosbag2_profile_records(recorded):
     st = names["orni_msgs/msg/State"].data.decode()
     deps = [line for line in st.splitlines() if line.startswith("MSG: ")]
     assert len(deps) == len(set(deps)) == 7  # Point, Quaternion, Vector3, Wrench, FailureState, Header, Time
-    assert "MSG: builtin_interfaces/msg/Time" in deps
+    assert "MSG: builtin_interfaces/Time" in deps and "MSG: std_msgs/Header" in deps  # named as the fields write them
     assert st.count("=" * 80) == 7
     for ch in s.channels.values():
         assert ch.message_encoding == "cdr"

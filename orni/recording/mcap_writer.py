@@ -4,9 +4,10 @@ What it writes (the same as ``ros2 bag record -s mcap``, so ``ros2 bag play`` an
 ``ros2 bag info`` accept the file):
 
 * header profile ``ros2``;
-* one schema per message type, name ``pkg/msg/Type``, encoding ``ros2msg``; the text is the
-  installed ``share/<pkg>/msg/<Type>.msg`` followed by each dependency once, depth-first in the
-  sorted order rosbag2 uses, each as ``"\\n" + "=" * 80 + "\\nMSG: pkg/msg/Dep\\n" + text``;
+* one schema per message type, name ``pkg/msg/Type``, encoding ``ros2msg``; the text is exactly
+  rosbag2's (:func:`schema_definition`): the installed ``share/<pkg>/msg/<Type>.msg`` followed by
+  each dependency once, depth-first in sorted order, each as
+  ``"\\n" + "=" * 80 + "\\nMSG: pkg/Dep\\n" + text``, named as the field that uses it writes it;
 * one channel per topic, message encoding ``cdr``, channel metadata ``offered_qos_profiles``
   (rosbag2 YAML, version 9 string form) and ``topic_type_hash`` (``RIHS01_...`` from
   ``share/<pkg>/msg/<Type>.json``);
@@ -45,13 +46,29 @@ DEFAULT_CHUNK_PERIOD_S = 1.0
 #: rosbag2 metadata version whose QoS YAML uses the string policy names.
 ROSBAG2_METADATA_VERSION = 9
 
-_PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring",
-}
-# rosbag2's regex for field types in .msg text ("foo_msgs/Bar" in "foo_msgs/Bar[] bar")
-_FIELD_TYPE_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_BOUNDED_STRING_RE = re.compile(r"^(string|wstring)<=\d+$")
+# rosbag2's rule for the schema text, mirrored from rosbag2_cpp's LocalMessageDefinitionSource
+# (ros2/rosbag2, rosbag2_cpp/src/rosbag2_cpp/message_definitions/local_message_definition_source.cpp,
+# read at commit 004dd3d1ce7aa7b9761269fa08e542df0c4b0d62; b8b429aca71d1ca8548cbeb1ed32714d01974ac9
+# has the same rule).  See schema_definition() for the rule itself.
+#: rosbag2's PRIMITIVE_TYPES (``wstring`` is not in it: a ``wstring`` field sends rosbag2 to the
+#: ``.idl`` fallback, and so it does here)
+_PRIMITIVES = frozenset({
+    b"bool", b"byte", b"char", b"float32", b"float64", b"int8", b"uint8", b"int16", b"uint16",
+    b"int32", b"uint32", b"int64", b"uint64", b"string",
+})
+# rosbag2's MSG_FIELD_TYPE_REGEX ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), on bytes: like
+# std::regex on a std::string, \s is ASCII whitespace only
+_MSG_FIELD_TYPE_RE = re.compile(rb"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+# rosbag2's IDL_FIELD_TYPE_REGEX ("foo_msgs/msg/Bar" in #include <foo_msgs/msg/Bar.idl>)
+_IDL_FIELD_TYPE_RE = re.compile(rb'(?:^|\n)#include\s+(?:"|<)([a-zA-Z0-9_/]+)\.idl(?:"|>)')
+# rosbag2's ros_name and its two type-name forms
+_ROS_NAME = rb"[a-zA-Z][a-zA-Z0-9_]*"
+_TYPE_NO_NS_RE = re.compile(rb"^(" + _ROS_NAME + rb")/(" + _ROS_NAME + rb")$")
+_TYPE_NS_RE = re.compile(rb"^(" + _ROS_NAME + rb")/(" + _ROS_NAME + rb")/(" + _ROS_NAME + rb")$")
+#: ROSBAG2_CPP_LOCAL_MESSAGE_DEFINITION_SOURCE_MAX_RECURSION_DEPTH
+_MAX_RECURSION_DEPTH = 50
+#: the delimiter line before each dependency
+DELIMITER = "=" * 80
 
 
 class RecordingError(OrniError):
@@ -97,41 +114,103 @@ def find_interface_file(type_name: str, ext: str) -> Path:
         "(is the package built and AMENT_PREFIX_PATH set?)")
 
 
-def _msg_dependencies(text: str, package: str) -> list[str]:
+class _DefinitionNotFound(RecordingError):
+    """No ``.msg`` (or ``.idl``) file for a type: rosbag2's DefinitionNotFoundError."""
+
+
+def _dependencies(fmt: str, text: bytes, package: bytes) -> list:
+    """rosbag2's parse_msg_dependencies / parse_idl_dependencies: the field types **as written**
+    (``std_msgs/Header``, not normalized to ``std_msgs/msg/Header``; a bare ``Vector3`` becomes
+    ``<package>/Vector3``), primitives dropped, in std::set order (sorted bytes, each once)."""
     deps = set()
-    for m in _FIELD_TYPE_RE.finditer(text):
-        t = m.group(1)
-        if t in _PRIMITIVES or _BOUNDED_STRING_RE.match(t):
-            continue
-        if "/" not in t:
-            # a bare name inside a .msg refers to the same package ("Header" is std_msgs' in ROS 1 only)
-            t = f"{package}/{t}"
-        deps.add(normalize_type(t))
+    if fmt == "msg":
+        for m in _MSG_FIELD_TYPE_RE.finditer(text):
+            t = m.group(1)
+            if t in _PRIMITIVES:
+                continue
+            deps.add(t if b"/" in t else package + b"/" + t)
+    else:
+        deps.update(m.group(1) for m in _IDL_FIELD_TYPE_RE.finditer(text))
     return sorted(deps)
 
 
+def _load_definition(type_name: bytes, fmt: str) -> "tuple[bytes, bytes]":
+    """(file bytes, package) for ``pkg/Type`` or ``pkg/ns/Type``, as load_message_spec finds it
+    (``share/<pkg>/<ns or msg>/<Type>.<fmt>``, read as bytes: no newline translation)."""
+    m = _TYPE_NO_NS_RE.match(type_name)
+    if m:
+        pkg, ns, name = m.group(1), b"msg", m.group(2)
+    else:
+        m = _TYPE_NS_RE.match(type_name)
+        if not m:
+            raise RecordingError(f"message type '{type_name.decode(errors='replace')}': "
+                                 "not a valid pkg/Type or pkg/msg/Type name")
+        pkg, ns, name = m.group(1), m.group(2), m.group(3)
+    rel = Path("share") / pkg.decode() / ns.decode() / f"{name.decode()}.{fmt}"
+    for prefix in _prefixes():
+        f = prefix / rel
+        if f.is_file():
+            return f.read_bytes(), pkg
+    raise _DefinitionNotFound(f"message type '{type_name.decode()}': no {rel} under AMENT_PREFIX_PATH "
+                              "(is the package built and AMENT_PREFIX_PATH set?)")
+
+
+def _delimiter(type_name: bytes, fmt: str) -> bytes:
+    return (DELIMITER + "\n" + ("MSG: " if fmt == "msg" else "IDL: ")).encode() + type_name + b"\n"
+
+
+def schema_definition(type_name: str) -> "tuple[str, str]":
+    """(encoding, full text) of ``type_name``'s schema, exactly as rosbag2's recorder writes it.
+
+    rosbag2's ``LocalMessageDefinitionSource::get_full_text`` (source quoted above):
+
+    * the text starts with the root type's own ``.msg`` file, byte for byte;
+    * then, depth-first, for each dependency of a definition, in sorted order of the names as
+      written in the ``.msg`` (``std_msgs/Header``; a bare ``Vector3`` in a geometry_msgs file is
+      ``geometry_msgs/Vector3``), and only the first time that exact name is met anywhere in the
+      tree: ``"\n" + "=" * 80 + "\n" + "MSG: " + name + "\n"`` followed by that dependency's own
+      full text (recursively);
+    * the root type is not in the seen set, and the names are not normalized (``pkg/Type`` and
+      ``pkg/msg/Type`` count as two names), as in rosbag2;
+    * if any ``.msg`` in the tree is missing (a ``wstring`` field, which rosbag2 does not count
+      as a primitive, is such a case), the whole text is rebuilt from the ``.idl`` files instead:
+      ``"=" * 80 + "\nIDL: " + root + "\n" + ...`` with ``#include`` dependencies, encoding ``ros2idl``.
+
+    Foxglove's parser (``@foxglove/rosmsg``) resolves a field's type by exact name against the
+    ``MSG:`` lines, which is why the names must be the ones written in the fields.
+    """
+    root = type_name.strip().encode()
+    cache: dict = {}
+
+    def build(fmt: str) -> bytes:
+        seen: set = set()
+
+        def rec(t: bytes, depth: int) -> bytes:
+            if depth <= 0:
+                raise RecordingError(f"message type '{type_name}': reached max recursion depth resolving "
+                                     "its definition")
+            if (t, fmt) not in cache:
+                text, pkg = _load_definition(t, fmt)
+                cache[(t, fmt)] = (text, _dependencies(fmt, text, pkg))
+            text, deps = cache[(t, fmt)]
+            out = [text]
+            for dep in deps:
+                if dep not in seen:
+                    seen.add(dep)
+                    out.append(b"\n" + _delimiter(dep, fmt) + rec(dep, depth - 1))
+            return b"".join(out)
+
+        return rec(root, _MAX_RECURSION_DEPTH)
+
+    try:
+        return "ros2msg", build("msg").decode("utf-8")
+    except _DefinitionNotFound:
+        return "ros2idl", (_delimiter(root, "idl") + build("idl")).decode("utf-8")
+
+
 def schema_text(type_name: str) -> str:
-    """Full ``ros2msg`` schema text for ``type_name``, built as rosbag2 builds it."""
-    seen: set[str] = set()
-    cache: dict[str, str] = {}
-
-    def load(t: str) -> str:
-        if t not in cache:
-            cache[t] = find_interface_file(t, "msg").read_text(encoding="utf-8")
-        return cache[t]
-
-    def rec(t: str, depth: int) -> str:
-        if depth <= 0:
-            raise RecordingError(f"message type '{type_name}': dependency recursion too deep")
-        text = load(t)
-        out = text
-        for dep in _msg_dependencies(text, t.split("/")[0]):
-            if dep not in seen:
-                seen.add(dep)
-                out += "\n" + "=" * 80 + "\n" + f"MSG: {dep}\n" + rec(dep, depth - 1)
-        return out
-
-    return rec(normalize_type(type_name), 50)
+    """Full schema text for ``type_name`` as rosbag2 writes it (see :func:`schema_definition`)."""
+    return schema_definition(type_name)[1]
 
 
 def type_hash(type_name: str) -> str:
@@ -340,7 +419,8 @@ class RecordingWriter:
                 raise RecordingError(f"topic '{topic}': type {t} conflicts with recorded {self._topics[topic].type}")
             return
         if t not in self._schemas:
-            self._schemas[t] = self._w.register_schema(t, "ros2msg", schema_text(t).encode("utf-8"))
+            encoding, text = schema_definition(t)
+            self._schemas[t] = self._w.register_schema(t, encoding, text.encode("utf-8"))
         profiles = list(qos) if qos is not None else [QosProfile()]
         h = type_hash(t)
         cid = self._w.register_channel(topic, "cdr", self._schemas[t],
