@@ -50,5 +50,5 @@ bench: venv
 	for s in "$${scripts[@]}"; do echo "== $$s"; $(VENV)/bin/python "$$s" || exit $$?; done
 
 clean:
-	rm -rf $(VENV) $(VENV).lock build install log .pytest_cache
+	rm -rf $(VENV) $(VENV).lock build install log .pytest_cache tests/foxglove/node_modules
 	find . -path ./.git -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +

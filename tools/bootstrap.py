@@ -15,7 +15,11 @@ unchanged (stamps live in ``.venv/.orni/stamps``):
    ``.venv/lib/<pkg>/<exe>`` for every console script, so that
    ``ros2 run <pkg> <exe>`` finds them as ros2run does.
 6. Install the ``ros2`` shim (tools/ros2) as ``.venv/bin/ros2``.
-7. Health probe: import rclpy and orni_msgs, resolve every executable through
+7. Compile the numba flight-model kernels into their cache.
+8. When ``node`` and ``npm`` are on PATH: ``npm ci`` in ``tests/foxglove``
+   (Foxglove's MCAP / ROS 2 readers, pinned by its ``package-lock.json``) for
+   tests/test_foxglove_readers.py; without them, one line says so.
+9. Health probe: import rclpy and orni_msgs, resolve every executable through
    ament_index_python.  A failure with up-to-date stamps means the venv was
    damaged: the stamps are dropped and every step re-run once.
 
@@ -53,6 +57,8 @@ PY_PACKAGES = {
     "orni_control": ROOT / "orni_control",
 }
 MSGS_DIR = ROOT / "orni_msgs"
+#: npm project holding Foxglove's readers for the recording tests (node_modules is git-ignored)
+NPM_DIR = ROOT / "tests" / "foxglove"
 #: console scripts that stay in <venv>/bin (on PATH); every other one is a
 #: `ros2 run <pkg> <exe>` executable in <venv>/lib/<pkg>/
 CLI_SCRIPTS = {"orni"}
@@ -459,6 +465,9 @@ def check(venv: Path) -> int:
                                      ("python", py_key(venv))) if not stamps.ok(name, key)]
     if not stamps.get("index").startswith(index_key(venv) + " "):
         stale.append("index")
+    tools = node_tools()
+    if tools is not None and not (stamps.ok("npm", npm_key(tools[2])) and npm_installed()):
+        stale.append("npm")
     if stale:
         print(f"bootstrap: error: the project venv {venv} is out of date ({', '.join(stale)}); "
               f"update it with: make venv", file=sys.stderr)
@@ -491,6 +500,50 @@ def step_kernels(venv: Path, stamps: Stamps) -> bool:
     return True
 
 
+def node_tools() -> "tuple[str, str, str] | None":
+    """(node, npm, node version) when both are on PATH, else None."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if not node or not npm:
+        return None
+    try:
+        out = subprocess.run([node, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if out.returncode != 0:
+        return None
+    return node, npm, out.stdout.strip()
+
+
+def npm_key(version: str) -> str:
+    return hash_files([NPM_DIR / "package.json", NPM_DIR / "package-lock.json"], extra=f"node {version}")
+
+
+def npm_installed() -> bool:
+    # npm ci writes node_modules/.package-lock.json last; a deleted node_modules re-installs
+    return (NPM_DIR / "node_modules" / ".package-lock.json").is_file()
+
+
+def step_npm(venv: Path, stamps: Stamps) -> bool:
+    """``npm ci`` of Foxglove's readers (tests/foxglove), keyed on its lockfile and the node version."""
+    tools = node_tools()
+    if tools is None:
+        log("node/npm not on PATH: Foxglove's readers (tests/foxglove) not installed; their test will skip")
+        return False
+    _node, npm, version = tools
+    key = npm_key(version)
+    if stamps.ok("npm", key) and npm_installed():
+        return False
+    log(f"installing Foxglove's MCAP readers (npm ci in tests/foxglove, node {version})")
+    t0 = time.monotonic()
+    env = clean_env(venv)
+    env["NPM_CONFIG_UPDATE_NOTIFIER"] = "false"
+    run_logged([npm, "ci", "--no-audit", "--no-fund", "--ignore-scripts"], venv / ".orni" / "npm.log", env,
+               "npm ci in tests/foxglove", cwd=NPM_DIR)
+    stamps.set("npm", key)
+    log(f"  installed in {time.monotonic() - t0:.1f} s")
+    return True
+
+
 def ensure(venv: Path, recreate: bool = False) -> int:
     t0 = time.monotonic()
     stamps = Stamps(venv)
@@ -502,6 +555,7 @@ def ensure(venv: Path, recreate: bool = False) -> int:
         changed |= step_index(venv, stamps, force=changed)
         changed |= step_shim(venv)
         step_kernels(venv, stamps)
+        changed |= step_npm(venv, stamps)
         reason = health(venv)
         if reason is None:
             break
