@@ -114,8 +114,9 @@ def find_interface_file(type_name: str, ext: str) -> Path:
         "(is the package built and AMENT_PREFIX_PATH set?)")
 
 
-class _DefinitionNotFound(RecordingError):
-    """No ``.msg`` (or ``.idl``) file for a type: rosbag2's DefinitionNotFoundError."""
+class _DefinitionNotFound(Exception):
+    """No ``.msg`` (or ``.idl``) file for a type: rosbag2's DefinitionNotFoundError (internal;
+    :func:`schema_definition` turns it into a one-line RecordingError).  Args: (type, file)."""
 
 
 def _dependencies(fmt: str, text: bytes, package: bytes) -> list:
@@ -151,8 +152,7 @@ def _load_definition(type_name: bytes, fmt: str) -> "tuple[bytes, bytes]":
         f = prefix / rel
         if f.is_file():
             return f.read_bytes(), pkg
-    raise _DefinitionNotFound(f"message type '{type_name.decode()}': no {rel} under AMENT_PREFIX_PATH "
-                              "(is the package built and AMENT_PREFIX_PATH set?)")
+    raise _DefinitionNotFound(type_name.decode(), str(rel))
 
 
 def _delimiter(type_name: bytes, fmt: str) -> bytes:
@@ -204,8 +204,15 @@ def schema_definition(type_name: str) -> "tuple[str, str]":
 
     try:
         return "ros2msg", build("msg").decode("utf-8")
-    except _DefinitionNotFound:
-        return "ros2idl", (_delimiter(root, "idl") + build("idl")).decode("utf-8")
+    except _DefinitionNotFound as err:
+        try:
+            return "ros2idl", (_delimiter(root, "idl") + build("idl")).decode("utf-8")
+        except _DefinitionNotFound:
+            pass   # neither .msg nor .idl: report the .msg that is missing
+        missing, rel = err.args
+        which = "" if missing.encode() == root else f"its dependency '{missing}' has "
+        raise RecordingError(f"message type '{type_name}': {which}no {rel} under AMENT_PREFIX_PATH "
+                             "(is the package built and AMENT_PREFIX_PATH set?)") from None
 
 
 def schema_text(type_name: str) -> str:
