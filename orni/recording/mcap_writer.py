@@ -168,13 +168,13 @@ def schema_definition(type_name: str) -> "tuple[str, str]":
     * then, depth-first, for each dependency of a definition, in sorted order of the names as
       written in the ``.msg`` (``std_msgs/Header``; a bare ``Vector3`` in a geometry_msgs file is
       ``geometry_msgs/Vector3``), and only the first time that exact name is met anywhere in the
-      tree: ``"\n" + "=" * 80 + "\n" + "MSG: " + name + "\n"`` followed by that dependency's own
+      tree: ``"\\n" + "=" * 80 + "\\n" + "MSG: " + name + "\\n"`` followed by that dependency's own
       full text (recursively);
     * the root type is not in the seen set, and the names are not normalized (``pkg/Type`` and
       ``pkg/msg/Type`` count as two names), as in rosbag2;
     * if any ``.msg`` in the tree is missing (a ``wstring`` field, which rosbag2 does not count
       as a primitive, is such a case), the whole text is rebuilt from the ``.idl`` files instead:
-      ``"=" * 80 + "\nIDL: " + root + "\n" + ...`` with ``#include`` dependencies, encoding ``ros2idl``.
+      ``"=" * 80 + "\\nIDL: " + root + "\\n" + ...`` with ``#include`` dependencies, encoding ``ros2idl``.
 
     Foxglove's parser (``@foxglove/rosmsg``) resolves a field's type by exact name against the
     ``MSG:`` lines, which is why the names must be the ones written in the fields.
