@@ -8,8 +8,8 @@ reference_model:
 pd:                           # sec 5.6, eq 79a: u = Kp e + Kd de/dt  (Table 16)
   kp_per_s: 10.0
   kd: 1.27
-  derivative_source: measured_accel   # de/dt = dq_m/dt - measured dq/dt (see orni_control/core/pid.py)
-  derivative_cutoff_hz: 2.0           # first-order low-pass on de/dt, below the 3.24 Hz flapping; 0 = raw (unstable: pid.py)
+  derivative_source: difference      # de/dt of e = q_m - q by backward difference (eq 79a as printed); see pid.py
+  derivative_cutoff_hz: 10.0          # first-order low-pass on de/dt; chosen on the whole matrix (docs/model.md sec 9)
 
 adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuous integral, MODEL_NOTES sec 9)
   enabled: true               # scenarios set this (controller.adaptation)
@@ -21,22 +21,23 @@ adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuou
   error_signal: desired       # e_m = (dq_m/dt + u_pid) - dq/dt (sec 5.7.1); pseudo_control: v - dq/dt (see mrac.py)
   update: continuous          # continuous: u_ad += dt eta e_m (MODEL_NOTES sec 9); discrete: u_ad += eta e_m per step
 
-inverse:                      # sec 5.4, eq 81.  The thesis gives no limits; these do not bind in its runs
-  tail_pitch_min_rad: -1.57   # +-90 deg mechanical stop
-  tail_pitch_max_rad: 1.57
-  tail_pitch_rate_max_radps: 30.0   # cancelling the 3.24 Hz wing-moment ripple needs ~10 rad/s
-  effectiveness_floor_lbf_ft_per_rad: 0.05   # |dM/di_t| floor; dM/di_t = 0 at V = 10.87 ft/s (0.60 at 15.65 ft/s)
+inverse:                      # sec 5.4, eq 81.  Angle and rate limits: tail.actuator in config/slowhawk.yaml
+  effectiveness_floor_lbf_ft_per_rad: 0.15   # tail authority low below this |dM/di_t| (25 % of 0.60 at 15.65 ft/s;
+                                             # reached at V = 12.7 ft/s; 0 at 10.87): the inverse divides by the floor and
+                                             # ControllerStatus.inverse_guard_active is set (dynamic_inverse.py)
   include_inertia_coupling: true
   inertia_model: auto        # rigid (closed form) | multibody | auto (rigid when wing cg offsets are 0)
   predict_half_step: true     # evaluate at the mid-step state (the ZOH-held tail acts over [t_k, t_k+dt]); see dynamic_inverse.py
 
 lateral:                      # sec 5.7.3: tail roll holds beta -> 0.  The thesis auto-tuned a PI and gives no gains.
   enabled: true               # Our airframe is directionally unstable (tail cn_beta < 0): a 0.5 ft/s side-velocity
-  kp: -5.0                    # perturbation diverges in 4.6 s open loop.  Sign: +roll tilts the tail's Z force to +y,
-  ki_per_s: -1.0              # N = 2 F_y > 0 opposes beta > 0, so roll = -kp beta with kp < 0.  A pure PI (kp -5..-10)
-  yaw_rate_gain_s: -1.0       # is an undamped yaw spring (diverged at 7-8.5 s), so a yaw-rate term Kr r damps it.
-  roll_limit_rad: 0.5         # Hand search on that perturbation (kp, ki, kr): (-5,-1,-1) keeps |beta| < 0.088 rad and
-                              # beta = -0.008 rad at 20 s; (-5,-1,-3) diverged at 13.2 s.  Symmetric thesis runs: beta = 0.
+  kp: -5.0                    # perturbation departs within 10 s open loop.  Sign: +roll tilts the tail's Z force to +y,
+  ki_per_s: -0.5              # N = 2 F_y > 0 opposes beta > 0, so roll = -kp beta with kp < 0.  A pure PI is an
+  yaw_rate_gain_s: -2.0       # undamped yaw spring, so a yaw-rate term Kr r damps it.  Grid search at the default
+                              # operating point (level trim, 20 ft/s), 0.5 ft/s perturbation, kp in -1..-5, ki 0..-1,
+                              # kr -0.25..-2: (-5, -0.5, -2) keeps |beta| < 0.029 rad, 2e-4 rad at 20 s, and holds a
+                              # 2 ft/s one (|beta| < 0.114).  The gains tuned at 15.65 ft/s (-5, -1, -1) depart at 14 s
+                              # here.  Symmetric thesis runs: beta = 0.
 
 notes: >
   Gains: Tables 15/16; derivative filter and inverse choices are documented in orni_control/core/*.py.

@@ -27,6 +27,9 @@ wing:
   flap_frequency_hz: 3.24               # T9 f
   moment_wings: 2                       # reconstructed: total wing pitching moment = 2 x AppA dM_t (per-wing = dM_t); Fig 28
   pitch_rate_in_aero: false             # AppA has no body pitch rate; true adds q to the section pitch rate (extension, off)
+  load_application: strips              # strips: each strip's force acts at its own position on the flapping wing
+                                        # (r x F summed over the 12 sections; physics) | hinge: each wing's resultant at
+                                        # its hinge (the previous default, kept for reproduction) -- docs/model.md sec 1
 
 tail:
   ref_area_ft2: 0.4306                  # AppB S_t
@@ -48,6 +51,14 @@ tail:
   yaw_arm_ft: 2.0                       # AppB: N gets + 2 F_y (eq 48)
   cm_form: original                     # original | changed  (AppB comments; reconstructed choice, Table 10 evidence)
   tail_angle_gain: 1.0                  # k in alpha_t = alpha_body + k i_t (text: "added"; AppB prints 0.5) (reconstructed)
+  actuator:                             # tail servo limits: the plant rejects commands beyond them, the inverse saturates
+    pitch_min_rad: -0.8                 # the envelope of every tail input the thesis plots: up to 1.4 rad with half
+    pitch_max_rad: 1.4                  # the tail effectiveness (Fig 71, an effective 0.7 rad), 0.8 rad nominally (Fig 41;
+                                        # a flat-plate tail of aspect ratio ~1 stalls near 40-45 deg = 0.7-0.8 rad), and
+                                        # -0.8 rad mirrored on the nose-up side (no run needs below -0.5). docs/model.md sec 2
+    pitch_rate_max_radps: 30.0          # a fast micro servo (0.035 s / 60 deg; common ones 10-20 rad/s).  The thesis models
+                                        # no actuator dynamics (sec 12.4); nominal runs touch it < 0.1 % of the steps
+    roll_limit_rad: 0.5                 # |tail roll| (rad), the lateral loop's authority
 
 mass:
   body_lbm: 0.75                        # T13 "lbs" read as pound-mass -> slug = /32.174
@@ -64,5 +75,6 @@ simulation:
   physics_dt_s: 0.005                   # RK4 physics step (chosen with benchmarks/bench_model.py, docs/model.md)
   substeps: 1                           # physics steps per control step: control step = 5 ms (200 Hz)
   trim_airspeed_fts: 15.65              # T9 U: the periodic trim is sought at this cycle-mean airspeed
-  trim_mode: airspeed                   # airspeed: f and mean V fixed (T9), flight path free | level: f fixed, V free |
-                                        # frequency: level at mean V, f solved (reconstructed, docs/model.md)
+  trim_mode: level                      # level: f fixed (T9 3.24 Hz), level flight, V free (chosen on the campaign evidence,
+                                        # docs/model.md sec 6) | airspeed: f and mean V fixed, climbs | frequency: level
+                                        # at mean V = trim_airspeed_fts, f solved

@@ -183,7 +183,7 @@ def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
     dt = plant.control_dt_s
     n = int(round(sc.duration_s / dt))
     N = n + 1
-    S = {k: np.full(N, np.nan) for k in SERIES_UNITS}
+    rows = np.full((N, len(SERIES_UNITS)), np.nan)
     pending = list(sc.failures)
     lim = DIVERGENCE_LIMITS
     diverged, t_div, reason = False, None, ""
@@ -194,14 +194,13 @@ def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
             f = pending.pop(0)
             plant.set_failures(cm_alpha_scale=f.cm_alpha_scale, tail_effectiveness=f.tail_effectiveness)
         # 2. the controller sees what the SIL mrac node would see
-        ros = frames.plant_output_to_ros(out)
-        inp = controller_input_from_model(frames.ros_to_model(ros))
+        inp = controller_input_from_model(frames.controller_view(out))
         q_cmd = float(pilot.command(out.t_s))
         cmd = ctrl.update(inp, q_cmd)
         st = cmd.status
         it_cmd = float(f64(cmd.tail_pitch_rad))
         roll_cmd = float(f64(cmd.tail_roll_rad))
-        _record(S, k, out, st, plant.failures)
+        rows[k] = _row(out, st, plant.failures)
         # divergence check on the state at t_k
         why = _diverged(out, lim)
         if why:
@@ -215,46 +214,40 @@ def run_scenario(scenario, aircraft=None, *, plant=None) -> RunResult:
         except (OrniError, FloatingPointError, ValueError, np.linalg.LinAlgError) as exc:
             diverged, t_div, reason = True, float(out.t_s + dt), f"plant: {exc}"
             break
+    S = {key: rows[:, j].copy() for j, key in enumerate(SERIES_UNITS)}
     wall = time.perf_counter() - t_wall0
     win = pilot.window_s()
     metrics = compute_metrics(S, doublet_window_s=win, diverged=diverged, divergence_time_s=t_div)
     return RunResult(scenario=sc.to_dict(), series=S, metrics=metrics, diverged=diverged,
                      divergence_time_s=t_div, divergence_reason=reason, wall_time_s=wall,
-                     sim_time_s=float(out.t_s - S["t_s"][0]), control_dt_s=dt,
+                     sim_time_s=float(out.t_s - rows[0, 0]), control_dt_s=dt,
                      meta={"controller": ctrl.config.as_dict(), "pilot_window_s": list(win)})
 
 
-def _record(S, k, out, st, failures) -> None:
-    S["t_s"][k] = out.t_s
-    S["u_fts"][k], S["v_fts"][k], S["w_fts"][k] = out.vel_body_fts
-    S["airspeed_fts"][k] = out.airspeed_fts
-    S["alpha_rad"][k] = out.alpha_rad
-    S["beta_rad"][k] = out.beta_rad
-    S["phi_rad"][k], S["theta_rad"][k], S["psi_rad"][k] = out.euler_rad
-    S["p_radps"][k], S["q_radps"][k], S["r_radps"][k] = out.omega_body_radps
-    S["qdot_radps2"][k] = out.omega_dot_body_radps2[1]
-    S["x_ned_ft"][k], S["y_ned_ft"][k], S["z_ned_ft"][k] = out.pos_ned_ft
-    S["flap_angle_rad"][k] = out.flap_angle_rad
-    S["wing_moment_lbf_ft"][k] = out.moment_port_lbf_ft[1] + out.moment_stbd_lbf_ft[1]
-    S["tail_moment_lbf_ft"][k] = out.moment_tail_lbf_ft[1]
-    S["tail_pitch_rad"][k] = out.tail_pitch_rad
-    S["tail_roll_rad"][k] = out.tail_roll_rad
-    S["q_cmd_radps"][k] = st.q_cmd_radps
-    S["q_model_radps"][k] = st.q_model_radps
-    S["qdot_model_radps2"][k] = st.qdot_model_radps2
-    S["tracking_error_radps"][k] = st.tracking_error_radps
-    S["pid_output_radps2"][k] = st.u_pid_radps2
-    S["adaptive_bias_radps2"][k] = st.u_ad_radps2
-    S["pseudo_control_radps2"][k] = st.v_radps2
-    S["modelling_error_radps2"][k] = st.modelling_error_radps2
-    S["control_effectiveness_lbf_ft_per_rad"][k] = st.control_effectiveness_lbf_ft_per_rad
-    S["tail_pitch_cmd_rad"][k] = st.tail_pitch_cmd_rad
-    S["tail_roll_cmd_rad"][k] = st.tail_roll_cmd_rad
-    S["sideslip_error_rad"][k] = st.sideslip_error_rad
-    S["tail_pitch_saturated"][k] = st.tail_pitch_saturated
-    S["tail_pitch_rate_limited"][k] = st.tail_pitch_rate_limited
-    S["tail_roll_saturated"][k] = st.tail_roll_saturated
-    S["inverse_guard_active"][k] = st.inverse_guard_active
-    S["adaptive_bias_limited"][k] = st.adaptive_bias_limited
-    S["cm_alpha_scale"][k] = failures["cm_alpha_scale"]
-    S["tail_effectiveness"][k] = failures["tail_effectiveness"]
+def _row(out, st, failures) -> tuple:
+    """One sample of every series, in SERIES_UNITS order (thesis units, FRD)."""
+    u, v, w = out.vel_body_fts
+    ph, th, ps = out.euler_rad
+    p, q, r = out.omega_body_radps
+    x, y, z = out.pos_ned_ft
+    return (out.t_s, u, v, w, out.airspeed_fts, out.alpha_rad, out.beta_rad, ph, th, ps, p, q, r,
+            out.omega_dot_body_radps2[1], x, y, z, out.flap_angle_rad,
+            out.moment_port_lbf_ft[1] + out.moment_stbd_lbf_ft[1], out.moment_tail_lbf_ft[1],
+            out.tail_pitch_rad, out.tail_roll_rad,
+            st.q_cmd_radps, st.q_model_radps, st.qdot_model_radps2, st.tracking_error_radps, st.u_pid_radps2,
+            st.u_ad_radps2, st.v_radps2, st.modelling_error_radps2, st.control_effectiveness_lbf_ft_per_rad,
+            st.tail_pitch_cmd_rad, st.tail_roll_cmd_rad, st.sideslip_error_rad,
+            st.tail_pitch_saturated, st.tail_pitch_rate_limited, st.tail_roll_saturated,
+            st.inverse_guard_active, st.adaptive_bias_limited,
+            failures["cm_alpha_scale"], failures["tail_effectiveness"])
+
+
+_ROW_KEYS = ("t_s", "u_fts", "v_fts", "w_fts", "airspeed_fts", "alpha_rad", "beta_rad", "phi_rad", "theta_rad",
+             "psi_rad", "p_radps", "q_radps", "r_radps", "qdot_radps2", "x_ned_ft", "y_ned_ft", "z_ned_ft",
+             "flap_angle_rad", "wing_moment_lbf_ft", "tail_moment_lbf_ft", "tail_pitch_rad", "tail_roll_rad",
+             "q_cmd_radps", "q_model_radps", "qdot_model_radps2", "tracking_error_radps", "pid_output_radps2",
+             "adaptive_bias_radps2", "pseudo_control_radps2", "modelling_error_radps2",
+             "control_effectiveness_lbf_ft_per_rad", "tail_pitch_cmd_rad", "tail_roll_cmd_rad", "sideslip_error_rad",
+             "tail_pitch_saturated", "tail_pitch_rate_limited", "tail_roll_saturated", "inverse_guard_active",
+             "adaptive_bias_limited", "cm_alpha_scale", "tail_effectiveness")
+assert _ROW_KEYS == tuple(SERIES_UNITS), "batch._row order must follow SERIES_UNITS"

@@ -1,14 +1,22 @@
 """The thesis's experiment matrix (Chapter 6, MODEL_NOTES section 8), run in parallel processes.
 
-    from orni.campaign import run_campaign
+    from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
     summary = run_campaign("campaign_out", jobs=2)      # writes *.npz, *.png, report.md, campaign.json
+    summary = run_campaign("out", variant=variant_for_trim_mode("frequency"))
+    sens = run_sensitivity("out", jobs=2)               # every alternative of docs/model.md, one table
 
 For each of PI and PD: nominal, the four Cm_alpha errors (x0.5, 0, -0.5, -1) and 50 % tail
-effectiveness, each without and with the ABC; plus the open loop (inverse only) and one
-mid-flight failure beyond the thesis.  Each run is ``orni.batch.run_scenario`` on the
-embedded scenario file; the claims are judged by :func:`judge` with the thresholds below.
+effectiveness, each without and with the ABC; plus the open loop (inverse only) and extra runs
+beyond the thesis.  Each run is ``orni.batch.run_scenario`` on the embedded scenario file.
 
-Claim thresholds (stated once, used by the report and the tests):
+A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. the trim mode
+``sim.trim_mode`` or the actuator limits ``tail.pitch_max_rad``) and/or the controller (nested
+overrides per mode) for every run of a campaign: that is how the operating point and the design
+choices are compared on the whole matrix (:data:`SENSITIVITY`, ``orni campaign --sensitivity``).
+
+The thesis's claims are judged by :func:`claims` (one row per claim, with our number) and, per
+(mode, case), by :func:`judge`, with the thresholds below (stated once, used by the report and
+the tests):
 
 * TRACKS: not diverged and the cycle-averaged RMS of q - q_model over the doublet window
   is below 20 % of the doublet amplitude (0.02 rad/s for 0.1 rad/s).  The cycle average
@@ -16,11 +24,11 @@ Claim thresholds (stated once, used by the report and the tests):
   tracking failure; 20 % of the amplitude is where the response would visibly leave the
   model curve at the thesis's plot scale (+-0.1 rad/s axis).
 * VISIBLE ERROR (Cm_alpha cases without ABC): that cycle-averaged RMS exceeds the nominal
-  run's of the same mode by at least 25 %.
-* ABC REDUCES: the doublet-window RMS of q - q_model (raw, as the issue states it) is lower
-  with the ABC than without, by at least 1 % (below that the difference is numerical
-  noise of the flapping ripple).
-* DIVERGES: the run left the envelope in ``orni_sim.scenario.DIVERGENCE_LIMITS``.
+  run's of the same mode by at least 25 %, or the run departs.
+* ABC REDUCES: the doublet-window RMS of q - q_model (raw) is lower with the ABC than
+  without, by at least 1 % (below that the difference is numerical noise of the flapping
+  ripple); a run that departs without the ABC and survives with it counts as reduced.
+* FLIES: the run completes its 30 s without leaving ``orni_sim.scenario.DIVERGENCE_LIMITS``.
 * ABC OUTPUT AWAY FROM ZERO EARLY: the mean |u_ad| in the second before the doublet is
   above 0.05 rad/s^2 (the thesis's Figs 73/75 start at about -0.4).
 * NO TRIM (open loop): diverged, or the cycle-averaged theta drifts by more than 0.05 rad
@@ -28,15 +36,30 @@ Claim thresholds (stated once, used by the report and the tests):
 """
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import multiprocessing as mp
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+
+from orni_sim.configio import deep_merge
+from orni_sim.errors import ConfigError
+from orni_sim.model.aircraft import Aircraft, load_aircraft
+from orni_sim.model.plant import Plant
+from orni_sim.model.trim import TRIM_MODES
+
+from orni.batch import run_scenario
+from orni.report import discussion, plot_run, sensitivity_markdown, write_report
+from orni.scenario import load_scenario
+from orni.thesis_figures import thesis_figures
 
 MODES = ("pi", "pd")
 CASES = ("nominal", "cma_half", "cma_zero", "cma_neg_half", "cma_neg_one", "tail_half")
+CMA_CASES = CASES[1:5]
 EXTRA = ("open_loop", "pi_tail_half_midflight_abc", "pi_cma_zero_abc_discrete", "pd_tail_half_abc_discrete")
 
 TRACK_FRACTION = 0.20
@@ -45,28 +68,174 @@ ABC_REDUCES_MARGIN = 0.01
 ABC_EARLY_RADPS2 = 0.05
 NO_TRIM_THETA_DRIFT_RAD = 0.05
 
+THRESHOLDS_TEXT = (
+    f"Thresholds (orni/campaign.py): *tracks* = flies and the cycle-averaged RMS of q - q_model < {TRACK_FRACTION:.0%} "
+    f"of the doublet amplitude; *visible error* = cycle-averaged RMS >= {VISIBLE_ERROR_RATIO:.2f} x nominal (or a "
+    f"departure); *the ABC reduces* = raw RMS lower with the ABC by >= {ABC_REDUCES_MARGIN:.0%} (or it turns a "
+    f"departure into a completed run); *flies* = completes the 30 s inside the divergence envelope; *away from 0 "
+    f"early* = mean |u_ad| in the second before the doublet > {ABC_EARLY_RADPS2} rad/s^2; *cannot hold trim* = "
+    f"departs or the cycle-averaged theta drifts > {NO_TRIM_THETA_DRIFT_RAD} rad before the doublet.")
+
+CASE_TEXT = {"nominal": "nominal", "cma_half": "Cm_alpha x 0.5", "cma_zero": "Cm_alpha = 0",
+             "cma_neg_half": "Cm_alpha x -0.5", "cma_neg_one": "Cm_alpha x -1", "tail_half": "50 % tail effectiveness"}
+
+
+def matrix_scenarios() -> list[str]:
+    """The thesis's 24 closed-loop runs (PI/PD x 6 cases x ABC off/on) and the open loop."""
+    return [f"{m}_{c}{s}" for m in MODES for c in CASES for s in ("", "_abc")] + ["open_loop"]
+
 
 def campaign_scenarios() -> list[str]:
-    names = [f"{m}_{c}{s}" for m in MODES for c in CASES for s in ("", "_abc")]
-    return names + list(EXTRA)
+    return matrix_scenarios() + [n for n in EXTRA if n != "open_loop"]
+
+
+# ---------------------------------------------------------------------------------------------
+# variants: one change of the aircraft and/or the controller applied to every run of a campaign
+@dataclass(frozen=True)
+class Variant:
+    key: str                                   # short id, e.g. "trim=level"
+    group: str = "default"                     # what is varied: "trim mode", "PD derivative", ...
+    label: str = "the default"                 # for people
+    aircraft: dict = field(default_factory=dict)     # Aircraft.replace(**aircraft) keys
+    controller: dict = field(default_factory=dict)   # {"pi"|"pd"|"*": nested controller-config overrides}
+    scenarios: "tuple | None" = None           # restrict the campaign to these (None = all)
+
+    def build_aircraft(self, base: "Aircraft | None" = None) -> Aircraft:
+        ac = base or load_aircraft()
+        try:
+            return ac.replace(**self.aircraft) if self.aircraft else ac
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"variant {self.key}: aircraft override: {exc}") from None
+
+    def scenario(self, name: str):
+        sc = load_scenario(name)
+        over = self.controller.get("*", {})
+        over = deep_merge(over, self.controller.get(sc.mode, {}))
+        if not over:
+            return sc
+        return dataclasses.replace(sc, controller_overrides=deep_merge(sc.controller_overrides, over))
+
+    def as_dict(self) -> dict:
+        return {"key": self.key, "group": self.group, "label": self.label, "aircraft": dict(self.aircraft),
+                "controller": self.controller, "scenarios": list(self.scenarios) if self.scenarios else None}
+
+
+DEFAULT = Variant("default")
+
+
+def variant_for_trim_mode(mode: "str | None") -> Variant:
+    """The default with ``simulation.trim_mode`` replaced (None or the configured mode: the default)."""
+    if mode is None or mode == load_aircraft().sim.trim_mode:
+        return DEFAULT
+    if mode not in TRIM_MODES:
+        raise ConfigError(f"--trim-mode: {mode!r} is not one of {', '.join(TRIM_MODES)}")
+    return Variant(f"trim={mode}", "trim mode", f"trim mode {mode}", aircraft={"sim.trim_mode": mode})
+
+
+_PD = tuple(n for n in matrix_scenarios() if n.startswith("pd_"))
+_ABC = tuple(n for n in matrix_scenarios() if n.endswith("_abc"))
+_PI = tuple(n for n in matrix_scenarios() if n.startswith("pi_"))
+
+
+def _pd(label, key, **pd):
+    return Variant(f"pd={key}", "PD derivative", label, controller={"pd": {"pd": pd}}, scenarios=_PD)
+
+
+def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
+    """Every alternative docs/model.md compares against the default (the evidence tables), relative
+    to ``base``'s aircraft (e.g. another trim mode)."""
+    ac = base.build_aircraft()
+    out = [DEFAULT]
+    for m in TRIM_MODES:
+        if m != ac.sim.trim_mode:
+            out.append(Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={"sim.trim_mode": m}))
+    lim = (ac.tail.pitch_min_rad, ac.tail.pitch_max_rad)
+    for lo, hi, why in ((-1.57, 1.57, "+-90 deg stop (the previous default)"),
+                        (-0.8, 0.8, "+-0.8 rad (Fig 41's span, the tail's stall)"),
+                        (-0.8, 1.4, "the envelope of the thesis's tail-input figures (Figs 41, 71)")):
+        if (lo, hi) != lim:
+            out.append(Variant(f"limits={lo:g}..{hi:g}", "tail limits", f"i_t limits {lo:g} .. {hi:g} rad: {why}",
+                               aircraft={"tail.pitch_min_rad": lo, "tail.pitch_max_rad": hi}))
+    for rate in (60.0, 1000.0):
+        if rate != ac.tail.pitch_rate_max_radps:
+            out.append(Variant(f"rate_limit={rate:g}", "tail limits", f"i_t rate limit {rate:g} rad/s",
+                               aircraft={"tail.pitch_rate_max_radps": rate}))
+    out.append(Variant("pi_anti_windup=" + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"), "PI anti-windup",
+                       "PI integrator anti-windup " + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"),
+                       controller={"pi": {"pi": {"anti_windup": not _cfg_bool("pi", "pi.anti_windup")}}},
+                       scenarios=_PI))
+    cur_src = _cfg("pd", "pd.derivative_source")
+    cur_fc = _cfg("pd", "pd.derivative_cutoff_hz")
+    for label, key, kw in (
+            ("de/dt by differencing e = q_m - q, raw", "diff_raw", dict(derivative_source="difference", derivative_cutoff_hz=0.0)),
+            ("de/dt by differencing, low-passed at 2 Hz", "diff_2hz", dict(derivative_source="difference", derivative_cutoff_hz=2.0)),
+            ("de/dt by differencing, low-passed at 5 Hz", "diff_5hz", dict(derivative_source="difference", derivative_cutoff_hz=5.0)),
+            ("de/dt by differencing, low-passed at 10 Hz", "diff_10hz", dict(derivative_source="difference", derivative_cutoff_hz=10.0)),
+            ("de/dt by differencing, low-passed at 20 Hz", "diff_20hz", dict(derivative_source="difference", derivative_cutoff_hz=20.0)),
+            ("dq_m/dt - measured dq/dt, raw", "meas_raw", dict(derivative_source="measured_accel", derivative_cutoff_hz=0.0)),
+            ("dq_m/dt - measured dq/dt, low-passed at 2 Hz", "meas_2hz", dict(derivative_source="measured_accel", derivative_cutoff_hz=2.0)),
+            ("dq_m/dt - measured dq/dt, low-passed at 5 Hz", "meas_5hz", dict(derivative_source="measured_accel", derivative_cutoff_hz=5.0)),
+            ("derivative on the measurement only (-dq/dt), 2 Hz", "meas_only_2hz", dict(derivative_source="measurement", derivative_cutoff_hz=2.0)),
+            ("ideal-inverse algebraic form u = Kp e / (1 + Kd)", "implicit", dict(derivative_source="implicit"))):
+        if (kw["derivative_source"], kw.get("derivative_cutoff_hz", cur_fc)) != (cur_src, cur_fc):
+            out.append(_pd(label, key, **kw))
+    for kp, kd in ((20.0, 1.27), (40.0, 1.27), (10.0, 0.5)):
+        out.append(_pd(f"retuned gains Kp {kp:g} /s, Kd {kd:g} (Table 16: 10, 1.27)", f"kp{kp:g}_kd{kd:g}",
+                       kp_per_s=kp, kd=kd))
+    fl = _cfg("pi", "inverse.effectiveness_floor_lbf_ft_per_rad")
+    if fl != 0.05:
+        out.append(Variant("floor=0.05", "tail authority guard", "inverse effectiveness floor 0.05 lbf ft/rad (previous)",
+                           controller={"*": {"inverse": {"effectiveness_floor_lbf_ft_per_rad": 0.05}}}))
+    upd = _cfg("pi", "adaptive_bias.update")
+    other = "discrete" if upd == "continuous" else "continuous"
+    out.append(Variant(f"abc_update={other}", "ABC update", f"ABC update {other} (eq 82's other reading)",
+                       controller={"*": {"adaptive_bias": {"update": other}}}, scenarios=_ABC))
+    em = _cfg("pi", "adaptive_bias.error_signal")
+    other = "pseudo_control" if em == "desired" else "desired"
+    out.append(Variant(f"e_m={other}", "ABC error signal", f"ABC modelling error e_m: {other}",
+                       controller={"*": {"adaptive_bias": {"error_signal": other}}}, scenarios=_ABC))
+    app = ac.wing.load_application
+    other = "hinge" if app == "strips" else "strips"
+    out.append(Variant(f"wing_loads={other}", "wing loads", f"wing strip forces applied at the {other}",
+                       aircraft={"wing.load_application": other}))
+    return out
+
+
+def _cfg(mode: str, key: str):
+    from orni_sim.configio import load_yaml
+    from orni_control.core.mrac import controller_config_path
+
+    node = load_yaml(controller_config_path(mode))
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
+def _cfg_bool(mode: str, key: str) -> bool:
+    return bool(_cfg(mode, key))
+
+
+# ---------------------------------------------------------------------------------------------
+_WORKER: dict = {}
 
 
 def _worker(args):
-    name, out_dir, png = args
-    from orni.batch import run_scenario
-
+    name, out_dir, png, variant = args
+    key = variant.key
+    if _WORKER.get("key") != key:
+        _WORKER.update(key=key, aircraft=variant.build_aircraft())
+    ac = _WORKER["aircraft"]
     t0 = time.perf_counter()
-    res = run_scenario(name)
+    sc = variant.scenario(name)
+    res = run_scenario(sc, aircraft=ac)
     npz = res.save(Path(out_dir) / f"{name}.npz")
     png_path = None
     if png:
-        from orni.report import plot_run
-
         note = ""
         if res.diverged:
             note = f"DIVERGED at t = {res.divergence_time_s:.2f} s ({res.divergence_reason})"
         png_path = str(plot_run(res.series, Path(out_dir) / f"{name}.png", title=f"{name}: {res.scenario['description']}",
-                                note=note))
+                                note=note, bands=name))
     return {"name": name, "scenario": res.scenario, "metrics": res.metrics, "diverged": res.diverged,
             "divergence_time_s": res.divergence_time_s, "divergence_reason": res.divergence_reason,
             "sim_time_s": res.sim_time_s, "run_wall_time_s": res.wall_time_s,
@@ -74,117 +243,190 @@ def _worker(args):
             "result_file": str(npz), "png": png_path}
 
 
-def _progress(done: int, total: int, t0: float, name: str, stream) -> None:
-    width = 30
-    fill = int(width * done / total)
-    el = time.perf_counter() - t0
-    stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{total} {el:5.1f} s  {name[:32]:32s}")
-    if done == total:
-        stream.write("\n")
-    stream.flush()
+class Progress:
+    """A one-line terminal progress bar with the rate and the time left (stderr)."""
+
+    def __init__(self, total: int, label: str = "", stream=None, enabled: bool = True):
+        self.total, self.label, self.done = total, label, 0
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.t0 = time.perf_counter()
+
+    def step(self, name: str = "") -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 30
+        fill = int(width * self.done / max(1, self.total))
+        el = time.perf_counter() - self.t0
+        rate = self.done / el if el > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else 0.0
+        self.stream.write(f"\r{self.label}[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
+                          f"{el:5.1f} s, {rate:4.1f} runs/s, {left:4.0f} s left  {name[:30]:30s}")
+        if self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def run_matrix(names, out_dir, jobs: int, png: bool, variant: Variant, progress: "Progress | None" = None) -> dict:
+    """Run ``names`` under ``variant`` (fork workers; the trim is computed once in the parent)."""
+    ac = variant.build_aircraft()
+    Plant(ac).trim                     # the periodic trim, inherited by the forked workers
+    tasks = [(n, str(out_dir), png, variant) for n in names]
+    runs: dict = {}
+    if jobs <= 1:
+        _WORKER.update(key=variant.key, aircraft=ac)
+        for t in tasks:
+            r = _worker(t)
+            runs[r["name"]] = r
+            if progress:
+                progress.step(r["name"])
+    else:
+        _WORKER.update(key=variant.key, aircraft=ac)
+        with mp.get_context("fork").Pool(jobs) as pool:
+            for r in pool.imap_unordered(_worker, tasks):
+                runs[r["name"]] = r
+                if progress:
+                    progress.step(r["name"])
+    return {n: runs[n] for n in names if n in runs}
+
+
+def operating_point(variant: Variant) -> dict:
+    """The trim of a variant's aircraft (cycle means, thesis units)."""
+    ac = variant.build_aircraft()
+    tr = Plant(ac).trim
+    cm = tr.cycle_means
+    return {"trim_mode": ac.sim.trim_mode, "it_rad": tr.it_rad, "flap_freq_hz": cm.get("flap_freq_hz"),
+            "airspeed_mean_fts": cm.get("airspeed_mean_fts"), "u_mean_fts": cm.get("u_mean_fts"),
+            "theta_mean_rad": cm.get("theta_mean_rad"), "alpha_mean_rad": cm.get("alpha_mean_rad"),
+            "climb_rate_fts": cm.get("climb_rate_fts"), "flight_path_angle_rad": cm.get("flight_path_angle_rad"),
+            "load_application": ac.wing.load_application,
+            "tail_limits_rad": [ac.tail.pitch_min_rad, ac.tail.pitch_max_rad]}
 
 
 def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, names=None, *,
-                 png: bool = True, report: bool = True, progress: bool = True) -> dict:
-    """Run the matrix; returns {"runs": {name: summary}, "rows": judged table, "wall_time_s": ...}."""
-    from orni.batch import cached_plant
+                 png: bool = True, report: bool = True, progress: bool = True,
+                 variant: Variant = DEFAULT, trim_sensitivity: bool = False) -> dict:
+    """Run the matrix; returns {"runs": {name: summary}, "rows", "claims", "wall_time_s", ...}.
 
+    ``trim_sensitivity``: also run the 24-run matrix under every other trim mode (no figures) and
+    put the claim-by-trim-mode table in the report.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = list(names) if names is not None else campaign_scenarios()
     jobs = jobs or min(len(names), os.cpu_count() or 1)
     t0 = time.perf_counter()
-    # compute the periodic trim once in the parent: forked workers inherit it
-    cached_plant()[1].trim
-    runs: dict = {}
-    stream = sys.stderr
-    tasks = [(n, str(out), png) for n in names]
-    if jobs <= 1:
-        for i, tsk in enumerate(tasks):
-            r = _worker(tsk)
-            runs[r["name"]] = r
-            if progress:
-                _progress(i + 1, len(tasks), t0, r["name"], stream)
-    else:
-        ctx = mp.get_context("fork")
-        with ctx.Pool(jobs) as pool:
-            for i, r in enumerate(pool.imap_unordered(_worker, tasks)):
-                runs[r["name"]] = r
-                if progress:
-                    _progress(i + 1, len(tasks), t0, r["name"], stream)
+    others = []
+    if trim_sensitivity:
+        cur = variant.build_aircraft().sim.trim_mode
+        others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
+                          controller=variant.controller) for m in TRIM_MODES if m != cur]
+    total = len(names) + len(others) * len(matrix_scenarios())
+    bar = Progress(total, enabled=progress)
+    runs = run_matrix(names, out, jobs, png, variant, bar)
+    sens_cols = []
+    if others:
+        sens_cols.append(_column(variant if variant.key != "default" else
+                                 Variant("trim=" + variant.build_aircraft().sim.trim_mode, "trim mode",
+                                         "trim mode " + variant.build_aircraft().sim.trim_mode + " (default)"), runs))
+        for v in others:
+            sub = out / "sensitivity" / v.key.replace("=", "_")
+            sub.mkdir(parents=True, exist_ok=True)
+            r = run_matrix(matrix_scenarios(), sub, jobs, False, v, bar)
+            sens_cols.append(_column(v, r))
     wall = time.perf_counter() - t0
-    rows = judge(runs)
-    summary = {"wall_time_s": wall, "jobs": jobs, "runs": {n: runs[n] for n in names if n in runs}, "rows": rows}
+    summary = {"wall_time_s": wall, "jobs": jobs, "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
+               "operating_point": operating_point(variant),
+               "runs": runs, "rows": judge(runs), "claims": claims(runs),
+               "figure_comparison": figure_comparison(runs)}
+    if sens_cols:
+        summary["sensitivity"] = {"columns": sens_cols}
     (out / "campaign.json").write_text(json.dumps(summary, indent=1, default=str))
     if report:
-        from orni.report import discussion, write_report
-
         summary["report"] = str(write_report(summary, out, discussion(summary)))
     return summary
 
 
+def _column(v: Variant, runs: dict) -> dict:
+    """One sensitivity column: the variant, its operating point, its claims and the figure numbers."""
+    return {"variant": v.as_dict(), "operating_point": operating_point(v), "claims": claims(runs),
+            "figure_comparison": figure_comparison(runs),
+            "runs": {n: {"metrics": r["metrics"], "diverged": r["diverged"],
+                         "divergence_time_s": r["divergence_time_s"]} for n, r in runs.items()}}
+
+
+def on_base(v: Variant, base: Variant) -> Variant:
+    """``v`` applied on top of ``base`` (base's aircraft and controller overrides, v's win)."""
+    if base.key == "default":
+        return v
+    ctrl = {k: deep_merge(base.controller.get(k, {}), v.controller.get(k, {}))
+            for k in set(base.controller) | set(v.controller)}
+    key = base.key if v.key == "default" else f"{base.key}+{v.key}"
+    return dataclasses.replace(v, key=key, aircraft={**base.aircraft, **v.aircraft}, controller=ctrl)
+
+
+def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=None, *,
+                    progress: bool = True, base: Variant = DEFAULT) -> dict:
+    """Run every variant (default + alternatives) on its part of the matrix; write sensitivity.json/.md.
+
+    A variant that only touches PD (or the ABC) runs only those scenarios; its other claims are
+    taken from the default column (they cannot change).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
+    jobs = jobs or (os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    total = sum(len(v.scenarios or matrix_scenarios()) for v in variants)
+    bar = Progress(total, enabled=progress)
+    base_runs = None
+    cols = []
+    for v in variants:
+        names = list(v.scenarios or matrix_scenarios())
+        sub = out / v.key.replace("=", "_").replace("/", "_")
+        sub.mkdir(parents=True, exist_ok=True)
+        runs = run_matrix(names, sub, jobs, False, v, bar)
+        if base_runs is None:
+            base_runs = runs
+        elif v.scenarios:
+            runs = {**base_runs, **runs}
+        cols.append(_column(v, runs))
+    res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "columns": cols}
+    (out / "sensitivity.json").write_text(json.dumps(res, indent=1, default=str))
+    (out / "sensitivity.md").write_text(sensitivity_markdown(res), encoding="utf-8")
+    return res
+
+
 # ---------------------------------------------------------------------------------------------
-def _m(runs, name, key):
-    r = runs.get(name)
+# judging
+def _met(r, key):
     return None if r is None else r["metrics"].get(key)
 
 
 def tracks(r) -> "bool | None":
     if r is None:
         return None
-    amp = abs(r["scenario"]["pilot"].get("amplitude_radps", 0.1)) or 0.1
+    amp = abs(r["scenario"]["pilot"].get("amplitude_radps", 0.1)) if "scenario" in r else 0.1
+    amp = amp or 0.1
     e = r["metrics"].get("rms_tracking_error_cycleavg_radps")
     return (not r["diverged"]) and e is not None and r["metrics"].get("doublet_window_complete", False) \
         and e < TRACK_FRACTION * amp
 
 
-def judge(runs: dict) -> list[dict]:
-    """One row per (mode, case): metrics without / with ABC, the thesis claim, our verdict."""
-    rows = []
-    for mode in MODES:
-        nom = runs.get(f"{mode}_nominal")
-        nom_cyc = nom["metrics"].get("rms_tracking_error_cycleavg_radps") if nom else None
-        for case in CASES:
-            a, b = runs.get(f"{mode}_{case}"), runs.get(f"{mode}_{case}_abc")
-            if a is None and b is None:
-                continue
-            row = {"mode": mode, "case": case, "without": a["name"] if a else None, "with": b["name"] if b else None}
-            claims, verdicts = [], []
-            if case == "nominal":
-                claims.append("tracks the doublet (oscillations at the flapping frequency)")
-                verdicts.append(("nominal tracks", tracks(a)))
-            elif case.startswith("cma"):
-                claims.append("visible tracking error 20-25 s without ABC; the ABC reduces it")
-                ea = a["metrics"].get("rms_tracking_error_cycleavg_radps") if a else None
-                vis = None if (ea is None or nom_cyc is None) else (a["diverged"] or ea > VISIBLE_ERROR_RATIO * nom_cyc)
-                verdicts.append(("visible error without ABC", vis))
-                verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
-            elif case == "tail_half":
-                if mode == "pd":
-                    claims.append("without ABC: unstable after the doublet; with ABC: tracks, u_ad starts away from 0")
-                    verdicts.append(("diverges without ABC", None if a is None else bool(a["diverged"])))
-                else:
-                    claims.append("without ABC: larger oscillations, error not removed; with ABC: tracks, "
-                                  "u_ad starts away from 0")
-                    verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
-                verdicts.append(("tracks with ABC", tracks(b)))
-                early = None
-                if b is not None:
-                    pre = b["metrics"].get("adaptive_bias_pre_doublet_radps2")
-                    early = pre is not None and abs(pre) > ABC_EARLY_RADPS2
-                verdicts.append(("u_ad away from 0 before the doublet", early))
-            row["claim"] = "; ".join(claims)
-            row["verdicts"] = verdicts
-            row["reproduced"] = all(v for _, v in verdicts if v is not None) if verdicts else None
-            rows.append(row)
-    ol = runs.get("open_loop")
-    if ol is not None:
-        drift = ol["metrics"].get("theta_drift_pre_doublet_rad")
-        no_trim = bool(ol["diverged"]) or (drift is not None and drift > NO_TRIM_THETA_DRIFT_RAD)
-        rows.append({"mode": "-", "case": "open_loop", "without": "open_loop", "with": None,
-                     "claim": "inverse only: the aircraft cannot hold trim",
-                     "verdicts": [("cannot hold trim", no_trim)], "reproduced": no_trim})
-    return rows
+def flies(r) -> "bool | None":
+    return None if r is None else not r["diverged"]
+
+
+def visible_error(a, nom) -> "bool | None":
+    if a is None or nom is None:
+        return None
+    if a["diverged"]:
+        return True
+    ea, en = _met(a, "rms_tracking_error_cycleavg_radps"), _met(nom, "rms_tracking_error_cycleavg_radps")
+    if ea is None or en is None:
+        return None
+    return ea > VISIBLE_ERROR_RATIO * en
 
 
 def abc_reduces(a, b) -> "bool | None":
@@ -199,3 +441,164 @@ def abc_reduces(a, b) -> "bool | None":
     if ea is None or eb is None:
         return None
     return eb < (1.0 - ABC_REDUCES_MARGIN) * ea
+
+
+def abc_early(b) -> "bool | None":
+    if b is None:
+        return None
+    pre = b["metrics"].get("adaptive_bias_pre_doublet_radps2")
+    return pre is not None and abs(pre) > ABC_EARLY_RADPS2
+
+
+def _fmt(x, nd=4):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{nd}f}"
+
+
+def _rms_txt(r):
+    if r is None:
+        return "-"
+    if r["diverged"]:
+        return f"departs at {r['divergence_time_s']:.1f} s"
+    return f"RMS {_fmt(_met(r, 'rms_tracking_error_radps'))}"
+
+
+def claims(runs: dict) -> list[dict]:
+    """One row per thesis claim: {id, claim, figures, ours (our number, text), reproduced (bool|None)}.
+
+    Computed from the run data only (tests feed it synthetic runs with known outcomes).
+    """
+    g = runs.get
+    rows = []
+
+    def add(cid, claim, figs, ours, ok):
+        rows.append({"id": cid, "claim": claim, "figures": figs, "ours": ours,
+                     "reproduced": None if ok is None else bool(ok)})
+
+    for mode, figs in (("pi", "Figs 40-41"), ("pd", "Figs 56-57")):
+        r = g(f"{mode}_nominal")
+        if r is not None:
+            add(f"{mode}_nominal_tracks", f"{mode.upper()} nominal tracks the doublet", figs,
+                f"cycle-avg RMS {_fmt(_met(r, 'rms_tracking_error_cycleavg_radps'))} rad/s"
+                + (f", departs at {r['divergence_time_s']:.1f} s" if r["diverged"] else ""), tracks(r))
+    fig_cma = {"pi": ("Figs 42-46", "Figs 47-49", "Figs 50-52", "Figs 53-55"),
+               "pd": ("Figs 58-60", "Figs 61-63", "Figs 64-66", "Figs 67-69")}
+    for mode in MODES:
+        nom = g(f"{mode}_nominal")
+        for case, figs in zip(CMA_CASES, fig_cma[mode]):
+            a, b = g(f"{mode}_{case}"), g(f"{mode}_{case}_abc")
+            if a is None and b is None:
+                continue
+            ct = CASE_TEXT[case]
+            if mode == "pd":
+                # the thesis's PD flies every Cm_alpha case (Figs 58-69), with and without the ABC
+                fl = None if a is None or b is None else (not a["diverged"] and not b["diverged"])
+                add(f"pd_{case}_flies", f"PD, {ct}: flies the 30 s run without and with the ABC", figs,
+                    f"{_rms_txt(a)} / {_rms_txt(b)}", fl)
+            ra = None if a is None or nom is None else (
+                f"cycle-avg RMS {_fmt(_met(a, 'rms_tracking_error_cycleavg_radps'))} vs nominal "
+                f"{_fmt(_met(nom, 'rms_tracking_error_cycleavg_radps'))}" if not a["diverged"]
+                else f"departs at {a['divergence_time_s']:.1f} s")
+            add(f"{mode}_{case}_visible", f"{mode.upper()}, {ct}: visible tracking error without the ABC", figs,
+                ra or "-", visible_error(a, nom))
+            add(f"{mode}_{case}_abc_reduces", f"{mode.upper()}, {ct}: the ABC reduces the tracking error", figs,
+                f"{_rms_txt(a)} -> {_rms_txt(b)}", abc_reduces(a, b))
+    a, b = g("pi_tail_half"), g("pi_tail_half_abc")
+    if a is not None or b is not None:
+        add("pi_tail_half_abc_tracks", "PI, 50 % tail effectiveness: tracks with the ABC", "Figs 72-73",
+            f"{_rms_txt(b)}, cycle-avg {_fmt(_met(b, 'rms_tracking_error_cycleavg_radps'))}", tracks(b))
+        add("pi_tail_half_abc_reduces", "PI, 50 % tail effectiveness: the ABC reduces the error", "Figs 70-73",
+            f"{_rms_txt(a)} -> {_rms_txt(b)}", abc_reduces(a, b))
+        add("pi_tail_half_abc_early", "PI, 50 % tail effectiveness: the ABC output starts away from zero",
+            "Fig 73", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2",
+            abc_early(b))
+    a, b = g("pd_tail_half"), g("pd_tail_half_abc")
+    if a is not None or b is not None:
+        add("pd_tail_half_unstable", "PD, 50 % tail effectiveness: unstable without the ABC", "sec 11.3.2",
+            _rms_txt(a), None if a is None else bool(a["diverged"]))
+        add("pd_tail_half_abc_tracks", "PD, 50 % tail effectiveness: tracks with the ABC", "Figs 74-75",
+            f"{_rms_txt(b)}, cycle-avg {_fmt(_met(b, 'rms_tracking_error_cycleavg_radps'))}", tracks(b))
+        add("pd_tail_half_abc_early", "PD, 50 % tail effectiveness: the ABC output starts away from zero",
+            "Fig 75", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2",
+            abc_early(b))
+    ol = g("open_loop")
+    if ol is not None:
+        drift = _met(ol, "theta_drift_pre_doublet_rad")
+        no_trim = bool(ol["diverged"]) or (drift is not None and drift > NO_TRIM_THETA_DRIFT_RAD)
+        add("open_loop_no_trim", "Open loop (inverse only): the aircraft cannot hold trim", "sec 12.3",
+            f"departs at {ol['divergence_time_s']:.1f} s" if ol["diverged"] else f"theta drift {_fmt(drift, 3)} rad",
+            no_trim)
+    return rows
+
+
+def judge(runs: dict) -> list[dict]:
+    """One row per (mode, case): metrics without / with ABC, the thesis claim, our verdicts."""
+    rows = []
+    for mode in MODES:
+        nom = runs.get(f"{mode}_nominal")
+        for case in CASES:
+            a, b = runs.get(f"{mode}_{case}"), runs.get(f"{mode}_{case}_abc")
+            if a is None and b is None:
+                continue
+            row = {"mode": mode, "case": case, "without": a["name"] if a else None, "with": b["name"] if b else None}
+            claims_, verdicts = [], []
+            if case == "nominal":
+                claims_.append("tracks the doublet (oscillations at the flapping frequency)")
+                verdicts.append(("nominal tracks", tracks(a)))
+            elif case.startswith("cma"):
+                claims_.append("visible tracking error 20-25 s without ABC; the ABC reduces it"
+                               + ("; the PD flies" if mode == "pd" else ""))
+                verdicts.append(("visible error without ABC", visible_error(a, nom)))
+                verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
+                if mode == "pd":
+                    verdicts.append(("flies without and with ABC",
+                                     None if a is None or b is None else not a["diverged"] and not b["diverged"]))
+            elif case == "tail_half":
+                if mode == "pd":
+                    claims_.append("without ABC: unstable after the doublet; with ABC: tracks, u_ad starts away from 0")
+                    verdicts.append(("diverges without ABC", None if a is None else bool(a["diverged"])))
+                else:
+                    claims_.append("without ABC: larger oscillations, error not removed; with ABC: tracks, "
+                                   "u_ad starts away from 0")
+                    verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
+                verdicts.append(("tracks with ABC", tracks(b)))
+                verdicts.append(("u_ad away from 0 before the doublet", abc_early(b)))
+            row["claim"] = "; ".join(claims_)
+            row["verdicts"] = verdicts
+            row["reproduced"] = all(v for _, v in verdicts if v is not None) if verdicts else None
+            rows.append(row)
+    ol = runs.get("open_loop")
+    if ol is not None:
+        drift = ol["metrics"].get("theta_drift_pre_doublet_rad")
+        no_trim = bool(ol["diverged"]) or (drift is not None and drift > NO_TRIM_THETA_DRIFT_RAD)
+        rows.append({"mode": "-", "case": "open_loop", "without": "open_loop", "with": None,
+                     "claim": "inverse only: the aircraft cannot hold trim",
+                     "verdicts": [("cannot hold trim", no_trim)], "reproduced": no_trim})
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------
+# our numbers beside the thesis's figure ranges
+def figure_comparison(runs: dict) -> list[dict]:
+    """Per run with a thesis figure: pre-doublet theta/u/alpha, theta excursion, i_t and ABC ranges,
+    each beside the figure's axis range (config/thesis_figures.yaml)."""
+    figs = thesis_figures()
+    rows = []
+    for name, f in figs.items():
+        r = runs.get(name)
+        if r is None:
+            continue
+        m = r["metrics"]
+        rows.append({"run": name, "figures": f["figures"], "diverged": r["diverged"],
+                     "divergence_time_s": r["divergence_time_s"],
+                     "theta_pre_rad": m.get("theta_mean_pre_doublet_rad"), "u_pre_fts": m.get("u_mean_pre_doublet_fts"),
+                     "alpha_pre_rad": m.get("alpha_mean_pre_doublet_rad"),
+                     "theta_excursion_rad": m.get("theta_excursion_rad"),
+                     "u_range_fts": [m.get("u_min_window_fts"), m.get("u_max_window_fts")],
+                     "alpha_range_rad": [m.get("alpha_min_window_rad"), m.get("alpha_max_window_rad")],
+                     "it_range_rad": [m.get("tail_pitch_min_window_rad"), m.get("tail_pitch_max_window_rad")],
+                     "abc_range_radps2": [m.get("adaptive_bias_min_radps2"), m.get("adaptive_bias_max_radps2")],
+                     "saturated_fraction": m.get("tail_pitch_saturated_fraction"),
+                     "thesis": f["ranges"]})
+    return rows

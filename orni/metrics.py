@@ -72,7 +72,7 @@ def infer_command_window(series: dict, default=(20.0, 23.0)) -> tuple:
 
 
 def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: float = 2.0,
-                    ref_s: float = 1.0, flap_freq_hz: float = DEFAULT_FLAP_HZ,
+                    ref_s: float = 1.0, flap_freq_hz: float = DEFAULT_FLAP_HZ, plot_window_s=(10.0, 30.0),
                     diverged: "bool | None" = None, divergence_time_s: "float | None" = None) -> dict:
     t = _arr(series, "t_s")
     if t is None or len(t) < 2:
@@ -87,6 +87,7 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     u = _arr(series, "u_fts")
     it = _arr(series, "tail_pitch_cmd_rad", "tail_pitch_rad")
     uad = _arr(series, "adaptive_bias_radps2")
+    th = _arr(series, "theta_rad")
     dt = float(np.median(np.diff(t[ok])))
     t0, t1 = float(doublet_window_s[0]), float(doublet_window_s[1])
     if not math.isfinite(t1):
@@ -115,7 +116,6 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     ep = _finite(err[pre])
     m["rms_tracking_error_pre_doublet_radps"] = _f(math.sqrt(float(np.mean(ep ** 2)))) if len(ep) else None
 
-    th = _arr(series, "theta_rad")
     if th is not None:
         pre_all = (t < t0) & np.isfinite(th)
         if pre_all.sum() > 2 * ncyc:
@@ -131,9 +131,31 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
         m["airspeed_final_fts"] = float(vf[-1]) if len(vf) else None
     if q is not None and len(q) and math.isfinite(q[0]):
         m["q_initial_radps"] = float(q[0])
+        # cycle mean over the third flap period (0.62-0.93 s at 3.24 Hz): a PD loop's steady rate error
+        # (time constant (1 + Kd) / Kp = 0.23 s) has settled, a departure has not yet begun
+        sel = (t >= 2.0 / flap_freq_hz) & (t < 3.0 / flap_freq_hz) & np.isfinite(q)
+        m["q_mean_early_radps"] = float(np.mean(q[sel])) if sel.sum() >= ncyc - 1 else None
+    pre5 = (t >= t0 - 5.0) & (t < t0)
     if alpha is not None:
-        ap = _finite(alpha[(t >= t0 - 5.0) & (t < t0)])
+        ap = _finite(alpha[pre5])
         m["alpha_mean_pre_doublet_rad"] = float(np.mean(ap)) if len(ap) else None
+    if th is not None:
+        tp = _finite(th[pre5])
+        m["theta_mean_pre_doublet_rad"] = float(np.mean(tp)) if len(tp) else None
+        tw = _finite(th[win])
+        m["theta_excursion_rad"] = (float(np.max(tw)) - m["theta_mean_pre_doublet_rad"]) \
+            if len(tw) and m["theta_mean_pre_doublet_rad"] is not None else None
+    if u is not None:
+        up = _finite(u[pre5])
+        m["u_mean_pre_doublet_fts"] = float(np.mean(up)) if len(up) else None
+    # ranges over the thesis's plot window (10-30 s), for the figure comparison
+    pw = (t >= plot_window_s[0]) & (t <= plot_window_s[1])
+    for key, arr in (("u", u), ("alpha", alpha), ("tail_pitch", it)):
+        unit = {"u": "fts", "alpha": "rad", "tail_pitch": "rad"}[key]
+        if arr is not None:
+            a_ = _finite(arr[pw])
+            m[f"{key}_min_window_{unit}"] = float(np.min(a_)) if len(a_) else None
+            m[f"{key}_max_window_{unit}"] = float(np.max(a_)) if len(a_) else None
     af = _finite(alpha)
     m["max_abs_alpha_rad"] = _f(float(np.max(np.abs(af)))) if len(af) else None
     if V is not None:

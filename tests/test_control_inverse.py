@@ -39,7 +39,7 @@ def test_inverse_is_exact_at_the_instant(cycle_states):
     tail model, the live wing moments and inertia terms equal to the multibody ones (checked below), so the
     only residual is floating-point rounding -> 1e-9 rad/s^2."""
     plant, outs = cycle_states
-    inv = DynamicInverse(AC, InverseConfig(tail_pitch_min_rad=-3.0, tail_pitch_max_rad=3.0,
+    inv = DynamicInverse(AC, InverseConfig(tail_pitch_min_rad=-3.0, tail_pitch_max_rad=3.0, tail_pitch_rate_max_radps=0.0,
                                            predict_half_step=False), 0.005)
     probe = Plant(AC)
     worst = 0.0
@@ -53,17 +53,26 @@ def test_inverse_is_exact_at_the_instant(cycle_states):
     assert worst < 1e-9
 
 
-def test_inverse_step_average_acceleration(cycle_states):
+@pytest.mark.parametrize("app", ["hinge", "strips"])
+def test_inverse_step_average_acceleration(app):
     """Over a 5 ms control step with the tail held, the mean pitch acceleration (q[k+1]-q[k])/dt must match v.
-    The flapping makes the wing moment swing ~+-0.3 lbf ft at 3.24 Hz (about +-2.5 rad/s^2 on the pitch axis);
-    with the mid-step prediction the residual is second order in dt (measured 0.025).  Tolerance 0.05 rad/s^2 = 2 % of that
-    ripple; without the prediction the error is first order (measured 0.17: checked to be at least twice as large)."""
-    plant, outs = cycle_states
+    The flapping makes the wing moment swing at 3.24 Hz (several rad/s^2 on the pitch axis); the mid-step
+    (Adams-Bashforth-2) prediction makes the residual second order in dt where the moment is smooth.
+    hinge loads: measured max 0.026 (0.21 without the prediction) -> tolerance 0.05, and at most half.
+    strip loads (the default): the thrust acting on the raised wing switches with the sections' stall, so the
+    moment has corners that no extrapolation follows: measured mean 0.086, max 0.49 (0.25 / 0.79 without)
+    -> mean below 0.1 and at most half of the unpredicted mean."""
+    ac = AC.replace(**{"wing.load_application": app})
+    plant = Plant(ac)
+    out = plant.reset()
+    outs = [out]
+    for _ in range(int(round(1.0 / (3.24 * plant.control_dt_s)))):
+        outs.append(plant.step(out.tail_pitch_rad, 0.0))
     errs = {}
     for pred in (True, False):
-        inv = DynamicInverse(AC, InverseConfig(tail_pitch_min_rad=-3.0, tail_pitch_max_rad=3.0,
+        inv = DynamicInverse(ac, InverseConfig(tail_pitch_min_rad=-3.0, tail_pitch_max_rad=3.0, tail_pitch_rate_max_radps=0.0,
                                                predict_half_step=pred), 0.005)
-        probe = Plant(AC)
+        probe = Plant(ac)
         e = []
         for k in range(1, len(outs) - 1):
             inv._prev = None
@@ -78,11 +87,13 @@ def test_inverse_step_average_acceleration(cycle_states):
                 q1 = probe.step(sol.tail_pitch_rad, 0.0).omega_body_radps[1]
                 e.append((q1 - q0) / probe.control_dt_s - v)
         errs[pred] = np.array(e)
-    with_pred = np.max(np.abs(errs[True]))
-    print(f"max |mean accel - v|: with prediction {with_pred:.4f}, without {np.max(np.abs(errs[False])):.4f} rad/s^2")
-    without = np.max(np.abs(errs[False]))
-    assert with_pred < 0.05
-    assert with_pred < 0.5 * without
+    w, wo = np.abs(errs[True]), np.abs(errs[False])
+    print(f"{app}: |mean accel - v| max {w.max():.4f} / mean {w.mean():.4f} with prediction, "
+          f"{wo.max():.4f} / {wo.mean():.4f} without (rad/s^2)")
+    if app == "hinge":
+        assert w.max() < 0.05 and w.max() < 0.5 * wo.max()
+    else:
+        assert w.mean() < 0.1 and w.mean() < 0.5 * wo.mean() and w.max() < 0.6
 
 
 def test_rigid_inertia_terms_equal_multibody():

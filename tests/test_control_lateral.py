@@ -1,9 +1,9 @@
 """Lateral loop on the real plant: the tuned tail-roll PI (+ yaw-rate damping) holds sideslip.
 
 Our airframe is directionally unstable (tail cn_beta < 0, Appendix B): a 0.5 ft/s side-velocity
-perturbation from trim departs within ~5 s with the lateral loop off.  With the gains in
-config/control_pi.yaml (kp -5, ki -1 /s, kr -1 s) |beta| must stay below 0.1 rad over 20 s and
-end below 0.02 rad (measured 0.088 max, 0.008 at 20 s when tuned)."""
+perturbation from trim departs within 10 s with the lateral loop off.  With the gains in
+config/control_pi.yaml (kp -5, ki -0.5 /s, kr -2 s) |beta| must stay below 0.05 rad over 20 s and
+end below 0.005 rad (measured 0.028 max, 2e-4 at 20 s when tuned at the level trim)."""
 import numpy as np
 
 from orni.batch import run_scenario
@@ -27,7 +27,7 @@ def test_lateral_pi_holds_sideslip():
     r = _run(True)
     assert not r.diverged
     beta = r.series["beta_rad"]
-    assert np.max(np.abs(beta)) < 0.1
-    assert abs(beta[-1]) < 0.02
+    assert np.max(np.abs(beta)) < 0.05
+    assert abs(beta[-1]) < 0.005
     roll = r.series["tail_roll_cmd_rad"]
     assert np.max(np.abs(roll)) <= 0.5 + 1e-12 and np.max(np.abs(roll)) > 0.05  # the loop acts, within its limit

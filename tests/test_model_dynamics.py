@@ -38,8 +38,22 @@ def test_fast_equations_match_general_solve():
             assert np.allclose(np.concatenate(a1), np.concatenate(a2), rtol=1e-11, atol=1e-11)
 
 
+def _cm_ned(ac, x, om):
+    """System centre of mass (NED, ft) at state x."""
+    mb = MultiBody(ac)
+    G = ac.wing.flap_amplitude_rad
+    R = np.array(quat_to_dcm(tuple(x[3:7])))
+    frames = mb.wing_frames(G * math.cos(x[13]), -G * om * math.sin(x[13]), 0.0)
+    p = np.array(x[0:3])
+    M = ac.mass.total_slug
+    return (ac.mass.body_slug * p + sum(mi * (p + R @ f[0]) for f, mi in zip(frames, mb.m_w))) / M
+
+
 @pytest.mark.parametrize("ac", [AC, AC_RHO], ids=["rho0", "rho_offset"])
 def test_momentum_and_angular_momentum_conserved(ac):
+    """Loads off, flapping on, tumbling start, 2 s.  Linear momentum and the angular momentum about the
+    system's centre of mass (the spin part, H_O - p_cm x P: the orbital part p_cm x P would hide a drift
+    behind the distance to the NED origin) are conserved to integrator accuracy."""
     errs = []
     for dt in (0.005, 0.0025):
         fd = FastDynamics(ac, aero=False, gravity=False, flapping=True)
@@ -48,14 +62,59 @@ def test_momentum_and_angular_momentum_conserved(ac):
         P0, H0 = _momenta(ac, x, OM)
         y = fd.integrate(x, dt, int(round(2.0 / dt)), (0.0, 0.0, 1.0, 1.0, OM))
         P1, H1 = _momenta(ac, y, OM)
-        errs.append((np.linalg.norm(P1 - P0) / np.linalg.norm(P0), np.linalg.norm(H1 - H0) / np.linalg.norm(H0)))
-        # the body really moves differently from a rigid body: rates change while flapping
-        assert np.linalg.norm(y[10:13] - x[10:13]) > 1e-3 or ac is AC
+        S0 = H0 - np.cross(_cm_ned(ac, x, OM), P0)
+        S1 = H1 - np.cross(_cm_ned(ac, y, OM), P1)
+        errs.append((np.linalg.norm(P1 - P0) / np.linalg.norm(P0), np.linalg.norm(S1 - S0) / np.linalg.norm(S0)))
+        # the flapping body really moves differently from a rigid one: same start, no flapping
+        rigid = FastDynamics(ac, aero=False, gravity=False, flapping=False).integrate(
+            x, dt, int(round(2.0 / dt)), (0.0, 0.0, 1.0, 1.0, 0.0))
+        assert np.linalg.norm(y[10:13] - rigid[10:13]) > 1e-2, (ac.mass.wing_cg_port_ft, y[10:13], rigid[10:13])
     (p5, h5), (p25, h25) = errs
     assert p5 < 1e-6 and h5 < 1e-6, errs
     # the residual drift is integrator error: it shrinks ~16x with half the step (RK4)
     assert h25 < h5 / 8 or h5 < 1e-12, errs
     assert p25 < p5 / 8 or p5 < 1e-12, errs
+
+
+@pytest.mark.parametrize("app", ["strips", "hinge"])
+def test_applied_loads_integrate_to_the_angular_momentum_change(app):
+    """Loads ON (wings, tail, gravity), flapping, from the trim, one flap period at 1 ms: the moment of
+    every applied load about the NED origin, integrated (Simpson), equals the change of the system's
+    angular momentum about that point -- so the loads the plant reports are the loads it flies with,
+    for both wing-load applications."""
+    ac = AC.replace(**{"wing.load_application": app})
+    p = Plant(ac, physics_dt_s=0.001, substeps=1)
+    out = p.reset()
+    it = p.trim.it_rad
+    om = 2 * math.pi * p.flap_freq_hz
+    mb = MultiBody(ac)
+    G = ac.wing.flap_amplitude_rad
+    g = np.array([0.0, 0.0, ac.air.gravity_fts2])
+    out = p.step(it, 0.0)            # the output loads now use the held command
+    Hs, Ms = [], []
+    for k in range(309):             # ~ one flap period (0.3086 s): 308 intervals (even, for Simpson)
+        x = p.state_vector
+        R = np.array(quat_to_dcm(tuple(x[3:7])))
+        pos = np.array(x[0:3])
+        _, H = _momenta(ac, x, om)
+        F = np.add(np.add(out.force_port_lbf, out.force_stbd_lbf), out.force_tail_lbf)
+        Mcg = np.add(np.add(out.moment_port_lbf_ft, out.moment_stbd_lbf_ft), out.moment_tail_lbf_ft)
+        M = np.cross(pos, R @ F) + R @ Mcg + np.cross(pos, ac.mass.body_slug * g)
+        frames = mb.wing_frames(G * math.cos(x[13]), -G * om * math.sin(x[13]), 0.0)
+        for f, mi in zip(frames, mb.m_w):
+            M = M + np.cross(pos + R @ f[0], mi * g)
+        Hs.append(H)
+        Ms.append(M)
+        out = p.step(it, 0.0)
+    Hs, Ms = np.array(Hs), np.array(Ms)
+    h = 0.001
+    integ = h / 3 * (Ms[0] + Ms[-1] + 4 * Ms[1:-1:2].sum(axis=0) + 2 * Ms[2:-1:2].sum(axis=0))
+    dH = Hs[-1] - Hs[0]
+    scale = np.abs(Ms).sum(axis=0).max() * h           # size of the integrated moment swings
+    # measured 3.7e-4 (the stall switches make the quadrature first order); leaving out 1 % of the tail
+    # moment alone adds ~2.5e-3
+    assert np.linalg.norm(dH - integ) < 1e-3 * scale, (dH, integ, scale)
+    assert np.linalg.norm(dH) > 0.05 * scale              # something really happened
 
 
 def test_free_fall_gives_g():
@@ -127,7 +186,7 @@ def test_plant_contract_and_failures():
     p = Plant(AC)
     out = p.reset()
     assert p.failures == {"cm_alpha_scale": 1.0, "tail_effectiveness": 1.0}
-    assert out.step == 0 and out.t_s == 0.0 and abs(out.airspeed_fts - 15.0) < 1.5
+    assert out.step == 0 and out.t_s == 0.0 and abs(out.airspeed_fts - p.trim.airspeed_fts) < 1e-12
     out = p.step(0.1, 0.0)
     assert out.step == 1 and abs(out.t_s - 0.005) < 1e-15 and out.tail_pitch_rad == 0.1
     p.set_failures(tail_effectiveness=0.5)

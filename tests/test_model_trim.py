@@ -27,19 +27,20 @@ def test_quasi_steady_trim_balances_and_is_near_table9():
 
 
 def test_periodic_trim_is_a_limit_cycle():
-    tr = periodic_trim(AC)
+    ac = AC.replace(**{"sim.trim_mode": "airspeed"})
+    tr = periodic_trim(ac)
     assert tr.kind == "periodic" and max(abs(r) for r in tr.residual) < 1e-9
     m = tr.cycle_means
     assert abs(m["airspeed_mean_fts"] - 15.65) < 1e-9 and m["flap_freq_hz"] == 3.24
     assert abs(m["q_mean_radps"]) < 1e-6
-    assert 0.1 < tr.it_rad < 0.25
-    # flapping-induced q oscillation of order 0.1 rad/s (Fig 40), u oscillation of ~ +-1.2 ft/s
-    assert 0.05 < m["q_range_radps"][1] < 0.2
-    # reset() lands on the orbit: one period later the state repeats
+    assert 0.05 < tr.it_rad < 0.25
+    # flapping-induced q oscillation of order 0.1 rad/s (Fig 40)
+    assert 0.05 < m["q_range_radps"][1] < 0.3
+    # reset() lands on the orbit of the configured (default) mode
     p = Plant(AC)
     o0 = p.reset()
-    assert abs(o0.tail_pitch_rad - tr.it_rad) < 1e-15
-    t1 = periodic_trim(AC)
+    assert abs(o0.tail_pitch_rad - p.trim.it_rad) < 1e-15
+    t1 = periodic_trim(ac)
     assert t1.it_rad == tr.it_rad          # deterministic
 
 
@@ -52,11 +53,19 @@ def test_level_trim_modes():
     assert 2.4 < fq.cycle_means["flap_freq_hz"] < 2.9
 
 
-def test_open_loop_cannot_hold_trim(tmp_path):
+def test_floquet_multipliers_of_the_orbits(tmp_path):
+    """Tail held at the trim angle (no controller).  The climbing orbit with the hinge loads is unstable
+    (1.26 per cycle, the previous default); the default level orbit with the strip loads is stable but
+    lightly damped (0.93 per cycle, a 3.24-Hz-sampled oscillatory mode).  The thesis's "cannot trim" is
+    the inverse-only open loop (campaign run ``open_loop``), which departs in every mode."""
+    ev = monodromy_eigenvalues(AC.replace(**{"sim.trim_mode": "airspeed", "wing.load_application": "hinge"}))
+    assert np.max(np.abs(ev)) > 1.2
     ev = monodromy_eigenvalues(AC)
-    assert np.max(np.abs(ev)) > 1.1          # an unstable Floquet multiplier (1.26 per cycle)
+    assert 0.85 < np.max(np.abs(ev)) < 1.0
     png = tmp_path / "open_loop.png"
     s, a = open_loop_run(AC, 30.0, png=str(png))
     assert png.stat().st_size > 10000
-    assert s["max_theta_departure_rad"] > 0.5, s      # departs from trim (about 1.3 rad at 30 s)
+    assert s["max_theta_departure_rad"] < 0.05, s      # the stable orbit holds the attitude
     assert abs(s["theta_first_cycle_mean_rad"] - periodic_trim(AC).cycle_means["theta_mean_rad"]) < 1e-3
+    s, a = open_loop_run(AC.replace(**{"sim.trim_mode": "airspeed", "wing.load_application": "hinge"}), 30.0)
+    assert s["max_theta_departure_rad"] > 0.5, s      # the unstable one departs (about 1.3 rad at 30 s)

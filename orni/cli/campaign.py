@@ -1,8 +1,15 @@
-"""``orni campaign [-o DIR] [--jobs N] [--json]``: the whole thesis matrix, in parallel, with a report."""
+"""``orni campaign [-o DIR] [--jobs N] [--trim-mode MODE] [--sensitivity] [--json]``: the thesis matrix."""
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+
+from orni_sim.errors import ConfigError
+from orni_sim.model.trim import TRIM_MODES
+
+from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
+from orni.scenario import load_scenario
 
 HELP = "run the thesis's experiment matrix in parallel processes and write a Markdown report with figures"
 
@@ -10,31 +17,48 @@ HELP = "run the thesis's experiment matrix in parallel processes and write a Mar
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", default="campaign", help="output directory (default ./campaign)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: number of CPUs)")
-    p.add_argument("--json", action="store_true", help="print the judged table and per-run metrics as JSON")
+    p.add_argument("--trim-mode", choices=TRIM_MODES, default=None,
+                   help="operating point: the periodic trim mode (default: the aircraft config's)")
+    p.add_argument("--no-trim-sensitivity", action="store_true",
+                   help="skip the claims-by-trim-mode table (runs the 24-run matrix under the other trim modes)")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="also run every alternative of docs/model.md (trim modes, tail limits, PD derivative, "
+                        "ABC error signal, anti-windup, wing loads); writes sensitivity.md / .json (minutes)")
+    p.add_argument("--json", action="store_true", help="print the verdicts and per-run metrics as JSON")
     p.add_argument("--no-png", action="store_true", help="skip the figures")
     p.add_argument("--only", nargs="+", default=None, metavar="SCENARIO", help="run only these scenarios")
 
 
 def run(args: argparse.Namespace) -> int:
-    from orni_sim.errors import ConfigError
-
-    from orni.campaign import run_campaign
-    from orni.scenario import load_scenario
-
     if args.jobs is not None and args.jobs < 1:
         raise ConfigError(f"--jobs: must be >= 1, got {args.jobs}")
     names = None
     if args.only:
         names = [load_scenario(n).name for n in args.only]  # validate first: one-line error
-    s = run_campaign(args.output, jobs=args.jobs, names=names, png=not args.no_png)
+    variant = variant_for_trim_mode(args.trim_mode)
+    s = run_campaign(args.output, jobs=args.jobs, names=names, png=not args.no_png, variant=variant,
+                     trim_sensitivity=not args.no_trim_sensitivity and names is None, progress=not args.json)
+    sens = None
+    if args.sensitivity:
+        sens = run_sensitivity(f"{args.output}/sensitivity_study", jobs=args.jobs, progress=not args.json)
     if args.json:
         out = {"wall_time_s": s["wall_time_s"], "jobs": s["jobs"], "report": s.get("report"),
-               "rows": s["rows"],
+               "operating_point": s["operating_point"], "claims": s["claims"], "rows": s["rows"],
+               "sensitivity": [{"variant": c["variant"]["key"], "claims": {k["id"]: k["reproduced"] for k in c["claims"]}}
+                               for c in s.get("sensitivity", {}).get("columns", [])],
                "runs": {n: {"metrics": r["metrics"], "real_time_factor": r["real_time_factor"],
                             "run_wall_time_s": r["run_wall_time_s"], "result_file": r["result_file"], "png": r["png"]}
                         for n, r in s["runs"].items()}}
+        if sens is not None:
+            out["sensitivity_study"] = {"wall_time_s": sens["wall_time_s"], "columns": [
+                {"variant": c["variant"]["key"], "claims": {k["id"]: k["reproduced"] for k in c["claims"]}}
+                for c in sens["columns"]]}
         print(json.dumps(out, indent=1, default=str))
     else:
-        import sys
-        print(f"campaign: {len(s['runs'])} runs in {s['wall_time_s']:.1f} s; report {s.get('report')}", file=sys.stderr)
+        n = sum(1 for c in s["claims"] if c["reproduced"])
+        print(f"campaign: {len(s['runs'])} runs in {s['wall_time_s']:.1f} s; {n} of {len(s['claims'])} thesis "
+              f"claims reproduced; report {s.get('report')}", file=sys.stderr)
+        if sens is not None:
+            print(f"sensitivity: {len(sens['columns'])} variants in {sens['wall_time_s']:.0f} s; "
+                  f"{args.output}/sensitivity_study/sensitivity.md", file=sys.stderr)
     return 0

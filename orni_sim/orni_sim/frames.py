@@ -186,3 +186,30 @@ def ros_to_model(d: dict):
 
 
 ros_to_controller_input = ros_to_model
+
+
+def _rt(v, k, k_back):
+    return ((v[0] * k) * k_back, (v[1] * k) * k_back, (v[2] * k) * k_back)
+
+
+def controller_view(out) -> dict:
+    """The fields of ``ros_to_model(plant_output_to_ros(out))`` that the controller reads, computed
+    with the SAME floating-point operations but without building the message dict (the batch
+    runner's hot path; ~10x cheaper).  Sign flips are exact, so every scaled value is
+    ``(x * k) * (1 / k)`` and every angle passes unchanged -- bit-identical to the round trip
+    (tests/test_frames.py checks it on a trajectory)."""
+    return {
+        "step": int(out.step), "t_s": float(out.t_s),
+        "vel_body_fts": _rt(out.vel_body_fts, FT_TO_M, M_TO_FT),
+        "omega_body_radps": tuple(float(c) for c in out.omega_body_radps),
+        "omega_dot_body_radps2": tuple(float(c) for c in out.omega_dot_body_radps2),
+        "euler_rad": tuple(float(c) for c in out.euler_rad),
+        "airspeed_fts": (float(out.airspeed_fts) * FT_TO_M) * M_TO_FT,
+        "alpha_rad": float(out.alpha_rad), "beta_rad": float(out.beta_rad),
+        "flap_angle_rad": float(out.flap_angle_rad), "flap_rate_radps": float(out.flap_rate_radps),
+        "flap_phase_rad": float(out.flap_phase_rad), "flap_freq_hz": float(out.flap_freq_hz),
+        "moment_port_lbf_ft": _rt(out.moment_port_lbf_ft, LBFFT_TO_NM, NM_TO_LBFFT),
+        "moment_stbd_lbf_ft": _rt(out.moment_stbd_lbf_ft, LBFFT_TO_NM, NM_TO_LBFFT),
+        "moment_tail_lbf_ft": _rt(out.moment_tail_lbf_ft, LBFFT_TO_NM, NM_TO_LBFFT),
+        "tail_pitch_rad": float(out.tail_pitch_rad), "tail_roll_rad": float(out.tail_roll_rad),
+    }

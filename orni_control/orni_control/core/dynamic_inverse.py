@@ -47,16 +47,18 @@ asked for, 0 otherwise (used by the optional anti-windup).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 from orni_sim.model import tail as tail_model
 
 
 @dataclass(frozen=True)
 class InverseConfig:
-    tail_pitch_min_rad: float = -1.57
-    tail_pitch_max_rad: float = 1.57
-    tail_pitch_rate_max_radps: float = 0.0       # 0 = no rate limit
+    #: angle / rate limits (rad, rad/s); None = the aircraft's actuator limits (tail.actuator in
+    #: config/slowhawk.yaml, the one place they are set); a rate of 0 = no rate limit
+    tail_pitch_min_rad: "float | None" = None
+    tail_pitch_max_rad: "float | None" = None
+    tail_pitch_rate_max_radps: "float | None" = None
     effectiveness_floor_lbf_ft_per_rad: float = 0.05
     newton_iterations: int = 2                    # kept for config compatibility (the model is affine)
     include_inertia_coupling: bool = True         # use M_other (dI/dt q, (Ixx-Izz) p r)
@@ -90,6 +92,10 @@ def _wing_yy(I, g):
 class DynamicInverse:
     def __init__(self, aircraft, config: InverseConfig, dt_s: float):
         self.ac = aircraft
+        tp = aircraft.tail
+        config = replace(config, **{k: v for k, v in (
+            ("tail_pitch_min_rad", tp.pitch_min_rad), ("tail_pitch_max_rad", tp.pitch_max_rad),
+            ("tail_pitch_rate_max_radps", tp.pitch_rate_max_radps)) if getattr(config, k) is None})
         self.cfg = config
         self.dt_s = float(dt_s)
         m = aircraft.mass

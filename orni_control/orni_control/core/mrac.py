@@ -94,7 +94,6 @@ class ControllerConfig:
     lateral_enabled: bool
     lateral_kp: float
     lateral_ki_per_s: float
-    lateral_roll_limit_rad: float
     lateral_kr_s: float = 0.0
 
     @property
@@ -181,10 +180,7 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
     esig = v.choice("adaptive_bias.error_signal", ["desired", "pseudo_control"], "desired")
     fb = v.boolean("feedback", True)
 
-    inv = InverseConfig(
-        tail_pitch_min_rad=v.number("inverse.tail_pitch_min_rad", -1.57, min=-3.2, max=3.2),
-        tail_pitch_max_rad=v.number("inverse.tail_pitch_max_rad", 1.57, min=-3.2, max=3.2),
-        tail_pitch_rate_max_radps=v.number("inverse.tail_pitch_rate_max_radps", 0.0, min=0.0),
+    inv = InverseConfig(      # angle / rate limits: the aircraft's tail.actuator (one place)
         effectiveness_floor_lbf_ft_per_rad=v.number("inverse.effectiveness_floor_lbf_ft_per_rad", 0.05,
                                                     min=0.0, exclusive_min=True),
         newton_iterations=v.integer("inverse.newton_iterations", 2, min=1, max=20),
@@ -192,13 +188,10 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
         inertia_model=v.choice("inverse.inertia_model", ["auto", "rigid", "multibody"], "auto"),
         predict_half_step=v.boolean("inverse.predict_half_step", False),
     )
-    if not inv.tail_pitch_max_rad > inv.tail_pitch_min_rad:
-        raise ConfigError(f"{source}: 'inverse.tail_pitch_max_rad': must be > inverse.tail_pitch_min_rad")
 
     lat_en = v.boolean("lateral.enabled", True)
     lat_kp = v.number("lateral.kp", 0.0, min=-1e3, max=1e3)
     lat_ki = v.number("lateral.ki_per_s", 0.0, min=-1e3, max=1e3)
-    lat_lim = v.number("lateral.roll_limit_rad", 0.5, min=0.0, max=3.2)
     lat_kr = v.number("lateral.yaw_rate_gain_s", 0.0, min=-1e3, max=1e3)
     v.no_unknown_keys(allow=("notes",))
     if adaptation is not None:
@@ -211,7 +204,7 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
         pd_kp_per_s=pd_kp, pd_kd=pd_kd, pd_derivative_source=pd_src, pd_derivative_cutoff_hz=pd_fc,
         adaptation=adapt, learning_rate=eta, abc_dead_zone_radps2=dz, abc_sigma_per_s=sigma,
         abc_limit_radps2=lim, abc_anti_windup=aw, abc_error_signal=esig, abc_update=abc_upd, feedback=fb, inverse=inv,
-        lateral_enabled=lat_en, lateral_kp=lat_kp, lateral_ki_per_s=lat_ki, lateral_roll_limit_rad=lat_lim, lateral_kr_s=lat_kr)
+        lateral_enabled=lat_en, lateral_kp=lat_kp, lateral_ki_per_s=lat_ki, lateral_kr_s=lat_kr)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -329,7 +322,7 @@ class MRAC:
                                          limit_radps2=c.abc_limit_radps2, anti_windup=c.abc_anti_windup,
                                          update=c.abc_update)
         self.inverse = DynamicInverse(aircraft, c.inverse, self.dt_s)
-        self.lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, self.dt_s, c.lateral_roll_limit_rad,
+        self.lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, self.dt_s, aircraft.tail.roll_limit_rad,
                                  enabled=c.lateral_enabled, kr_s=c.lateral_kr_s)
         self._desired_error = c.abc_error_signal == "desired"
         self.reset()
@@ -377,7 +370,9 @@ class MRAC:
         else:
             self.sat_sign_uad = 0
         if c.mode == "pi" and c.pi_anti_windup:
-            self.pid.freeze = sat_dir != 0
+            # designed low-authority behaviour: no integration while the tail is on a limit or its
+            # effectiveness is below the floor (the integrator would wind up on a demand it cannot meet)
+            self.pid.freeze = sat_dir != 0 or sol.guard_active
         # lateral
         roll_cmd = self.lateral.update(inp.beta_rad, inp.omega_body_radps[2])
         self.v_prev = v

@@ -29,6 +29,8 @@ unstable: the loop ``dq[k+1] ~ v[k] = ... - Kd dq[k]`` has an eigenvalue of -Kd 
   model's exact derivative and the body angular acceleration the plant publishes
   (State.angular_acceleration_body_flu_radps2); no differencing at all.
 * ``"difference"``: de/dt = (e[k] - e[k-1]) / dt (a backward difference).
+* ``"measurement"``: derivative on the measurement only, de/dt ~ -dq/dt_measured (the
+  reference-model derivative left out: no derivative kick from the command).
 * ``"implicit"``: the ideal-inverse algebraic solution, i.e. de/dt = dq_m/dt - v with
   v solved from v = dq_m/dt + Kp e + Kd (dq_m/dt - v)  ->  u = Kp e / (1 + Kd).
 
@@ -41,7 +43,7 @@ from __future__ import annotations
 
 import math
 
-DERIVATIVE_SOURCES = ("measured_accel", "difference", "implicit")
+DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")
 
 
 def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
@@ -99,6 +101,8 @@ class PDController:
             return self.kp * e_radps / (1.0 + self.kd)
         if self.source == "measured_accel":
             x = qdot_m_radps2 - qdot_meas_radps2
+        elif self.source == "measurement":
+            x = -qdot_meas_radps2
         else:  # difference
             x = 0.0 if self.e_prev is None else (e_radps - self.e_prev) / self.dt_s
             self.e_prev = e_radps

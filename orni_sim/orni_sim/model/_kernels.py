@@ -31,12 +31,12 @@ from numba import njit
  I_K_DY_NC, I_SUM_C3Y, I_SUM_C4Y, I_SUM_C, I_MAC_K, I_MOM_FACTOR, I_USE_Q,
  I_T_DENS, I_T_AREA, I_T_CHORD, I_CX0, I_CX_A2, I_CY_AB, I_CZ0, I_CZ_A, I_CZ_B, I_CM0, I_CM0_SCALE, I_CM_A,
  I_CM_AV, I_CM_B, I_CM_B2, I_CN_B, I_MOM_SCALE, I_YAW_ARM, I_CM_SIGN, I_TAIL_K,
- I_MB, I_MW, I_MTOT, I_G, I_DGAMMA, I_AERO, I_RHO_NZ, I_GEOM_GEN) = range(49)
-I_JB = 49      # 9 values, row-major, body inertia about the body cg (slug ft^2)
-I_JW = 58      # 9 values, wing inertia about the wing cg, wing axes (slug ft^2)
-I_R = 67       # hinge port (3), hinge starboard (3) (ft)
-I_RHOV = 73    # wing cg offset port (3), starboard (3) (ft)
-I_ARR = 79     # start of the per-section arrays
+ I_MB, I_MW, I_MTOT, I_G, I_DGAMMA, I_AERO, I_RHO_NZ, I_GEOM_GEN, I_ARMS) = range(50)
+I_JB = 50      # 9 values, row-major, body inertia about the body cg (slug ft^2)
+I_JW = 59      # 9 values, wing inertia about the wing cg, wing axes (slug ft^2)
+I_R = 68       # hinge port (3), hinge starboard (3) (ft)
+I_RHOV = 74    # wing cg offset port (3), starboard (3) (ft)
+I_ARR = 80     # start of the per-section arrays
 # per-section arrays (block k starts at I_ARR + k n)
 (A_Y, A_C, A_C075, A_C05, A_C025, A_LOG10CNU, A_NA_C, A_CS_C, A_DF_C) = range(9)
 NARR = 9
@@ -481,7 +481,8 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     rho_nz = P[I_RHO_NZ] != 0.0
     sp0 = P[I_R]; sp1 = P[I_R + 1]; sp2 = P[I_R + 2]
     ss0 = P[I_R + 3]; ss1 = P[I_R + 4]; ss2 = P[I_R + 5]
-    if rho_nz:
+    arms = P[I_ARMS] != 0.0
+    if rho_nz and not arms:
         for iw in range(2):
             t0, t1, t2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, 0.0, 0.0, J)
             if iw == 0:
@@ -489,6 +490,9 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
             else:
                 ss0 = t0; ss1 = t1; ss2 = t2
     wing_ok = P[I_AERO] != 0.0 and V > 0.0
+    ax0 = 0.0
+    ay = 0.0
+    az = 0.0
     if wing_ok:
         lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
         ca = math.cos(alpha)
@@ -499,6 +503,21 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
         Fs0, Fs1, Fs2 = Fx, -side, Fz
         Ft0, Ft1, Ft2, Mt1, Mt2 = tail_loads(P, u, v, w, alpha, beta, it, troll, sA, sB)
         Mt0 = 0.0
+        if arms:
+            # WingMST.loads(with_arms=True) / wing_mst.strip_arm_moment: strip forces at their own positions
+            n = int(P[I_N])
+            for i in range(n):
+                yi = P[I_ARR + A_Y * n + i]
+                dL[i] = yi * dL[i]
+                dT[i] = yi * dT[i]
+            yL = pairwise_sum(dL, n)
+            yT = pairwise_sum(dT, n)
+            cg = math.cos(gamma)
+            sg = math.sin(gamma)
+            fxa = ca * yT + cg * sa * yL
+            ax0 = cg * sa * yT - (cg * cg * ca + sg * sg) * yL
+            ay = -sg * fxa
+            az = cg * fxa
     else:
         lift = 0.0; side = 0.0; thrust = 0.0; mom = 0.0
         Fp0 = 0.0; Fp1 = 0.0; Fp2 = 0.0
@@ -509,6 +528,14 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     Mp1 = Mp1 + mom
     Ms0, Ms1, Ms2 = _cross(ss0, ss1, ss2, Fs0, Fs1, Fs2)
     Ms1 = Ms1 + mom
+    if arms and wing_ok:
+        # port sy = -1, starboard sy = +1 (strip_arm_moment)
+        Mp0 = Mp0 - ax0
+        Mp1 = Mp1 + ay
+        Mp2 = Mp2 + az
+        Ms0 = Ms0 + ax0
+        Ms1 = Ms1 + ay
+        Ms2 = Ms2 - az
     M = P[I_MTOT]
     F0 = Fp0 + Fs0 + Ft0 + M * gb0
     F1 = Fp1 + Fs1 + Ft1 + M * gb1

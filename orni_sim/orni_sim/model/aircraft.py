@@ -45,6 +45,8 @@ class WingParams:
     flap_frequency_hz: float
     moment_wings: float         # total wing moment = moment_wings x Appendix A dM_t
     pitch_rate_in_aero: bool
+    load_application: str = "hinge"   # "hinge": each wing's force at its hinge/cg; "strips": each strip's
+                                      # force at its own spanwise position on the flapping wing (r x F summed)
 
     @property
     def n_sections(self) -> int:
@@ -84,6 +86,12 @@ class TailParams:
     cm_form: str
     tail_angle_gain: float
     density_slug_ft3: float     # copied from air so tail_loads() needs only TailParams
+    # actuator limits (rad, rad/s): the plant rejects a command outside [pitch_min, pitch_max] or
+    # |roll| > roll_limit; the controller's inverse saturates at them and rate-limits at pitch_rate_max
+    pitch_min_rad: float = -0.8
+    pitch_max_rad: float = 0.8
+    pitch_rate_max_radps: float = 30.0
+    roll_limit_rad: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -166,6 +174,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
         flap_frequency_hz=v.number("wing.flap_frequency_hz", min=0.0, max=50.0),
         moment_wings=v.number("wing.moment_wings", min=0.0, max=2.0),
         pitch_rate_in_aero=v.boolean("wing.pitch_rate_in_aero", False),
+        load_application=v.choice("wing.load_application", ["hinge", "strips"], "hinge"),
     )
     tail = TailParams(
         ref_area_ft2=v.number("tail.ref_area_ft2", min=0.0, exclusive_min=True, max=100.0),
@@ -188,7 +197,13 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
         cm_form=v.choice("tail.cm_form", ["original", "changed"]),
         tail_angle_gain=v.number("tail.tail_angle_gain", min=0.0, max=2.0),
         density_slug_ft3=air.density_slug_ft3,
+        pitch_min_rad=v.number("tail.actuator.pitch_min_rad", min=-3.2, max=3.2),
+        pitch_max_rad=v.number("tail.actuator.pitch_max_rad", min=-3.2, max=3.2),
+        pitch_rate_max_radps=v.number("tail.actuator.pitch_rate_max_radps", min=0.0, exclusive_min=True, max=1e4),
+        roll_limit_rad=v.number("tail.actuator.roll_limit_rad", min=0.0, max=3.2),
     )
+    if not tail.pitch_max_rad > tail.pitch_min_rad:
+        raise ConfigError(f"{source}: 'tail.actuator.pitch_max_rad': must be > tail.actuator.pitch_min_rad")
     unit = v.choice("mass.inertia_unit", ["slug_ft2", "lbm_ft2"])
     iscale = 1.0 if unit == "slug_ft2" else 1.0 / LBM_PER_SLUG
     bi = v.vector("mass.body_inertia", 3, min=0.0, exclusive_min=True, max=100.0)

@@ -22,7 +22,7 @@ import numpy as np
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.backend import kernels, resolve_backend
 from orni_sim.model.tail import tail_loads
-from orni_sim.model.wing_mst import WingMST
+from orni_sim.model.wing_mst import WingMST, strip_arm_moment
 
 
 def _cross(a, b):
@@ -69,6 +69,7 @@ class FastDynamics:
         self.rho = (m.wing_cg_port_ft, m.wing_cg_stbd_ft)
         self.sig = (1.0, -1.0)
         self.use_q = bool(ac.wing.pitch_rate_in_aero)
+        self.arms = ac.wing.load_application == "strips"   # strip forces at their own positions
         self.hold_mask = True     # hold the stall mask inside each (sub-)step (docs/model.md, "Integration")
         self.locate_stall = True  # split steps at stall switching instants
         self.backend = resolve_backend(backend)
@@ -178,17 +179,21 @@ class FastDynamics:
         g = self.g
         gb = (2 * (qx * qz - qw * qy) * g, 2 * (qy * qz + qw * qx) * g, (1 - 2 * (qx * qx + qy * qy)) * g)
         geo = self._wing_geom(gamma, 0.0, 0.0) if (self.rho[0] != (0.0, 0.0, 0.0) or self.rho[1] != (0.0, 0.0, 0.0)) else None
+        arm = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         if self.aero and V > 0.0:
             if wing_cache is not None:
-                lift, side, thrust, mom = wing_cache
+                wc = wing_cache
             else:
-                lift, side, thrust, mom = self.wing.loads(V, alpha, phase, om, x[11], mask)
+                wc = self.wing.loads(V, alpha, phase, om, x[11], mask, with_arms=self.arms)
+            lift, side, thrust, mom = wc[0], wc[1], wc[2], wc[3]
             ca, sa = math.cos(alpha), math.sin(alpha)
             Fx = thrust * ca + lift * sa
             Fz = thrust * sa - lift * ca
             Fw = ((Fx, side, Fz), (Fx, -side, Fz))
             Ft, Mt = tail_loads((u, v, w), alpha, beta, it, troll, self.tailp, sA, sB)
-            wc = (lift, side, thrust, mom)
+            if self.arms:
+                arm = (strip_arm_moment(wc[4], wc[5], gamma, alpha, -1.0),
+                       strip_arm_moment(wc[4], wc[5], gamma, alpha, 1.0))
         else:
             Fw = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
             mom = 0.0
@@ -196,12 +201,15 @@ class FastDynamics:
             wc = None
         Mw = []
         for i in range(2):
-            s = geo[i][0] if geo is not None else self.r[i]
+            # load_application "strips": the resultant acts at the hinge plus each strip's own arm;
+            # "hinge": at the wing cg (= the hinge for rho = 0, Table 14)
+            s = self.r[i] if (self.arms or geo is None) else geo[i][0]
             sxF = _cross(s, Fw[i])
-            Mw.append((sxF[0], sxF[1] + mom, sxF[2]))
+            a = arm[i]
+            Mw.append((sxF[0] + a[0], sxF[1] + mom + a[1], sxF[2] + a[2]))
         return dict(V=V, alpha=alpha, beta=beta, gamma=gamma, gd=gd, gdd=gdd, gb=gb,
                     F_port=Fw[0], F_stbd=Fw[1], M_port=tuple(Mw[0]), M_stbd=tuple(Mw[1]),
-                    F_tail=tuple(Ft), M_tail=tuple(Mt), wing=wc)
+                    F_tail=tuple(Ft), M_tail=tuple(Mt), wing=None if wc is None else tuple(wc[:4]), wing_cache=wc)
 
     def deriv(self, x, params, wing_cache=None, mask=None):
         """(xdot as a list of 14 floats, loads dict); on the numba backend (without wing_cache) the kernel."""
@@ -271,7 +279,7 @@ class FastDynamics:
         if L["wing"] is not None:
             u, v, w = xl[7], xl[8], xl[9]
             mask = self.wing.attached_mask(L["V"], L["alpha"], xl[13], params[4], xl[11])
-        self._cache = (tuple(xl), L["wing"], mask)
+        self._cache = (tuple(xl), L["wing_cache"], mask)
         return L
 
     def _rk4(self, xs, h, params, mask, wc=None, k1=None):
@@ -436,6 +444,7 @@ def pack_params(dyn: FastDynamics) -> np.ndarray:
     P[K.I_RHO_NZ] = 1.0 if rho_nz else 0.0
     gen = rho_nz or dyn.r[0][0] != -dyn.r[1][0] or dyn.r[0][1] != -dyn.r[1][1] or dyn.r[0][2] != -dyn.r[1][2]
     P[K.I_GEOM_GEN] = 1.0 if gen else 0.0
+    P[K.I_ARMS] = 1.0 if dyn.arms else 0.0
     P[K.I_JB:K.I_JB + 9] = np.array(dyn.Jb, dtype=float).reshape(9)
     P[K.I_JW:K.I_JW + 9] = np.array(dyn.Jw, dtype=float).reshape(9)
     P[K.I_R:K.I_R + 6] = np.array(dyn.r, dtype=float).reshape(6)

@@ -27,6 +27,7 @@ from orni_sim.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
+from orni_sim.model.tail import command_within_limits
 
 TWO_PI = 2.0 * math.pi
 _TRIM_CACHE: dict = {}   # (Aircraft, physics_dt_s, backend) -> TrimResult; trim is deterministic, so caching is safe
@@ -180,6 +181,11 @@ class Plant:
         tr = float(tail_roll_rad)
         if not (math.isfinite(it) and math.isfinite(tr)):
             raise OrniError(f"step: tail command must be finite, got ({tail_pitch_rad!r}, {tail_roll_rad!r})")
+        tp = self.ac.tail
+        if not command_within_limits(it, tr, tp.pitch_min_rad, tp.pitch_max_rad, tp.roll_limit_rad):
+            raise OrniError(f"step: tail command (i_t {it!r} rad, roll {tr!r} rad) outside the actuator limits "
+                            f"[{tp.pitch_min_rad}, {tp.pitch_max_rad}] rad, |roll| <= {tp.roll_limit_rad} rad "
+                            "(tail.actuator in the aircraft config)")
         self._cmd = (it, tr)
         params = self._params()
         x, d = self.dyn.step_eval(self.x, self.dt, self.substeps, params)

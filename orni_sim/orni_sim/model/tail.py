@@ -71,6 +71,14 @@ def tail_loads(vel_body_fts, alpha_rad, beta_rad, it_rad, roll_rad, params: Tail
     return (X, Fy, Fz), (0.0, M, N)
 
 
+def command_within_limits(it_rad: float, roll_rad: float, pitch_min_rad: float, pitch_max_rad: float,
+                          roll_limit_rad: float) -> bool:
+    """The actuator rule, shared by ``Plant.step`` and the plant node: a command ON a limit is
+    accepted, one beyond it (or NaN / inf) is rejected.  Angles in rad."""
+    return (math.isfinite(it_rad) and math.isfinite(roll_rad)
+            and pitch_min_rad <= it_rad <= pitch_max_rad and abs(roll_rad) <= roll_limit_rad)
+
+
 def tail_pitch_moment(airspeed_fts, alpha_rad, beta_rad, it_rad, params: TailParams,
                       cm_alpha_scale=1.0, tail_effectiveness=1.0):
     """(M_lbf_ft, dM/di_t in lbf ft/rad) of the tail at the given state."""

@@ -130,11 +130,14 @@ class WingMST:
         apt = self.ARf * invU * (Fk * aU + gterm * adU) - downwash + theta_bar
         return (apt - (0.75 * invU) * c * ThetaDotP) - self.stall
 
-    def loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None):
+    def loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None, with_arms=False):
         """One wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft); see module doc.
 
         ``mask`` (bool array) overrides the attached/separated criterion (the integrator holds the
         mask over a physics step so the right-hand side is smooth inside the step).
+        ``with_arms``: also return the spanwise first moments of the strip loads,
+        ``sum(y_i dL_i)`` and ``sum(y_i dT_i)`` (lbf ft, y from the hinge along the wing), for the
+        ``load_application: strips`` option (each strip's force at its own position).
         """
         s = math.sin(phase)
         co = math.cos(phase)
@@ -206,6 +209,8 @@ class WingMST:
                                       + (1.0 / 128.0) * (w2 * b0 * s) * self.sum_c4y)
         dMac = self.mac_k * U * U * self.sum_c
         moment = self.moment_factor * (dMa + dMac)
+        if with_arms:
+            return lift, side, thrust, moment, float((y * dL).sum()), float((y * dT).sum())
         return lift, side, thrust, moment
 
     # ------------------------------------------------------------------
@@ -268,6 +273,21 @@ class WingMST:
         moment = self.p.moment_wings * (d["dMa"].sum(axis=1) + d["dMac"].sum(axis=1))
         return dict(phase_rad=phase[:, 0], lift_lbf=lift, thrust_lbf=thrust, moment_lbf_ft=moment,
                     flap_angle_rad=gam, attached_fraction=d["attached"].mean(axis=1))
+
+
+def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
+    """Moment (lbf ft, body FRD, about the hinge) of one wing's strip forces at their own positions.
+
+    Strip i sits at ``R_x(+-gamma) (0, sy y_i, 0)`` from the hinge (``sy`` = -1 port, +1 starboard; both
+    tips rise for gamma > 0, so its z is -y_i sin(gamma)); its force in body axes is
+    ``(dT_i cos a + cos(gamma) dL_i sin a, -sy sin(gamma) dL_i, dT_i sin a - cos(gamma) dL_i cos a)``
+    (the dihedral side force points inboard).  Summing r_i x F_i needs only ``yL = sum y_i dL_i`` and
+    ``yT = sum y_i dT_i``.  Pitch: thrust on a raised wing acts above the cg -> nose down.
+    """
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    ca, sa = math.cos(alpha_b), math.sin(alpha_b)
+    fx = ca * yT + cg * sa * yL
+    return (sy * (cg * sa * yT - (cg * cg * ca + sg * sg) * yL), -sg * fx, -sy * cg * fx)
 
 
 def wing_body_loads(lift, side, thrust, moment, alpha_b, sign):

@@ -79,9 +79,9 @@ failsafe_command        hold        ``hold`` (last valid command) or ``trim`` (t
 failsafe_action         end         ``end`` or ``continue``
 failsafe_end_after_s    2.0         with ``end``: sim time in failsafe before the run ends (s)
 failsafe_step_wait_s    0.0         lockstep failsafe: wall wait per step for a command (s; 0 = one control step)
-tail_pitch_min_rad      -1.5708     accepted tail setting angle range (rad)
-tail_pitch_max_rad      1.5708
-tail_roll_limit_rad     1.5708      accepted |tail roll| (rad)
+tail_pitch_min_rad      (aircraft)  accepted tail setting angle range (rad); default tail.actuator of the aircraft
+tail_pitch_max_rad      (aircraft)
+tail_roll_limit_rad     (aircraft)  accepted |tail roll| (rad)
 startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
 min_state_subscribers   1           matched /orni/state subscriptions to wait for (the mrac; + recorders, viewers)
 min_clock_subscribers   1           matched /clock subscriptions to wait for (the pilot; + recorders)
@@ -99,6 +99,7 @@ import sys
 import time
 
 from orni_sim.errors import ConfigError, OrniError
+from orni_sim.model.tail import command_within_limits
 from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
 from orni_sim.nodes.common import cpu_s as _cpu_s
 
@@ -121,9 +122,9 @@ PARAMETERS = [
     ("failsafe_action", "end", "end | continue"),
     ("failsafe_end_after_s", 2.0, "failsafe_action end: sim time in failsafe before the run ends (s)"),
     ("failsafe_step_wait_s", 0.0, "lockstep failsafe: wall time to wait per step for a command (s); 0 = one control step"),
-    ("tail_pitch_min_rad", -1.5708, "smallest accepted tail setting angle (rad)"),
-    ("tail_pitch_max_rad", 1.5708, "largest accepted tail setting angle (rad)"),
-    ("tail_roll_limit_rad", 1.5708, "largest accepted |tail roll angle| (rad)"),
+    ("tail_pitch_min_rad", _UNSET, "smallest accepted tail setting angle (rad); unset = aircraft tail.actuator"),
+    ("tail_pitch_max_rad", _UNSET, "largest accepted tail setting angle (rad); unset = aircraft tail.actuator"),
+    ("tail_roll_limit_rad", _UNSET, "largest accepted |tail roll angle| (rad); unset = aircraft tail.actuator"),
     ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
     ("min_state_subscribers", 1, "matched /orni/state subscriptions to wait for at start-up (the mrac)"),
     ("min_clock_subscribers", 1, "matched /clock subscriptions to wait for at start-up (the pilot)"),
@@ -161,9 +162,9 @@ def resolve(v) -> dict:
         "failsafe_action": v.choice("failsafe_action", ["end", "continue"]),
         "failsafe_end_after_s": v.number("failsafe_end_after_s", min=0.0, max=1e6),
         "failsafe_step_wait_s": v.number("failsafe_step_wait_s", min=0.0, max=60.0),
-        "tail_pitch_min_rad": v.number("tail_pitch_min_rad", min=-3.2, max=3.2),
-        "tail_pitch_max_rad": v.number("tail_pitch_max_rad", min=-3.2, max=3.2),
-        "tail_roll_limit_rad": v.number("tail_roll_limit_rad", min=0.0, max=3.2),
+        "tail_pitch_min_rad": opt("tail_pitch_min_rad", lambda: v.number("tail_pitch_min_rad", min=-3.2, max=3.2)),
+        "tail_pitch_max_rad": opt("tail_pitch_max_rad", lambda: v.number("tail_pitch_max_rad", min=-3.2, max=3.2)),
+        "tail_roll_limit_rad": opt("tail_roll_limit_rad", lambda: v.number("tail_roll_limit_rad", min=0.0, max=3.2)),
         "startup_timeout_s": v.number("startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "min_state_subscribers": v.integer("min_state_subscribers", min=0, max=100),
         "min_clock_subscribers": v.integer("min_clock_subscribers", min=0, max=100),
@@ -173,7 +174,8 @@ def resolve(v) -> dict:
         "stop_on_divergence": v.boolean("stop_on_divergence"),
         "result_file": v.string("result_file"),
     }
-    if not out["tail_pitch_max_rad"] > out["tail_pitch_min_rad"]:
+    lo, hi = out["tail_pitch_min_rad"], out["tail_pitch_max_rad"]
+    if lo is not None and hi is not None and not hi > lo:
         raise ConfigError("parameters: 'tail_pitch_max_rad': must be > tail_pitch_min_rad")
     return out
 
@@ -191,6 +193,15 @@ def resolve_with_scenario(p: dict) -> tuple:
         p["substeps"] = sc.substeps if sc.substeps is not None else ac.sim.substeps
     if p["duration_s"] is None:
         p["duration_s"] = sc.duration_s
+    for key, val in (("tail_pitch_min_rad", ac.tail.pitch_min_rad), ("tail_pitch_max_rad", ac.tail.pitch_max_rad),
+                     ("tail_roll_limit_rad", ac.tail.roll_limit_rad)):
+        if p[key] is None:
+            p[key] = val       # the actuator limits of the aircraft (tail.actuator)
+    if not p["tail_pitch_max_rad"] > p["tail_pitch_min_rad"]:
+        raise ConfigError("parameters: 'tail_pitch_max_rad': must be > tail_pitch_min_rad")
+    # the node's limits ARE the plant's actuator limits (one rule: model.tail.command_within_limits)
+    ac = ac.replace(**{"tail.pitch_min_rad": p["tail_pitch_min_rad"], "tail.pitch_max_rad": p["tail_pitch_max_rad"],
+                       "tail.roll_limit_rad": p["tail_roll_limit_rad"]})
     p["control_rate_hz"] = 1.0 / (p["physics_dt_s"] * p["substeps"])  # derived, for the log
     return p, sc, ac
 
@@ -342,9 +353,8 @@ def _make_node_class():
 
         def _on_cmd_values(self, now, step, it, roll):
             p = self.params
-            ok = (math.isfinite(it) and math.isfinite(roll)
-                  and p["tail_pitch_min_rad"] <= it <= p["tail_pitch_max_rad"]
-                  and abs(roll) <= p["tail_roll_limit_rad"])
+            ok = command_within_limits(it, roll, p["tail_pitch_min_rad"], p["tail_pitch_max_rad"],
+                                       p["tail_roll_limit_rad"])
             cur = self.out.step
             if step > cur:
                 ok = False  # answers a state that does not exist yet
