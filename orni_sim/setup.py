@@ -15,9 +15,13 @@ setup(
     description="Slow Hawk ornithopter plant: pure numpy flight model and thin rclpy nodes",
     license="Apache-2.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
+    # the loopback Fast DDS profile (orni_sim.network): inside the package, so that it is found from
+    # an editable install, the venv and a colcon install alike; a copy in share/ for FASTDDS_DEFAULT_PROFILES_FILE
+    package_data={package_name: ["config/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["orni_sim/config/fastdds_loopback.xml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

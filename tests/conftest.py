@@ -7,10 +7,11 @@ Runs before any test module is imported:
   whole run, so two runs on this machine (two engineers, CI beside a developer)
   never share a domain and cannot hear each other.  A value set by the user is
   deliberately overridden (``ORNI_TEST_DOMAIN_ID`` forces one).
-* ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set: DDS stays on loopback.
+* the DDS configuration of ``orni_sim.network`` (``ensure_ros_env``): the loopback Fast DDS
+  profile unless the caller set their own DDS environment -- no socket off 127.0.0.1.
 * ``HOME`` and the XDG dirs point at a fresh temp dir (rerun writes analytics to
   ``~/.config/rerun``; ROS writes ``~/.ros/log``), removed at the end.
-* ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.env.ensure_ros_env``).
+* ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.env.ensure_ros_env``, as the DDS part).
 
 Fixtures: ``repo_root``, ``venv_prefix``, ``venv_python``, ``ros2_exe``,
 ``ros_env`` (a copy of the environment for subprocesses; fails -- never skips --
@@ -59,7 +60,6 @@ def _claim_domain_id() -> int:
 
 def _setup_env() -> Path:
     os.environ["ROS_DOMAIN_ID"] = str(_claim_domain_id())
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     home = Path(tempfile.mkdtemp(prefix="orni-test-home-"))
     os.environ["HOME"] = str(home)
     for var, sub in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache"),
@@ -77,9 +77,10 @@ _TEST_HOME = _setup_env()
 
 
 def pytest_report_header(config):
-    return (f"orni: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
-            f"HOME={_TEST_HOME} python={sys.executable}")
+    from orni_sim.network import applied
+
+    return [f"orni: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} HOME={_TEST_HOME} python={sys.executable}",
+            f"orni: DDS: {applied().describe()}"]
 
 
 def pytest_unconfigure(config):
@@ -124,7 +125,7 @@ def ros2_exe(venv_prefix) -> Path:
 
 @pytest.fixture(scope="session")
 def ros_env(venv_prefix) -> dict:
-    """Environment for ROS subprocesses: this run's domain, loopback, temp HOME, venv first on PATH."""
+    """Environment for ROS subprocesses: this run's domain, its DDS configuration, temp HOME, venv first on PATH."""
     try:
         import rclpy  # noqa: F401
         import orni_msgs.msg  # noqa: F401

@@ -118,8 +118,7 @@ def test_controller_config_overrides_and_errors():
 
 
 def _orni(*args, cwd):
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = dict(os.environ)                      # the test run's DDS configuration (conftest)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), str(ROOT / "orni_sim"), str(ROOT / "orni_control"),
                                          env.get("PYTHONPATH", "")])
     return subprocess.run([sys.executable, "-m", "orni", *args], cwd=cwd, env=env,

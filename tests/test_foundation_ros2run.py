@@ -219,15 +219,25 @@ def test_shim_is_not_mistaken_for_a_real_ros2(ros2_exe, ros_env, repo_root):
     assert r.returncode != 0 and "No executable found" in r.stderr
 
 
-def test_shim_sets_loopback_discovery(ros2_exe, ros_env):
-    env = {k: v for k, v in ros_env.items() if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")}
-    r = _run([ros2_exe, "run", "--prefix", "printenv ROS_AUTOMATIC_DISCOVERY_RANGE AMENT_PREFIX_PATH",
-              "orni_sim", "plant"], env)
+def test_shim_sets_loopback_dds(ros2_exe, ros_env):
+    """The shim applies orni_sim.network: the loopback profile by default, a user's choice kept."""
+    from orni_sim.network import DDS_VARIABLES, profile_path
+
+    env = {k: v for k, v in ros_env.items() if k not in (*DDS_VARIABLES, "AMENT_PREFIX_PATH")}
+    show = "printenv FASTDDS_DEFAULT_PROFILES_FILE ROS_AUTOMATIC_DISCOVERY_RANGE AMENT_PREFIX_PATH"
+    r = _run([ros2_exe, "run", "--prefix", show, "orni_sim", "plant"], env)
     out = r.stdout.split()
-    assert out[0] == "LOCALHOST" and str(ros2_exe.parent.parent) in out[1].split(os.pathsep), r.stdout + r.stderr
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"  # a user's choice is kept
-    r = _run([ros2_exe, "run", "--prefix", "printenv ROS_AUTOMATIC_DISCOVERY_RANGE", "orni_sim", "plant"], env)
-    assert r.stdout.split()[0] == "SUBNET"
+    assert len(out) == 3, r.stdout + r.stderr
+    assert Path(out[0]).samefile(profile_path()) and out[1] == "SYSTEM_DEFAULT", r.stdout
+    assert str(ros2_exe.parent.parent) in out[2].split(os.pathsep), r.stdout
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"  # a user's choice is kept, and no profile is added
+    r = _run([ros2_exe, "run", "--prefix", "printenv ROS_AUTOMATIC_DISCOVERY_RANGE FASTDDS_DEFAULT_PROFILES_FILE",
+              "orni_sim", "plant"], env)
+    assert r.stdout.split() == ["SUBNET"], r.stdout + r.stderr
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "NEARBY"  # bad input: one line naming the variable, exit 2
+    r = _run([ros2_exe, "run", "orni_sim", "plant"], env)
+    assert r.returncode == 2 and _nonblank(r.stderr) == [
+        "ros2: error: ROS_AUTOMATIC_DISCOVERY_RANGE: 'NEARBY' is not one of OFF, LOCALHOST, SUBNET, SYSTEM_DEFAULT"], r.stderr
 
 
 # -----------------------------------------------------------------------------

@@ -130,7 +130,7 @@ def clean_env(venv: Path) -> dict:
         env.pop(k, None)
     env["VIRTUAL_ENV"] = str(venv)
     env["PATH"] = os.pathsep.join([str(venv / "bin"), env.get("PATH", "")])
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # nothing run here starts DDS (cmake, pip, imports); the DDS policy is orni_sim.network's
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     return env
 

@@ -56,7 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: "list[str] | None" = None) -> int:
-    ensure_ros_env()
+    try:
+        ensure_ros_env()     # the DDS configuration (orni_sim.network): children inherit it
+    except OrniError as err:
+        print(f"orni: error: {err}", file=sys.stderr)
+        return err.exit_code
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):

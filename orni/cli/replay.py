@@ -45,11 +45,14 @@ def run(args) -> int:
 
     from orni.recording.replay import replay
 
+    from orni_sim.network import log_line
+
     rclpy.init()
     node = rclpy.create_node("orni_replay")
     try:
         st = replay(node, args.file, rate=args.rate, topics=set(args.topics) if args.topics else None,
-                    wait_subscribers=args.wait_subscribers)
+                    wait_subscribers=args.wait_subscribers,
+                    on_start=lambda: print(log_line("orni replay"), file=sys.stderr, flush=True))
         # give reliable delivery a moment before the publishers go away
         end = __import__("time").monotonic() + 0.5
         while __import__("time").monotonic() < end:

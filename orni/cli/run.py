@@ -9,8 +9,10 @@ other nodes (SIGINT, SIGTERM after a grace period, then SIGKILL), and prints the
 prints (orni.metrics.compute_metrics) -- from the recording when it is complete, else from the
 plant's and controller's own result files.
 
-Environment: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set; ``ROS_DOMAIN_ID``: kept if
-set, else a free one in 1..101 is claimed with the test suite's lock files (orni.launch).
+Environment: the DDS configuration of :mod:`orni_sim.network` (the loopback profile unless you chose
+otherwise; ``--dds open`` = ``ORNI_DDS=open``: plain ROS defaults for a multi-host run), inherited
+by every node and named in one log line; ``ROS_DOMAIN_ID``: kept if set, else a free one in 1..101 is
+claimed with the test suite's lock files (orni.launch).
 
 Outputs (``-o DIR``, default ``./runs/<YYYYmmdd-HHMMSS>-<scenario>/``): ``run.mcap`` (recording),
 ``run.rrd`` (rerun), ``metrics.json``, ``report.md`` + ``run.png``, ``scenario.yaml``,
@@ -49,6 +51,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also stream live to this rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy; "
                         "start it with 'rerun --bind 127.0.0.1')")
     p.add_argument("--no-report", action="store_true", help="skip the PNG/markdown report")
+    p.add_argument("--dds", choices=["loopback", "open"], default=None,
+                   help="DDS for this run: loopback (the default unless you set your own DDS environment: no other "
+                        "host can reach the graph) or open (plain ROS 2 defaults, for a multi-host run: every "
+                        "interface); the same as ORNI_DDS=loopback|open (README \"Networking\")")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="extra node parameter, e.g. plant:command_timeout_s:=1.0 (repeatable)")
     p.add_argument("--startup-timeout-s", type=float, default=60.0, help="wall time for the graph to connect (s)")
@@ -105,8 +111,9 @@ def run(args: argparse.Namespace) -> int:
     from orni.launch import Launcher, claim_domain_id, find_executable
     from orni.scenario import load_scenario, make_pilot, resolve_scenario_path
 
-    ensure_ros_env()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.dds:
+        os.environ["ORNI_DDS"] = args.dds
+    ensure_ros_env()                             # the DDS configuration, inherited by every node
     if not 0 <= args.rt_priority <= 98:
         raise ConfigError(f"--rt-priority: {args.rt_priority} is not in 0..98 (the plant runs at N+1)")
     src = resolve_scenario_path(args.scenario).resolve()
@@ -159,6 +166,9 @@ def run(args: argparse.Namespace) -> int:
     L = Launcher(logs)
     _log(f"scenario {sc.name} ({sc.description or src}); timing {args.timing}; ROS_DOMAIN_ID="
          f"{os.environ['ROS_DOMAIN_ID']}; outputs in {out}")
+    from orni_sim.network import applied
+
+    _log(f"DDS: {applied().describe()}")
     t0 = time.monotonic()
     status, failure = 0, ""
     rcs: dict = {}
@@ -232,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
     from orni.metrics import compute_metrics
 
     summary = {"scenario": sc.name, "description": sc.description, "timing": args.timing,
-               "rt_priority": args.rt_priority,
+               "rt_priority": args.rt_priority, "dds": applied().describe(),
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]), "output_dir": str(out),
                "wall_time_s": round(wall, 3), "exit_status": status, "error": failure or None,
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}

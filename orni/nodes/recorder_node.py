@@ -190,7 +190,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: "list[str] | None" = None) -> int:
-    ensure_ros_env()
+    try:
+        ensure_ros_env()             # the DDS configuration (orni_sim.network), before rclpy.init
+    except OrniError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    from orni_sim.network import log_line
+
+    print(log_line(PROG), file=sys.stderr, flush=True)
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args

@@ -400,7 +400,14 @@ def _fail(msg: str) -> int:
 
 
 def main(argv=None) -> int:
-    ensure_ros_env()
+    try:
+        ensure_ros_env()             # the DDS configuration (orni_sim.network), before rclpy.init
+    except OrniError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    from orni_sim.network import log_line
+
+    print(log_line(PROG), file=sys.stderr, flush=True)
     import signal
     from pathlib import Path
 

@@ -81,8 +81,9 @@ def _publish_with_backpressure(pub, data: bytes, should_stop) -> bool:
 
 
 def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0, wait_timeout_s: float = 30.0,
-           depth: int = 1000, should_stop=lambda: False) -> ReplayStats:
-    """Publish ``path`` through ``node`` (an rclpy Node); returns what was sent."""
+           depth: int = 1000, should_stop=lambda: False, on_start=None) -> ReplayStats:
+    """Publish ``path`` through ``node`` (an rclpy Node); returns what was sent.  ``on_start()`` is
+    called once the file has been checked, before anything is published."""
     import rclpy
     from mcap.reader import make_reader
     from rosgraph_msgs.msg import Clock
@@ -107,6 +108,8 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
             stats.per_topic[ch.topic] = 0
         if not pubs:
             raise RecordingError(f"{p}: no CDR topics to replay")
+        if on_start is not None:
+            on_start()
         has_clock = any(t == "/clock" for t, _ in pubs.values())
         clock_pub = None if has_clock else node.create_publisher(Clock, "/clock", 10)
         if wait_subscribers > 0:

@@ -2,7 +2,9 @@
 
 ``run_node(prog, factory)`` is the whole ``main()`` of a node:
 
-* ``ensure_ros_env()`` first (DDS discovery on loopback, AMENT_PREFIX_PATH);
+* ``ensure_ros_env()`` first (the DDS configuration of :mod:`orni_sim.network` -- the loopback
+  profile unless the user chose otherwise -- and AMENT_PREFIX_PATH), then ONE line
+  ``<prog>: DDS: ...`` saying which DDS configuration is in force;
 * ``rclpy.init`` with the process arguments (``--ros-args -p``, ``--params-file``);
 * builds the node with ``factory()``; an :class:`~orni_sim.errors.OrniError`
   (e.g. a bad parameter) becomes ONE line ``<prog>: error: <msg>`` and exit 2;
@@ -195,7 +197,14 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     # takes ~0.1 s) means a quiet exit 0, not a traceback or a -15.
     signal.signal(signal.SIGINT, _quiet_exit)
     signal.signal(signal.SIGTERM, _quiet_exit)
-    ensure_ros_env()
+    try:
+        ensure_ros_env()             # before rclpy.init: `ros2 run` without the shim is closed too
+    except OrniError as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    from orni_sim.network import log_line
+
+    print(log_line(prog), file=sys.stderr, flush=True)
     args = list(sys.argv if argv is None else argv)
     try:
         import rclpy
