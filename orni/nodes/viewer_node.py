@@ -29,9 +29,11 @@ import numpy as np
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.errors import OrniError
+from orni_sim.network import LOOPBACK_HOST
 
 PROG = "viewer"
-DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+#: the viewer this node connects to (a client; this node serves nothing): loopback
+DEFAULT_URL = f"rerun+http://{LOOPBACK_HOST}:9876/proxy"
 #: default wall seconds between batches: with a live viewer (latency) / file only (fewer, larger chunks)
 FLUSH_PERIOD_LIVE_S = 0.1
 FLUSH_PERIOD_FILE_S = 1.0
