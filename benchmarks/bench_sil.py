@@ -2,6 +2,7 @@
 """SIL benchmark: lockstep speed against the bare rclpy round-trip floor, and real-time quality.
 
     python benchmarks/bench_sil.py [--json] [--rt-duration-s 60] [--pingpong-n 3000] [--skip-rt]
+    python benchmarks/bench_sil.py --compare-dds 4 [--skip-record]   # loopback profile vs LOCALHOST only
 
 Measured in ONE run, on this machine:
 
@@ -29,8 +30,15 @@ Measured in ONE run, on this machine:
    the machine's scheduler (on a VM: the hypervisor) gives any process: if the floor has overruns,
    no stack on this machine can have zero.
 
-Every process gets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set) and a ROS_DOMAIN_ID of its
-own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
+5. ``--compare-dds N``: instead of the above, N rounds of (floors + lockstep bare + lockstep with
+   recorder and viewer) under each of two DDS configurations -- ``loopback_profile`` (orni's default
+   since issue 15: the Fast DDS profile of orni_sim.network) and ``localhost_only`` (what ran before
+   it: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` without a profile, via ``ORNI_DDS=open``) --
+   each round a fresh ``bench_sil.py --repeats 1`` process per configuration, the order alternating
+   between rounds; per configuration the median ms/step and ratio to its own floor.
+
+Every process gets orni's DDS configuration (orni_sim.network: the loopback profile unless set) and a
+ROS_DOMAIN_ID of its own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
 """
 from __future__ import annotations
 
@@ -92,7 +100,7 @@ def pingpong(n: int, env: dict, kind: str = "single") -> dict:
 
     child = subprocess.Popen([sys.executable, __file__, "--echo", kind], stdout=subprocess.PIPE, text=True, env=env)
     assert child.stdout.readline().strip() == "ready"
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]   # the DDS configuration: main() applied it here
     rclpy.init()
     node = rclpy.create_node("bench_ping")
     got = []
@@ -187,6 +195,68 @@ def orni_run(args: list, env: dict, timeout=900) -> dict:
     return j
 
 
+#: --compare-dds: name -> what is set on top of an environment without any DDS variable
+DDS_CONFIGS = {
+    "loopback_profile": {},                                                   # orni's default (issue 15)
+    "localhost_only": {"ORNI_DDS": "open", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},   # before it
+}
+
+
+def compare_dds(a) -> int:
+    """N rounds, each: one ``bench_sil.py --repeats 1`` process per DDS configuration (order alternating)."""
+    import statistics
+
+    from orni.launch import claim_domain_id
+    from orni_sim.network import DDS_VARIABLES
+
+    base = {k: v for k, v in os.environ.items() if k not in DDS_VARIABLES}
+    if not base.get("ROS_DOMAIN_ID"):
+        base["ROS_DOMAIN_ID"] = str(claim_domain_id())
+    rows = {name: [] for name in DDS_CONFIGS}
+    load0 = os.getloadavg()[0]
+    for i in range(a.compare_dds):
+        order = list(DDS_CONFIGS) if i % 2 == 0 else list(reversed(DDS_CONFIGS))
+        for name in order:
+            print(f"bench_sil: compare-dds round {i + 1}/{a.compare_dds}: {name} ...", file=sys.stderr, flush=True)
+            cmd = [sys.executable, __file__, "--json", "--skip-rt", "--repeats", "1", "--pingpong-n", str(a.pingpong_n)]
+            if a.skip_record:
+                cmd.append("--skip-record")
+            r = subprocess.run(cmd, env={**base, **DDS_CONFIGS[name]}, capture_output=True, text=True, timeout=1800)
+            if r.returncode != 0:
+                print(f"bench_sil: error: {name}: {r.stderr.strip()[-1500:]}", file=sys.stderr)
+                return 1
+            j = json.loads(r.stdout)
+            rep = j["lockstep_repeats"][0]
+            row = {"round": i + 1, "dds": j["dds"], "floor_single_ms": rep["floor_single_mean_ms"],
+                   "floor_events_ms": rep["floor_events_mean_ms"], "lockstep_ms_per_step": rep["wall_per_step_ms"],
+                   "ratio_to_floor": rep["ratio_to_floor"], "ratio_to_events_floor": rep["ratio_to_events_floor"]}
+            if "lockstep_record_view" in j:
+                row["record_view_ms_per_step"] = j["lockstep_record_view"]["wall_per_step_ms"]
+                row["record_view_ratio_to_floor"] = j["lockstep_record_view"]["ratio_to_floor_mean"]
+            rows[name].append(row)
+    med = {name: {k: statistics.median(r[k] for r in rs) for k in rs[0] if k not in ("round", "dds")}
+           for name, rs in rows.items()}
+    res = {"date": time.strftime("%Y-%m-%d %H:%M"), "cpus": os.cpu_count(), "load_avg_1min": [load0, os.getloadavg()[0]],
+           "rounds": a.compare_dds, "configs": {n: rows[n][0]["dds"] for n in rows}, "rows": rows, "median": med}
+    if a.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    for name, rs in rows.items():
+        print(f"{name}: {rs[0]['dds']}")
+        for r in rs:
+            rv = (f"; +recorder+viewer {r['record_view_ms_per_step']:.3f} ms/step "
+                  f"({r['record_view_ratio_to_floor']:.2f}x)" if "record_view_ms_per_step" in r else "")
+            print(f"  round {r['round']}: floor {r['floor_single_ms']:.3f} ms (SingleThreaded), {r['floor_events_ms']:.3f} "
+                  f"ms (Events); lockstep {r['lockstep_ms_per_step']:.3f} ms/step -> {r['ratio_to_floor']:.2f}x / "
+                  f"{r['ratio_to_events_floor']:.2f}x{rv}")
+        m = med[name]
+        print(f"  median: lockstep {m['lockstep_ms_per_step']:.3f} ms/step, {m['ratio_to_floor']:.2f}x the SingleThreaded "
+              f"floor, {m['ratio_to_events_floor']:.2f}x the Events floor"
+              + (f"; +recorder+viewer {m['record_view_ms_per_step']:.3f} ms/step" if "record_view_ms_per_step" in m else ""))
+    print(f"load average (1 min) {load0:.2f} -> {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    return 0
+
+
 def main(argv=None) -> int:
     if argv is None and "--echo" in sys.argv:
         return _echo_main(sys.argv[-1])
@@ -203,12 +273,23 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-record", action="store_true", help="lockstep: skip the run with recorder + viewer")
     ap.add_argument("--repeats", type=int, default=3,
                     help="lockstep: floors + bare run this many times, interleaved; the ratio is the median (default 3)")
+    ap.add_argument("--compare-dds", type=int, default=0, metavar="N",
+                    help="N interleaved rounds: the loopback DDS profile against LOCALHOST only (see above)")
     a = ap.parse_args(argv)
 
     from orni.launch import claim_domain_id
+    from orni_sim.env import ensure_ros_env
+    from orni_sim.errors import OrniError
+    from orni_sim.network import applied
 
+    if a.compare_dds:
+        return compare_dds(a)
+    try:
+        ensure_ros_env()        # this process (the ping side of the floors) and every child
+    except OrniError as err:
+        print(f"bench_sil: error: {err}", file=sys.stderr)
+        return 2
     env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     home = Path(tempfile.mkdtemp(prefix="orni-bench-home-"))
     for sub in (".config", ".cache", ".local/share"):
         (home / sub).mkdir(parents=True, exist_ok=True)
@@ -216,14 +297,10 @@ def main(argv=None) -> int:
                XDG_DATA_HOME=str(home / ".local/share"), ROS_LOG_DIR=str(home / ".ros/log"))
     if not env.get("ROS_DOMAIN_ID"):
         env["ROS_DOMAIN_ID"] = str(claim_domain_id())
-    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
-    from orni_sim.env import ensure_ros_env
-
-    ensure_ros_env()
-    env["AMENT_PREFIX_PATH"] = os.environ.get("AMENT_PREFIX_PATH", "")
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     work = Path(tempfile.mkdtemp(prefix="orni-bench-sil-"))
     res = {"machine": {"cpus": os.cpu_count(), "load_avg_1min_at_start": os.getloadavg()[0]},
-           "date": time.strftime("%Y-%m-%d %H:%M")}
+           "date": time.strftime("%Y-%m-%d %H:%M"), "dds": applied().describe()}
 
     # the floor moves with the machine (0.46-0.76 ms within one evening here): each lockstep run is
     # set against the floors measured right before it, and the run is repeated, interleaved

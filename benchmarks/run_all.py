@@ -27,7 +27,7 @@ campaign PNGs, lockstep without the recorder+viewer run) -- for a smoke test, no
 ``--markdown``: the README table, headed by the machine (nproc, CPU model from /proc/cpuinfo,
 python) and the date.  ``--json``: everything (the raw JSON of each script too) on stdout.
 
-Environment: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set; one ROS_DOMAIN_ID claimed for the
+Environment: orni's DDS configuration (orni_sim.network: loopback unless set); one ROS_DOMAIN_ID claimed for the
 whole run (orni.launch.claim_domain_id, the test suite's lock files) and passed to every script;
 HOME/XDG dirs in a temp dir (rerun and ROS write there).  Exit status: 0 when every script ran,
 1 when one failed (its row says FAILED with the script's last error lines; the others still run).
@@ -81,10 +81,7 @@ def bench_env(tmp: Path) -> dict:
     from orni_sim.env import ensure_ros_env
 
     env = dict(os.environ)
-    ensure_ros_env(env)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
-        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ensure_ros_env(env)                         # the DDS configuration (orni_sim.network) + AMENT_PREFIX_PATH
     if not env.get("ROS_DOMAIN_ID", "").strip():
         env["ROS_DOMAIN_ID"] = str(claim_domain_id())   # held (flock) until this process exits
     home = tmp / "home"

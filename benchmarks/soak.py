@@ -23,7 +23,7 @@ result file (``result_file`` / ``status_file``, which ``orni run`` always sets) 
 that spill to an anonymous temporary file (orni_sim.nodes.msgconv.SpillRows), so their memory stays
 flat; what holding them in memory would have cost is printed beside the measured growth.
 
-Environment: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set; a ROS_DOMAIN_ID of its own
+Environment: orni's DDS configuration (orni_sim.network: loopback unless set); a ROS_DOMAIN_ID of its own
 (orni.launch.claim_domain_id); HOME/XDG in a temp dir.  Not a CI test: the figures depend on the load.
 """
 from __future__ import annotations
@@ -86,8 +86,7 @@ def main(argv=None) -> int:
     from orni_sim.env import ensure_ros_env
 
     ensure_ros_env()
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = dict(os.environ)                      # with the DDS configuration ensure_ros_env() applied
     if not env.get("ROS_DOMAIN_ID", "").strip():
         env["ROS_DOMAIN_ID"] = str(claim_domain_id())
     work = Path(a.output_dir) if a.output_dir else Path(tempfile.mkdtemp(prefix="orni-soak-"))
