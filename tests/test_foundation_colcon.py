@@ -90,6 +90,11 @@ def test_colcon_build_installs_each_package_once(colcon_install):
     assert (inst / "orni" / "share" / "orni" / "config" / "slowhawk.yaml").is_file()
     site = "lib/python%d.%d/site-packages" % sys.version_info[:2]
     assert (inst / "orni_msgs" / site / "orni_msgs" / "msg" / "__init__.py").is_file()
+    # the loopback Fast DDS profile (orni_sim.network): package data, and a copy in share/
+    prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"
+    assert prof.is_file() and (inst / "orni_sim" / "share" / "orni_sim" / "config" / "fastdds_loopback.xml").is_file()
+    assert prof.read_bytes() == (Path(__file__).resolve().parents[1] / "orni_sim" / "orni_sim" / "config" /
+                                 "fastdds_loopback.xml").read_bytes()
     # the root package `orni` ships only python package orni/: no second copy of the others
     root_site = inst / "orni" / site
     assert sorted(p.name for p in root_site.iterdir() if not p.name.endswith(".egg-info")) == ["orni"]
@@ -102,7 +107,9 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
     """As after `source install/setup.bash`: the executable comes from install/, not from the venv."""
     inst = colcon_install
     site = "lib/python%d.%d/site-packages" % sys.version_info[:2]
-    env = dict(ros_env)
+    from orni_sim.network import DDS_VARIABLES
+
+    env = {k: v for k, v in ros_env.items() if k not in DDS_VARIABLES}   # the installed orni_sim decides
     pkgs = ["orni_msgs", "orni_sim", "orni_control", "orni"]
     env["AMENT_PREFIX_PATH"] = os.pathsep.join([*(str(inst / p) for p in pkgs), str(venv_prefix)])
     env["PYTHONPATH"] = os.pathsep.join(str(inst / p / site) for p in pkgs)
@@ -125,6 +132,9 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
     rest, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out + rest
     assert "duration_s=7.0" in out
+    # the installed copy closed itself with the installed profile
+    prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"
+    assert "plant: DDS: loopback only (default)" in out and str(prof) in out, out
     # the node really ran the installed copy
     probe = subprocess.run([str(venv_prefix / "bin" / "python"), "-c",
                             "import orni_sim, orni_msgs; print(orni_sim.__file__); print(orni_msgs.__file__)"],

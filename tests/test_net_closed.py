@@ -98,6 +98,19 @@ def test_a_users_profile_is_used_as_it_is(tmp_path):
     assert cfg.mode == "loopback" and str(prof) in cfg.reason and out["FASTDDS_DEFAULT_PROFILES_FILE"] != str(prof)
 
 
+def test_a_copy_of_the_orni_profile_counts_as_ours(tmp_path):
+    """e.g. inherited from another orni checkout: the loopback rules apply (the range is fixed too)."""
+    from orni_sim.network import profile_path
+
+    cp = tmp_path / "copy.xml"
+    cp.write_bytes(profile_path().read_bytes())
+    cfg, out = _decide(FASTDDS_DEFAULT_PROFILES_FILE=str(cp), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    assert cfg.mode == "loopback" and out["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    cp.write_text(cp.read_text().replace("127.0.0.1", "0.0.0.0"))      # edited: then it is the user's own
+    cfg, out = _decide(FASTDDS_DEFAULT_PROFILES_FILE=str(cp))
+    assert cfg.mode == "profile" and "ROS_AUTOMATIC_DISCOVERY_RANGE" not in out
+
+
 def test_other_rmw_keeps_localhost_discovery():
     cfg, out = _decide(RMW_IMPLEMENTATION="rmw_cyclonedds_cpp")
     assert cfg.mode == "other-rmw" and not cfg.closed and out["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"

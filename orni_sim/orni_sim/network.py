@@ -91,11 +91,18 @@ def profile_path() -> Path:
 
 
 def _is_shipped_profile(path: str) -> bool:
+    """``path`` is orni's profile: one of the shipped files, or a byte-identical copy (another
+    checkout or install of orni, inherited from a parent process)."""
     try:
         real = os.path.realpath(path)
+        shipped = [c for c in profile_candidates() if c.is_file()]
+        if any(os.path.realpath(c) == real for c in shipped):
+            return True
+        if not shipped or not os.path.isfile(real):
+            return False
+        return Path(real).read_bytes() == shipped[0].read_bytes()
     except OSError:
         return False
-    return any(os.path.realpath(c) == real for c in profile_candidates() if c.is_file())
 
 
 @dataclass(frozen=True)
