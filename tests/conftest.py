@@ -69,11 +69,25 @@ def _setup_env() -> Path:
     os.environ["ROS_LOG_DIR"] = str(home / ".ros" / "log")
     os.environ["PYTHONUNBUFFERED"] = "1"
     from orni_sim.env import ensure_ros_env
-    ensure_ros_env()
+    from orni_sim.errors import OrniError
+
+    global _ENV_ERROR
+    try:
+        ensure_ros_env()         # the DDS configuration (orni_sim.network) for this run and its children
+    except OrniError as err:     # e.g. ORNI_DDS=shut: reported by pytest_configure, one line
+        _ENV_ERROR = str(err)
     return home
 
 
+_ENV_ERROR = None
+
+
 _TEST_HOME = _setup_env()
+
+
+def pytest_configure(config):
+    if _ENV_ERROR:
+        raise pytest.UsageError(f"orni tests: {_ENV_ERROR}")
 
 
 def pytest_report_header(config):
