@@ -132,9 +132,10 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
     rest, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out + rest
     assert "duration_s=7.0" in out
-    # the installed copy closed itself with the installed profile
+    # the installed copy closed itself (the shim applied the policy first) with the installed profile
     prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"
-    assert "plant: DDS: loopback only (default)" in out and str(prof) in out, out
+    line = next((ln for ln in out.splitlines() if ln.startswith("plant: DDS: ")), "")
+    assert line.startswith("plant: DDS: loopback only (") and f"profile {prof} " in line, out
     # the node really ran the installed copy
     probe = subprocess.run([str(venv_prefix / "bin" / "python"), "-c",
                             "import orni_sim, orni_msgs; print(orni_sim.__file__); print(orni_msgs.__file__)"],

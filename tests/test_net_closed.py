@@ -84,6 +84,16 @@ def test_a_users_open_choice_is_kept_untouched(env, reason):
     assert cfg.describe().startswith("OPEN (")
 
 
+def test_open_drops_an_inherited_orni_profile_and_names_a_users(tmp_path):
+    _, closed = _decide()                                # what an orni parent passes on
+    cfg, out = _decide(**closed, ORNI_DDS="open")        # e.g. `orni run --dds open` from that shell
+    assert cfg.mode == "open" and "FASTDDS_DEFAULT_PROFILES_FILE" not in out and cfg.profile is None
+    prof = tmp_path / "mine.xml"
+    prof.write_text("<dds/>")
+    cfg, out = _decide(ORNI_DDS="open", FASTDDS_DEFAULT_PROFILES_FILE=str(prof))
+    assert out["FASTDDS_DEFAULT_PROFILES_FILE"] == str(prof) and str(prof) in cfg.describe()
+
+
 def test_a_users_profile_is_used_as_it_is(tmp_path):
     prof = tmp_path / "mine.xml"
     prof.write_text("<dds/>")

@@ -114,7 +114,7 @@ class DdsConfig:
     closed: bool
     profile: "str | None" = None
     discovery_range: "str | None" = None
-    #: what apply_dds_policy sets in the environment (name -> value)
+    #: what apply_dds_policy sets in the environment (name -> value; None: removed)
     sets: dict = field(default_factory=dict)
 
     def describe(self) -> str:
@@ -127,7 +127,8 @@ class DdsConfig:
             return (f"your Fast DDS profile {self.profile} (FASTDDS_DEFAULT_PROFILES_FILE), used as it is; "
                     f"ROS_AUTOMATIC_DISCOVERY_RANGE={rng}; what is open is what that profile opens")
         if self.mode == "open":
-            return (f"OPEN ({self.reason}): ROS 2 / Fast DDS defaults, ROS_AUTOMATIC_DISCOVERY_RANGE={rng}; "
+            what = f"your Fast DDS profile {self.profile}" if self.profile else "ROS 2 / Fast DDS defaults"
+            return (f"OPEN ({self.reason}): {what}, ROS_AUTOMATIC_DISCOVERY_RANGE={rng}; "
                     f"sockets on every interface: other hosts can discover this stack and publish into it")
         return (f"{self.reason}: the loopback profile is Fast DDS only and does not apply; "
                 f"ROS_AUTOMATIC_DISCOVERY_RANGE={rng}; sockets not restricted by orni")
@@ -157,7 +158,10 @@ def decide(env: "dict | os._Environ | None" = None) -> DdsConfig:
                          {"FASTDDS_DEFAULT_PROFILES_FILE": path, "ROS_AUTOMATIC_DISCOVERY_RANGE": new_rng})
 
     if switch == "open":
-        return DdsConfig("open", f"{DDS_SWITCH}=open", False, None, rng or None)
+        # plain defaults: the orni profile inherited from a parent (or exported by hand) is dropped;
+        # a profile of the user's own stays (and is named)
+        return DdsConfig("open", f"{DDS_SWITCH}=open", False, None if ours else (user_profile or None), rng or None,
+                         {"FASTDDS_DEFAULT_PROFILES_FILE": None} if ours else {})
     if switch == "loopback":
         overridden = [f"{k}={_get(env, k)}" for k in ("FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                                                       "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER")
@@ -170,7 +174,7 @@ def decide(env: "dict | os._Environ | None" = None) -> DdsConfig:
         return DdsConfig("profile", "FASTDDS_DEFAULT_PROFILES_FILE", False, user_profile, rng or None)
     if ours:
         # inherited from an orni parent process (or set by hand to the shipped file)
-        return loopback("the orni profile in FASTDDS_DEFAULT_PROFILES_FILE")
+        return loopback("orni's profile already in FASTDDS_DEFAULT_PROFILES_FILE, e.g. from the parent process")
     if rng in ("SUBNET", "SYSTEM_DEFAULT"):
         return DdsConfig("open", f"your ROS_AUTOMATIC_DISCOVERY_RANGE={rng}", False, None, rng)
     for k in ("ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER"):
@@ -212,7 +216,10 @@ def apply_dds_policy(environ: "dict | os._Environ | None" = None) -> DdsConfig:
         _BEFORE.update({k: env.get(k) for k in cfg.sets})
         _APPLIED = cfg
     for k, v in cfg.sets.items():
-        env[k] = v
+        if v is None:
+            env.pop(k, None)
+        else:
+            env[k] = v
     return cfg
 
 
@@ -245,7 +252,7 @@ def main(argv: "list[str] | None" = None) -> int:
         return err.exit_code
     if a.exports:
         for k, v in cfg.sets.items():
-            print(f"export {k}={v}")
+            print(f"unset {k}" if v is None else f"export {k}={v}")
         return 0
     print(f"DDS: {cfg.describe()}")
     return 0
