@@ -2,7 +2,8 @@
 
 * The DDS policy (orni_sim.network): pure decisions on environments, bad values, the profile.
 * ``orni run`` with the DDS environment unset: every socket of every process it starts
-  (recorder, viewer, pilot, mrac, plant) is bound to 127.0.0.1 -- read from /proc and from ``ss``.
+  (recorder, viewer, pilot, mrac, plant) is bound to 127.0.0.1 -- read from /proc and from ``ss``;
+  ``orni run --dds open`` (in a namespace of its own) reaches every node.
 * Two hosts: network namespaces A and B on a veth pair.  A runs plant, mrac and pilot with the
   user's DDS environment unset (the nodes apply the policy themselves); B, with its own /dev/shm,
   runs a plain rclpy participant with ``ROS_STATIC_PEERS=<A>`` on the same domain.  Closed: B
@@ -190,6 +191,13 @@ def test_loopback_helpers_for_servers():
     assert DEFAULT_URL.startswith(f"rerun+http://{LOOPBACK_HOST}:")
 
 
+@pytest.fixture(scope="module")
+def netns_ok():
+    why = netns_capability()
+    if why:
+        pytest.skip(f"needs network namespaces: {why}")
+
+
 # =============================================================================================
 # 2. `orni run`: every socket of every process on 127.0.0.1
 # =============================================================================================
@@ -240,6 +248,27 @@ def test_orni_run_binds_only_loopback(tmp_path, venv_prefix, ros_env):
     for comm in ("recorder", "viewer", "pilot", "mrac", "plant"):
         log = (tmp_path / "run" / "logs" / f"{comm}.log").read_text()
         assert sum(1 for ln in log.splitlines() if ln.startswith(f"{comm}: DDS: loopback only")) == 1, (comm, log)
+
+
+def test_orni_run_dds_flag(tmp_path, venv_prefix, ros_env, netns_ok):
+    """`orni run --dds open` reaches every node (in a namespace of its own: an open run must not
+    multicast out of this machine); `--dds` with another value is refused in one line."""
+    from sil_util import write_scenario
+
+    sc = write_scenario(tmp_path, duration_s=1.0)
+    env = {k: v for k, v in ros_env.items() if k not in USER_DDS}
+    orni = str(venv_prefix / "bin" / "orni")
+    r = subprocess.run([orni, "run", str(sc), "--dds", "shut"], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and [ln for ln in r.stderr.splitlines() if ln.strip()][-1].startswith(
+        "orni run: error: argument --dds: invalid choice: 'shut'"), r.stderr
+    with TwoHosts("f") as hosts:
+        r = subprocess.run([*hosts.exec_prefix(hosts.a), orni, "run", str(sc), "--dds", "open", "-o", str(tmp_path / "run"),
+                            "--no-report", "--no-viewer", "--json"], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads(r.stdout)["dds"].startswith("OPEN (ORNI_DDS=open)")
+    for comm in ("recorder", "pilot", "mrac", "plant"):
+        log = (tmp_path / "run" / "logs" / f"{comm}.log").read_text()
+        assert f"{comm}: DDS: OPEN (ORNI_DDS=open)" in log, (comm, log)
 
 
 # =============================================================================================
@@ -299,13 +328,6 @@ def _wait_for(pred, timeout_s, period_s=0.05):
             return True
         time.sleep(period_s)
     return pred()
-
-
-@pytest.fixture(scope="module")
-def netns_ok():
-    why = netns_capability()
-    if why:
-        pytest.skip(f"two-host test needs network namespaces: {why}")
 
 
 @pytest.mark.parametrize("mode", ["closed", "open"])
