@@ -29,9 +29,11 @@ import numpy as np
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.errors import OrniError
+from orni_sim.network import LOOPBACK_HOST
 
 PROG = "viewer"
-DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+#: the viewer this node connects to (a client; this node serves nothing): loopback
+DEFAULT_URL = f"rerun+http://{LOOPBACK_HOST}:9876/proxy"
 #: default wall seconds between batches: with a live viewer (latency) / file only (fewer, larger chunks)
 FLUSH_PERIOD_LIVE_S = 0.1
 FLUSH_PERIOD_FILE_S = 1.0
@@ -400,7 +402,14 @@ def _fail(msg: str) -> int:
 
 
 def main(argv=None) -> int:
-    ensure_ros_env()
+    try:
+        ensure_ros_env()             # the DDS configuration (orni_sim.network), before rclpy.init
+    except OrniError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    from orni_sim.network import log_line
+
+    print(log_line(PROG), file=sys.stderr, flush=True)
     import signal
     from pathlib import Path
 
