@@ -23,20 +23,20 @@ for p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control"):
 
 
 def step_split(n=600):
-    """Mean cost per control step (us) of plant.step, the frames round trip and MRAC.update."""
+    """Mean cost per control step (us) of plant.step, the controller view of the state and MRAC.update."""
     from orni_sim import frames
 
-    from orni.batch import build
-    from orni.scenario import load_scenario
+    from orni.episode import Episode
+    from orni.runspec import resolve_run
     from orni_control.core.mrac import controller_input_from_model
 
-    sc = load_scenario("pi_cma_half_abc")
-    _, plant, ctrl, pilot = build(sc)
+    ep = Episode(resolve_run("pi_cma_half_abc"))
+    plant, ctrl, pilot = ep.plant, ep.controller, ep.pilot
     out = plant.reset()
     tp = tf = tc = 0.0
     for _ in range(n):
         t0 = time.perf_counter()
-        inp = controller_input_from_model(frames.ros_to_model(frames.plant_output_to_ros(out)))
+        inp = controller_input_from_model(frames.controller_view(out))
         t1 = time.perf_counter()
         cmd = ctrl.update(inp, pilot.command(out.t_s))
         t2 = time.perf_counter()
@@ -45,7 +45,7 @@ def step_split(n=600):
         tf += t1 - t0
         tc += t2 - t1
         tp += t3 - t2
-    return {"plant_step_us": 1e6 * tp / n, "frames_roundtrip_us": 1e6 * tf / n, "controller_update_us": 1e6 * tc / n}
+    return {"plant_step_us": 1e6 * tp / n, "controller_view_us": 1e6 * tf / n, "controller_update_us": 1e6 * tc / n}
 
 
 def main(argv=None) -> int:
@@ -75,7 +75,7 @@ def main(argv=None) -> int:
     else:
         print(f"campaign: {res['runs']} runs, {a.jobs} jobs, wall {wall:.1f} s (target <= 30 s)"
               f"{'' if not a.no_png else ' (no PNGs)'}")
-        print("per step: plant {plant_step_us:.0f} us, frames round trip {frames_roundtrip_us:.0f} us, "
+        print("per step: plant {plant_step_us:.0f} us, controller view {controller_view_us:.0f} us, "
               "controller {controller_update_us:.0f} us".format(**split))
         print(f"{'run':34s} {'sim (s)':>8s} {'wall (s)':>9s} {'RTF':>7s}  diverged")
         for n, r in res["per_run"].items():

@@ -7,7 +7,7 @@
 
 For each of PI and PD: nominal, the four Cm_alpha errors (x0.5, 0, -0.5, -1) and 50 % tail
 effectiveness, each without and with the ABC; plus the open loop (inverse only) and extra runs
-beyond the thesis.  Each run is ``orni.batch.run_scenario`` on the embedded scenario file.
+beyond the thesis.  Each run is ``orni.episode.run_scenario`` on the embedded scenario file.
 
 A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. the trim mode
 ``sim.trim_mode`` or the actuator limits ``tail.pitch_max_rad``) and/or the controller (nested
@@ -52,7 +52,7 @@ from orni_sim.model.aircraft import Aircraft, load_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
 
-from orni.batch import run_scenario
+from orni.episode import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
@@ -227,7 +227,7 @@ def _worker(args):
     ac = _WORKER["aircraft"]
     t0 = time.perf_counter()
     sc = variant.scenario(name)
-    res = run_scenario(sc, aircraft=ac)
+    res = run_scenario(sc, aircraft_overrides=variant.aircraft)
     npz = res.save(Path(out_dir) / f"{name}.npz")
     png_path = None
     if png:

@@ -1,4 +1,4 @@
-"""Run metrics from plain numpy time-series dicts (the orni.batch / MCAP-reader format).
+"""Run metrics from plain numpy time-series dicts (the orni.results / MCAP-reader format).
 
     m = compute_metrics(series, doublet_window_s=(20.0, 23.0))
     m = compute_metrics(series, doublet_window_s=None)   # window inferred from q_cmd_radps

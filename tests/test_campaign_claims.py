@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from orni import campaign as C
-from orni.batch import load_result
+from orni.results import load_result
 from orni.report import pd_bias_prediction
 
 CMA = ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one")

@@ -10,7 +10,7 @@ import numpy as np
 
 from orni_sim import frames
 
-from orni.batch import run_scenario
+from orni.episode import run_scenario
 from orni.scenario import load_scenario
 from orni_control.core.mrac import controller_input_from_model
 
@@ -32,9 +32,10 @@ def test_two_runs_bit_identical():
 
 
 def test_controller_input_goes_through_the_ros_conversion():
-    from orni.batch import cached_plant
+    from orni_sim.model.aircraft import load_aircraft
+    from orni_sim.model.plant import Plant
 
-    _, plant = cached_plant()
+    plant = Plant(load_aircraft())
     out = plant.reset()
     out = plant.step(out.tail_pitch_rad, 0.0)
     via_ros = controller_input_from_model(frames.ros_to_model(frames.plant_output_to_ros(out)))
@@ -64,7 +65,7 @@ def test_orni_sim_cli_writes_results_and_json(tmp_path):
             assert key in m, key
         assert m["diverged"] is False and 0.0 < m["rms_tracking_error_radps"] < 0.1
         assert (tmp_path / out).stat().st_size > 1000
-    from orni.batch import load_result
+    from orni.results import load_result
     header, series = load_result(tmp_path / "r.npz")
     assert series["cm_alpha_scale"][0] == 1.0 and series["cm_alpha_scale"][-1] == 0.0  # mid-flight onset
     t_on = series["t_s"][np.argmax(series["cm_alpha_scale"] == 0.0)]

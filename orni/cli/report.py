@@ -2,7 +2,7 @@
 
 Works on any recording of the orni topics -- ours, or one made by the real ``ros2 bag record``
 (series are timed by the messages' own stamps, not by the bag's receive times).  The series
-are rebuilt in the orni.batch format (:func:`orni.recording.mcap_reader.to_series`), then the
+are rebuilt in the orni.results format (:func:`orni.recording.mcap_reader.to_series`), then the
 controller engineer's :func:`orni.metrics.compute_metrics` and :func:`orni.report.plot_run`
 make the numbers and the PNG, so a recording and a batch run are judged by the same code.
 

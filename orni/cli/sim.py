@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from orni.batch import run_scenario
+    from orni.episode import run_scenario
     from orni.scenario import load_scenario
 
     from pathlib import Path

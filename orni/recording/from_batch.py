@@ -1,4 +1,4 @@
-"""Write an ``orni.batch`` run (series dict, thesis units) as an orni recording (MCAP).
+"""Write an ``orni.episode`` run (series dict, thesis units) as an orni recording (MCAP).
 
 Lets a batch run be watched (``orni replay X.mcap --to-rerun``), replayed onto ROS and reported
 exactly like a SIL recording.  Conversions go through ``orni_sim.frames`` (the one converter).
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
         print("usage: python -m orni.recording.from_batch SCENARIO OUT.mcap", file=sys.stderr)
         return 2
     try:
-        from orni.batch import run_scenario
+        from orni.episode import run_scenario
 
         from pathlib import Path
 

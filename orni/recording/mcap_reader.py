@@ -199,7 +199,7 @@ def file_size(path: "str | Path") -> int:
 
 
 # --------------------------------------------------------------------------------------------
-# The orni.batch series dict from a recording
+# The orni.results series dict from a recording
 # --------------------------------------------------------------------------------------------
 # the project's one converter's constants, applied the way frames.ros_to_model applies them
 # (multiplication), so these series equal what the SIL controller reconstructs
@@ -223,7 +223,7 @@ STATUS_KEYS = list(FLU_NEG_STATUS) + list(SAME_STATUS) + ["control_effectiveness
 
 
 def state_to_thesis(s: dict) -> dict:
-    """State fields (flattened topic names, SI, FLU/ENU) -> thesis-unit FRD/NED series (orni.batch keys).
+    """State fields (flattened topic names, SI, FLU/ENU) -> thesis-unit FRD/NED series (orni.results keys).
 
     The array form of ``orni_sim.frames.ros_to_model`` (same constants, same operations): FLU y
     and z flip sign into FRD, NED x/y are ENU y/x, lengths * M_TO_FT, moments * NM_TO_LBFFT.
@@ -258,7 +258,7 @@ def state_to_thesis(s: dict) -> dict:
 
 
 def status_to_thesis(st: dict) -> dict:
-    """ControllerStatus fields (flattened, FLU sign) -> thesis-unit series (orni.batch keys), plus ``t_s``."""
+    """ControllerStatus fields (flattened, FLU sign) -> thesis-unit series (orni.results keys), plus ``t_s``."""
     out = {"t_s": np.asarray(st["t_s"], dtype=np.float64)}
     for k, src in FLU_NEG_STATUS.items():
         out[k] = -np.asarray(st[src], dtype=np.float64)
@@ -272,8 +272,8 @@ def status_to_thesis(st: dict) -> dict:
 
 
 def to_series(rec: Recording) -> dict:
-    """The ``orni.batch`` series dict (thesis units, body FRD, world NED; keys of
-    ``orni.batch.SERIES_UNITS``) from a recording, one sample per recorded State.
+    """The ``orni.results`` series dict (thesis units, body FRD, world NED; keys of
+    ``orni.results.SERIES_UNITS``) from a recording, one sample per recorded State.
 
     Controller values come from the ControllerStatus with the same ``step`` as the State
     (NaN where none was recorded).

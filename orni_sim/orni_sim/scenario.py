@@ -235,10 +235,14 @@ DIVERGENCE_LIMITS = {
 
 def initial_state(plant, sc):
     """The plant's initial state for a scenario: trim, or trim with explicit fields replaced."""
+    return initial_state_of(plant, sc.initial_condition)
+
+
+def initial_state_of(plant, ic: dict):
+    """The plant's initial state for a resolved initial condition (None = the periodic trim)."""
     from orni_sim.model.kinematics import quat_from_euler
     from orni_sim.model.plant import PlantState
 
-    ic = sc.initial_condition
     if ic.get("type", "trim") == "trim":
         return None
     tr = plant.trim.state

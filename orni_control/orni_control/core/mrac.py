@@ -124,6 +124,19 @@ def controller_config_path(mode_or_path: "str | Path") -> Path:
     return p
 
 
+def load_controller_mapping(mode_or_path: "str | Path" = "pi") -> tuple[dict, str]:
+    """(raw mapping, source path) of config/control_<mode>.yaml (or a path), its sections checked."""
+    path = controller_config_path(mode_or_path)
+    raw = load_yaml(path)
+    src = str(path)
+    mode_key = raw.get("mode") if raw.get("mode") in MODES else None
+    for sec in ("reference_model", *((mode_key,) if mode_key else ()), "adaptive_bias", "inverse", "lateral"):
+        if not isinstance(raw.get(sec), dict):
+            what = "missing required section" if sec not in raw else f"must be a mapping, got {raw[sec]!r}"
+            raise ConfigError(f"{src}: '{sec}': {what} (truncated file?)")
+    return raw, src
+
+
 def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict | None" = None,
                            *, adaptation: "bool | None" = None, feedback: "bool | None" = None) -> ControllerConfig:
     """Load config/control_<mode>.yaml (or a path), deep-merge ``overrides``, validate.

@@ -237,3 +237,15 @@ def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
         path = config_file("slowhawk.yaml")
     raw = load_yaml(path)
     return aircraft_from_mapping(raw, source=str(path))
+
+
+def resolve_aircraft(source: str = "", overrides: "Mapping | None" = None) -> Aircraft:
+    """The aircraft of a run: the YAML at ``source`` ("" = embedded) with dotted ``Aircraft.replace``
+    overrides applied (lists become tuples).  ConfigError (one line) on a bad override."""
+    ac = load_aircraft(source or None)
+    if not overrides:
+        return ac
+    try:
+        return ac.replace(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in dict(overrides).items()})
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ConfigError(f"aircraft override: {exc}") from None

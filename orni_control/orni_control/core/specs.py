@@ -1,0 +1,102 @@
+"""The controller and pilot sides of a run, resolved (the ``controller`` and ``pilot`` sections of a
+run spec).  ``orni.runspec.resolve_run`` builds them from the scenario and the configs; the mrac and
+pilot nodes read them from the run-spec file; both build the same objects from them.
+
+    spec = ControllerSpec.from_dict(d["controller"]);  mrac = spec.build()
+    pilot = PilotSpec.from_dict(d["pilot"]).build()
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+from orni_sim.configio import Validator, deep_merge
+from orni_sim.errors import ConfigError
+from orni_sim.model.aircraft import resolve_aircraft
+from orni_sim.scenario import PILOT_TYPES, Scenario
+
+from orni_control.core.mrac import MRAC, ControllerConfig, config_from_mapping, load_controller_mapping
+from orni_control.core.pilot import make_pilot
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The controller's config mapping merged once (file < scenario overrides < run overrides)."""
+    mapping: dict                  # the merged controller-config mapping (config/control_<mode>.yaml keys)
+    source: str                    # where it came from, for errors and logs
+    adaptation: bool
+    feedback: bool
+    aircraft_source: str
+    aircraft_overrides: tuple
+    control_dt_s: float
+
+    @classmethod
+    def from_scenario(cls, sc: Scenario, control_dt_s: float, overrides: "dict | None" = None,
+                      aircraft_source: str = "", aircraft_overrides=None) -> "ControllerSpec":
+        raw, src = load_controller_mapping(sc.controller_config or sc.mode)
+        if sc.controller_overrides:
+            raw = deep_merge(raw, sc.controller_overrides)
+            src += " (+ scenario overrides)"
+        if overrides:
+            raw = deep_merge(raw, overrides)
+            src += " (+ run overrides)"
+        spec = cls(mapping=raw, source=src, adaptation=sc.adaptation, feedback=sc.feedback,
+                   aircraft_source=aircraft_source, aircraft_overrides=tuple(sorted(dict(aircraft_overrides or {}).items())),
+                   control_dt_s=float(control_dt_s))
+        cfg = spec.config()
+        if cfg.mode != sc.mode:
+            raise ConfigError(f"{sc.source}: 'controller.mode': {sc.mode!r} but the controller config "
+                              f"{cfg.source} is mode {cfg.mode!r}")
+        return spec
+
+    def config(self) -> ControllerConfig:
+        return config_from_mapping(copy.deepcopy(self.mapping), self.source, adaptation=self.adaptation,
+                                   feedback=self.feedback)
+
+    def build(self, aircraft=None) -> MRAC:
+        ac = aircraft or resolve_aircraft(self.aircraft_source, dict(self.aircraft_overrides))
+        return MRAC(self.config(), ac, self.control_dt_s)
+
+    def to_dict(self) -> dict:
+        return {"mapping": copy.deepcopy(self.mapping), "source": self.source, "adaptation": self.adaptation,
+                "feedback": self.feedback, "aircraft_source": self.aircraft_source,
+                "aircraft_overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.aircraft_overrides},
+                "control_dt_s": self.control_dt_s}
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "run spec") -> "ControllerSpec":
+        v = Validator({"controller": d}, source=source)
+        spec = cls(mapping=copy.deepcopy(v.mapping("controller.mapping")), source=v.string("controller.source"),
+                   adaptation=v.boolean("controller.adaptation"), feedback=v.boolean("controller.feedback"),
+                   aircraft_source=v.string("controller.aircraft_source", ""),
+                   aircraft_overrides=tuple(sorted(v.mapping("controller.aircraft_overrides", {}).items())),
+                   control_dt_s=v.number("controller.control_dt_s", min=1e-5, max=1.0))
+        spec.config()                      # validates the mapping now: one line naming the key
+        return spec
+
+
+@dataclass(frozen=True)
+class PilotSpec:
+    """The pilot command schedule: the scenario's validated ``pilot`` section and the control step."""
+    pilot: dict
+    control_dt_s: float
+    duration_s: float
+
+    @property
+    def n_steps(self) -> "int | None":
+        return int(round(self.duration_s / self.control_dt_s)) if self.duration_s > 0 else None
+
+    def build(self):
+        return make_pilot(self.pilot, "run spec")
+
+    def to_dict(self) -> dict:
+        return {"pilot": dict(self.pilot), "control_dt_s": self.control_dt_s, "duration_s": self.duration_s}
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "run spec") -> "PilotSpec":
+        v = Validator({"pilot": d}, source=source)
+        p = v.mapping("pilot.pilot")
+        if p.get("type") not in PILOT_TYPES:
+            raise ConfigError(f"{source}: 'pilot.pilot.type': {p.get('type')!r} is not one of {', '.join(PILOT_TYPES)}")
+        return cls(pilot=dict(p), control_dt_s=v.number("pilot.control_dt_s", min=1e-5, max=1.0),
+                   duration_s=v.number("pilot.duration_s", min=0.0, max=1e6))
