@@ -5,7 +5,7 @@ SHELL  := /bin/bash
 PYTHON ?= python3
 VENV   ?= .venv
 export ORNI_VENV := $(abspath $(VENV))
-# DDS: every orni process applies orni_sim.network itself (the loopback Fast DDS profile unless
+# DDS: every orni process applies orni_sim.ros.network itself (the loopback Fast DDS profile unless
 # you set your own DDS environment; ORNI_DDS=open for a multi-host run; README "Networking").
 
 # `make run ARGS="config/scenarios/foo.yaml -o out"`; default: the embedded default scenario
@@ -36,7 +36,7 @@ run: venv
 	$(VENV)/bin/orni run $(ARGS)
 
 # Each run: its own ROS_DOMAIN_ID (tests/conftest.py claims a free one), the loopback DDS
-# profile (orni_sim.network), and HOME/XDG dirs in a temp dir (rerun and ROS write there).
+# profile (orni_sim.ros.network), and HOME/XDG dirs in a temp dir (rerun and ROS write there).
 test: venv
 	@tmp=$$(mktemp -d -t orni-make-test.XXXXXX); trap 'rm -rf "$$tmp"' EXIT; \
 	mkdir -p "$$tmp/.config" "$$tmp/.cache" "$$tmp/.local/share"; \

@@ -26,7 +26,7 @@ EXECUTABLES = {
 
 
 def config_data_files():
-    """config/**  ->  share/orni/config/** (orni_sim.resources.config_dir() finds it there)."""
+    """config/**  ->  share/orni/config/** (orni_sim.base.resources.config_dir() finds it there)."""
     out = {}
     for path in sorted(glob(os.path.join("config", "**", "*"), recursive=True)):
         if os.path.isfile(path) and "__pycache__" not in path:

@@ -24,7 +24,7 @@ for p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control"):
 
 def step_split(n=600):
     """Mean cost per control step (us) of plant.step, the controller view of the state and MRAC.update."""
-    from orni_sim import frames
+    from orni_sim.ros import frames
 
     from orni.episode import Episode
     from orni.runspec import resolve_run
@@ -49,7 +49,7 @@ def step_split(n=600):
 
 
 def main(argv=None) -> int:
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -30,7 +30,7 @@ for p in (ROOT, os.path.join(ROOT, "orni_sim"), HERE):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-from orni_sim.env import ensure_ros_env  # noqa: E402
+from orni_sim.ros.env import ensure_ros_env  # noqa: E402
 
 ensure_ros_env()
 

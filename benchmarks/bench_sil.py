@@ -9,7 +9,7 @@ Measured in ONE run, on this machine:
 1. **Floor**: a bare rclpy ping-pong between two processes -- orni_msgs/TailCommand each way, the
    SIL's QoS (reliable, keep-last 1000, volatile), ``spin_once`` loops -- with the
    SingleThreadedExecutor (the classic floor) and with the EventsExecutor (what the orni nodes
-   use, orni_sim.nodes.common.make_executor).  Round-trip p50 / mean / p99 over ``--pingpong-n``.
+   use, orni_sim.ros.runner.make_executor).  Round-trip p50 / mean / p99 over ``--pingpong-n``.
 2. **Lockstep**: ``orni run default`` (30 s of sim time at 200 Hz = 6000 steps) without the recorder
    and viewer, ``--repeats`` times (default 3), each right after its own pair of floors (the floor
    moves with the machine: 0.46-0.76 ms within one evening here), then once with the recorder and
@@ -32,12 +32,12 @@ Measured in ONE run, on this machine:
 
 5. ``--compare-dds N``: instead of the above, N rounds of (floors + lockstep bare + lockstep with
    recorder and viewer) under each of two DDS configurations -- ``loopback_profile`` (orni's default
-   since issue 15: the Fast DDS profile of orni_sim.network) and ``localhost_only`` (what ran before
+   since issue 15: the Fast DDS profile of orni_sim.ros.network) and ``localhost_only`` (what ran before
    it: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` without a profile, via ``ORNI_DDS=open``) --
    each round a fresh ``bench_sil.py --repeats 1`` process per configuration, the order alternating
    between rounds; per configuration the median ms/step and ratio to its own floor.
 
-Every process gets orni's DDS configuration (orni_sim.network: the loopback profile unless set) and a
+Every process gets orni's DDS configuration (orni_sim.ros.network: the loopback profile unless set) and a
 ROS_DOMAIN_ID of its own (claimed like the test suite does); HOME points at a temp dir (rerun analytics).
 """
 from __future__ import annotations
@@ -74,7 +74,7 @@ def _echo_main(kind="single"):
     import rclpy
 
     from orni_msgs.msg import TailCommand
-    from orni_sim.nodes.common import qos_reliable
+    from orni_sim.ros.topics import qos_reliable
 
     rclpy.init()
     node = rclpy.create_node("bench_echo")
@@ -96,7 +96,7 @@ def pingpong(n: int, env: dict, kind: str = "single") -> dict:
     import rclpy
 
     from orni_msgs.msg import TailCommand
-    from orni_sim.nodes.common import qos_reliable
+    from orni_sim.ros.topics import qos_reliable
 
     child = subprocess.Popen([sys.executable, __file__, "--echo", kind], stdout=subprocess.PIPE, text=True, env=env)
     assert child.stdout.readline().strip() == "ready"
@@ -207,7 +207,7 @@ def compare_dds(a) -> int:
     import statistics
 
     from orni.launch import claim_domain_id
-    from orni_sim.network import DDS_VARIABLES
+    from orni_sim.ros.network import DDS_VARIABLES
 
     base = {k: v for k, v in os.environ.items() if k not in DDS_VARIABLES}
     if not base.get("ROS_DOMAIN_ID"):
@@ -278,9 +278,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
 
     from orni.launch import claim_domain_id
-    from orni_sim.env import ensure_ros_env
-    from orni_sim.errors import OrniError
-    from orni_sim.network import applied
+    from orni_sim.ros.env import ensure_ros_env
+    from orni_sim.base.errors import OrniError
+    from orni_sim.ros.network import applied
 
     if a.compare_dds:
         return compare_dds(a)

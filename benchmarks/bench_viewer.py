@@ -20,7 +20,7 @@ runs), the slowdown of (b) over (a) in % (from the medians, and pair by pair), a
 in s and in % of one core over the plant's wall time.  Also checks that every ``run.rrd`` holds one
 ``plots/u/u`` sample per State.  ``--json`` prints everything machine-readable.
 
-Every process gets orni's DDS configuration (orni_sim.network: loopback unless set) and a ROS_DOMAIN_ID of its
+Every process gets orni's DDS configuration (orni_sim.ros.network: loopback unless set) and a ROS_DOMAIN_ID of its
 own; HOME points at a temp dir (rerun analytics).
 """
 from __future__ import annotations
@@ -132,9 +132,9 @@ def main(argv=None) -> int:
     from orni.launch import claim_domain_id
     from orni.recording.testing import disable_rerun_analytics
     from orni.scenario import resolve_scenario_path
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
-    env = dict(os.environ)                      # DDS: orni_sim.network, by ensure_ros_env(env) below
+    env = dict(os.environ)                      # DDS: orni_sim.ros.network, by ensure_ros_env(env) below
     work = Path(tempfile.mkdtemp(prefix="orni-bench-viewer-"))
     home = work / "home"
     for sub in (".config", ".cache", ".local/share"):

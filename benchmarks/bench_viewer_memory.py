@@ -7,7 +7,7 @@ Starts ``python -m orni.nodes.viewer_node --save <tmp>/v.rrd --no-connect`` and
 samples the viewer's VmRSS from /proc/<pid>/status every ``--sample-s`` wall seconds, and prints
 each sample, the least-squares RSS slope (MiB/min) over the samples after the first
 ``--warmup-s`` seconds, the .rrd size, and whether ``rerun rrd verify`` accepts the file.
-Environment: orni's DDS configuration (orni_sim.network), a private ROS_DOMAIN_ID, HOME/XDG in a temp dir.
+Environment: orni's DDS configuration (orni_sim.ros.network), a private ROS_DOMAIN_ID, HOME/XDG in a temp dir.
 """
 from __future__ import annotations
 
@@ -49,9 +49,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
 
     tmp = Path(tempfile.mkdtemp(prefix="orni_vmem_"))
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
-    env = ensure_ros_env(dict(os.environ))      # DDS: orni_sim.network (loopback unless set)
+    env = ensure_ros_env(dict(os.environ))      # DDS: orni_sim.ros.network (loopback unless set)
     env["ROS_DOMAIN_ID"] = str(a.domain_id)
     env["HOME"] = str(tmp)
     env["XDG_CONFIG_HOME"] = str(tmp / ".config")

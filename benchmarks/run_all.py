@@ -27,7 +27,7 @@ campaign PNGs, lockstep without the recorder+viewer run) -- for a smoke test, no
 ``--markdown``: the README table, headed by the machine (nproc, CPU model from /proc/cpuinfo,
 python) and the date.  ``--json``: everything (the raw JSON of each script too) on stdout.
 
-Environment: orni's DDS configuration (orni_sim.network: loopback unless set); one ROS_DOMAIN_ID claimed for the
+Environment: orni's DDS configuration (orni_sim.ros.network: loopback unless set); one ROS_DOMAIN_ID claimed for the
 whole run (orni.launch.claim_domain_id, the test suite's lock files) and passed to every script;
 HOME/XDG dirs in a temp dir (rerun and ROS write there).  Exit status: 0 when every script ran,
 1 when one failed (its row says FAILED with the script's last error lines; the others still run).
@@ -78,10 +78,10 @@ def machine() -> dict:
 
 def bench_env(tmp: Path) -> dict:
     from orni.launch import claim_domain_id
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     env = dict(os.environ)
-    ensure_ros_env(env)                         # the DDS configuration (orni_sim.network) + AMENT_PREFIX_PATH
+    ensure_ros_env(env)                         # the DDS configuration (orni_sim.ros.network) + AMENT_PREFIX_PATH
     if not env.get("ROS_DOMAIN_ID", "").strip():
         env["ROS_DOMAIN_ID"] = str(claim_domain_id())   # held (flock) until this process exits
     home = tmp / "home"
@@ -298,7 +298,7 @@ def main(argv=None) -> int:
             print(f"run_all: error: --from-json {a.from_json}: {exc}", file=sys.stderr)
             return 2
     else:
-        from orni_sim.env import ensure_ros_env
+        from orni_sim.ros.env import ensure_ros_env
 
         ensure_ros_env()
         tmp = Path(tempfile.mkdtemp(prefix="orni-bench-all-"))

@@ -20,10 +20,10 @@ of the first minute (ms), and the slope of the per-minute p99 (ms/min).
 
 Note on memory: the plant keeps every published State (and the mrac every ControllerStatus) for its
 result file (``result_file`` / ``status_file``, which ``orni run`` always sets) -- in 4096-row blocks
-that spill to an anonymous temporary file (orni_sim.nodes.msgconv.SpillRows), so their memory stays
+that spill to an anonymous temporary file (orni_sim.ros.wire.SpillRows), so their memory stays
 flat; what holding them in memory would have cost is printed beside the measured growth.
 
-Environment: orni's DDS configuration (orni_sim.network: loopback unless set); a ROS_DOMAIN_ID of its own
+Environment: orni's DDS configuration (orni_sim.ros.network: loopback unless set); a ROS_DOMAIN_ID of its own
 (orni.launch.claim_domain_id); HOME/XDG in a temp dir.  Not a CI test: the figures depend on the load.
 """
 from __future__ import annotations
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
 
     from orni.launch import claim_domain_id
     from orni.scenario import resolve_scenario_path
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()
     env = dict(os.environ)                      # with the DDS configuration ensure_ros_env() applied

@@ -5,9 +5,9 @@ mode: pi
 reference_model:
   rise_time_s: 0.275          # sec 5.2: w_m = 2.2 / t_r = 8.0 rad/s (time constant 0.125 s)
 
-pi:                           # sec 5.3, eq 79-80: Kp = 2 zeta w_n, Ki = w_n^2
-  zeta: 0.9                   # damping ratio (sec 5.3)
-  omega_n_radps: 5.77         # natural frequency -> Kp = 10.386 /s, Ki = 33.29 /s^2 (Table 15 prints 10.38, 33.25)
+pi:                           # sec 5.3, eq 79-80: Kp = 2 zeta w_n, Ki = w_n^2 with zeta 0.9, w_n 5.77 rad/s
+  kp_per_s: 10.386            # proportional gain (1/s) = 2 x 0.9 x 5.77 (Table 15 prints 10.38)
+  ki_per_s2: 33.292899999999996   # integral gain (1/s^2) = 5.77^2 as a float (Table 15 prints 33.25)
   anti_windup: true           # freeze the integrator while the tail is saturated or its authority is low
                               # (designed low-airspeed behaviour; no verdict changes: docs/model.md sec 9)
 

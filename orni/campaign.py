@@ -46,8 +46,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orni_sim.configio import deep_merge
-from orni_sim.errors import ConfigError
+from orni_sim.base.configio import deep_merge
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import Aircraft, load_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
@@ -202,7 +202,7 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
 
 
 def _cfg(mode: str, key: str):
-    from orni_sim.configio import load_yaml
+    from orni_sim.base.configio import load_yaml
     from orni_control.core.mrac import controller_config_path
 
     node = load_yaml(controller_config_path(mode))

@@ -11,7 +11,7 @@ the plant, mrac and pilot nodes build them (``PlantSpec.episode``, ``ControllerS
   1. ``PlantEpisode.begin_step``: the failures due at t_k are applied (they act from the next
      physics step);
   2. the controller reads state k as the mrac node reconstructs it from the State message
-     (``orni_sim.frames.controller_view``: the same floating-point operations as the ROS round trip)
+     (``orni_sim.ros.frames.controller_view``: the same floating-point operations as the ROS round trip)
      and the pilot's q_cmd(t_k);
   3. the sample is recorded (``SERIES_UNITS``);
   4. ``PlantEpisode.advance`` flies one control step with the command through the same gate rules
@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from orni_sim import frames
+from orni_sim.ros import frames
 from orni_sim.episode import StepResult
 
 from orni_control.core.mrac import controller_input_from_model

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orni_sim.errors import OrniError
+from orni_sim.base.errors import OrniError
 
 _DOMAIN_LOCKS: list = []
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
 #: every recorded series and its unit (name suffix carries the unit too)
 SERIES_UNITS = {

@@ -31,9 +31,9 @@ from pathlib import Path
 
 import yaml
 
-from orni_sim.configio import load_yaml
+from orni_sim.base.configio import load_yaml
 from orni_sim.episode import PlantSpec
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.scenario import Scenario
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from orni_sim.configio import Validator, load_yaml
-from orni_sim.resources import config_file
+from orni_sim.base.configio import Validator, load_yaml
+from orni_sim.base.resources import config_file
 
 SIGNALS = {"u": "ft/s", "alpha": "rad", "theta": "rad", "q": "rad/s", "it": "rad", "abc": "rad/s^2"}
 

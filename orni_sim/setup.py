@@ -15,7 +15,7 @@ setup(
     description="Slow Hawk ornithopter plant: pure numpy flight model and thin rclpy nodes",
     license="Apache-2.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
-    # the loopback Fast DDS profile (orni_sim.network): inside the package, so that it is found from
+    # the loopback Fast DDS profile (orni_sim.ros.network): inside the package, so that it is found from
     # an editable install, the venv and a colcon install alike; a copy in share/ for FASTDDS_DEFAULT_PROFILES_FILE
     package_data={package_name: ["config/*.xml"]},
     data_files=[

@@ -7,11 +7,11 @@ Runs before any test module is imported:
   whole run, so two runs on this machine (two engineers, CI beside a developer)
   never share a domain and cannot hear each other.  A value set by the user is
   deliberately overridden (``ORNI_TEST_DOMAIN_ID`` forces one).
-* the DDS configuration of ``orni_sim.network`` (``ensure_ros_env``): the loopback Fast DDS
+* the DDS configuration of ``orni_sim.ros.network`` (``ensure_ros_env``): the loopback Fast DDS
   profile unless the caller set their own DDS environment -- no socket off 127.0.0.1.
 * ``HOME`` and the XDG dirs point at a fresh temp dir (rerun writes analytics to
   ``~/.config/rerun``; ROS writes ``~/.ros/log``), removed at the end.
-* ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.env.ensure_ros_env``, as the DDS part).
+* ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.ros.env.ensure_ros_env``, as the DDS part).
 
 Fixtures: ``repo_root``, ``venv_prefix``, ``venv_python``, ``ros2_exe``,
 ``ros_env`` (a copy of the environment for subprocesses; fails -- never skips --
@@ -68,12 +68,12 @@ def _setup_env() -> Path:
         os.environ[var] = str(home / sub)
     os.environ["ROS_LOG_DIR"] = str(home / ".ros" / "log")
     os.environ["PYTHONUNBUFFERED"] = "1"
-    from orni_sim.env import ensure_ros_env
-    from orni_sim.errors import OrniError
+    from orni_sim.ros.env import ensure_ros_env
+    from orni_sim.base.errors import OrniError
 
     global _ENV_ERROR
     try:
-        ensure_ros_env()         # the DDS configuration (orni_sim.network) for this run and its children
+        ensure_ros_env()         # the DDS configuration (orni_sim.ros.network) for this run and its children
     except OrniError as err:     # e.g. ORNI_DDS=shut: reported by pytest_configure, one line
         _ENV_ERROR = str(err)
     return home
@@ -91,7 +91,7 @@ def pytest_configure(config):
 
 
 def pytest_report_header(config):
-    from orni_sim.network import applied
+    from orni_sim.ros.network import applied
 
     return [f"orni: ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} HOME={_TEST_HOME} python={sys.executable}",
             f"orni: DDS: {applied().describe()}"]

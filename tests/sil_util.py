@@ -93,7 +93,8 @@ class FakeController:
         from orni_msgs.msg import State, TailCommand
         from orni_msgs.srv import SetFailure
 
-        from orni_sim.nodes import common as C
+        from orni_sim.ros import runner as C
+        from orni_sim.ros import topics as T
 
         self.ctx = Context()
         rclpy.init(context=self.ctx)
@@ -103,9 +104,9 @@ class FakeController:
         self.policy = policy
         self.states = []
         self._TC = TailCommand
-        self.pub = self.node.create_publisher(TailCommand, C.TOPIC_TAIL_CMD, C.qos_reliable())
-        self.sub = self.node.create_subscription(State, C.TOPIC_STATE, self._on_state, C.qos_reliable())
-        self.cli = self.node.create_client(SetFailure, C.SRV_SET_FAILURE)
+        self.pub = self.node.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, T.qos_reliable())
+        self.sub = self.node.create_subscription(State, T.TOPIC_STATE, self._on_state, T.qos_reliable())
+        self.cli = self.node.create_client(SetFailure, T.SRV_SET_FAILURE)
         self._Srv = SetFailure
 
     def _on_state(self, msg):

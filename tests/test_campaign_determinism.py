@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orni_sim import frames
+from orni_sim.ros import frames
 
 from orni.episode import run_scenario
 from orni.scenario import load_scenario

@@ -1,4 +1,4 @@
-"""The serialized-message hot path (orni_sim.nodes.cdr / msgconv Wire*) gives exactly the
+"""The serialized-message hot path (orni_sim.ros.cdr / msgconv Wire*) gives exactly the
 messages rclpy's own serializer gives, and reads them back to the same values."""
 import math
 
@@ -17,7 +17,7 @@ def msgs(ros_env):
 
 
 def _random_message(T, rng, strings):
-    from orni_sim.nodes.cdr import leaves
+    from orni_sim.ros.cdr import leaves
 
     m = T()
     for name, typ in leaves(T):
@@ -49,7 +49,7 @@ CASES = [("State", {"header.frame_id": "world"}), ("TailCommand", {}), ("Control
 def test_codec_matches_rclpy_serializer(msgs, name, strings):
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from orni_sim.nodes.cdr import FixedCodec
+    from orni_sim.ros.cdr import FixedCodec
 
     T = msgs[name]
     c = FixedCodec(T, strings)
@@ -70,8 +70,8 @@ def test_codec_matches_rclpy_serializer(msgs, name, strings):
 def test_codec_refuses_other_layouts(msgs):
     from rclpy.serialization import serialize_message
 
-    from orni_sim.nodes.cdr import FixedCodec
-    from orni_sim.nodes.msgconv import WireReader
+    from orni_sim.ros.cdr import FixedCodec
+    from orni_sim.ros.wire import WireReader
 
     State = msgs["State"]
     c = FixedCodec(State, {"header.frame_id": "world"})
@@ -92,10 +92,10 @@ def test_state_values_round_trip_a_real_trajectory(msgs):
     message-object path gives (state_msg_to_dict), bit for bit, on 300 steps of the default run."""
     from rclpy.serialization import deserialize_message
 
-    from orni_sim import frames
+    from orni_sim.ros import frames
     from orni_sim.model.aircraft import load_aircraft
     from orni_sim.model.plant import Plant
-    from orni_sim.nodes.msgconv import (StateValues, WirePublisher, WireReader, fill_state_msg,
+    from orni_sim.ros.wire import (StateValues, WirePublisher, WireReader, fill_state_msg,
                                         state_msg_to_dict, stamp_ns)
     from orni_sim.scenario import initial_state, load_scenario
 
@@ -135,7 +135,7 @@ def test_state_values_round_trip_a_real_trajectory(msgs):
 
 
 def test_wire_publisher_fallback_builds_the_same_message(msgs):
-    from orni_sim.nodes.msgconv import WirePublisher
+    from orni_sim.ros.wire import WirePublisher
 
     T = msgs["ControllerStatus"]
     sent = []

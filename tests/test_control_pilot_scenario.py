@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
 from orni.scenario import list_scenarios, load_scenario, parse_scenario
 from orni_control.core.mrac import load_controller_config

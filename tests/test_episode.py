@@ -4,10 +4,10 @@ import math
 
 import pytest
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.episode import (EXIT_FAILSAFE, CommandGate, FailsafePolicy, FailureSchedule, Offer, PlantEpisode,
                               StepResult, TailLimits)
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.plant import Plant, PlantState
 from orni_sim.scenario import Failure

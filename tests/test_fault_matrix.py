@@ -45,7 +45,7 @@ def _errors(text: str) -> list:
 
 
 def _load_npz(path):
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
 
     return load_series(path)
 
@@ -124,7 +124,8 @@ class FakePilot:
 
         from orni_msgs.msg import PilotCommand, State
         from orni_msgs.srv import SetFailure
-        from orni_sim.nodes import common as C
+        from orni_sim.ros import runner as C
+        from orni_sim.ros import topics as T
 
         self.ctx = Context()
         rclpy.init(context=self.ctx)
@@ -132,9 +133,9 @@ class FakePilot:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.policy, self.states, self._PC, self._Srv = policy, [], PilotCommand, SetFailure
-        self.pub = self.node.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, C.qos_reliable())
-        self.sub = self.node.create_subscription(State, C.TOPIC_STATE, self._on_state, C.qos_reliable())
-        self.cli = self.node.create_client(SetFailure, C.SRV_SET_FAILURE)
+        self.pub = self.node.create_publisher(PilotCommand, T.TOPIC_PILOT_CMD, T.qos_reliable())
+        self.sub = self.node.create_subscription(State, T.TOPIC_STATE, self._on_state, T.qos_reliable())
+        self.cli = self.node.create_client(SetFailure, T.SRV_SET_FAILURE)
 
     def _on_state(self, msg):
         self.states.append(msg)
@@ -256,7 +257,8 @@ class _Watcher:
         from rclpy.executors import SingleThreadedExecutor
 
         from orni_msgs.msg import State
-        from orni_sim.nodes import common as C
+        from orni_sim.ros import runner as C
+        from orni_sim.ros import topics as T
 
         self.ctx = Context()
         rclpy.init(context=self.ctx)
@@ -264,7 +266,7 @@ class _Watcher:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.states = []
-        self.sub = self.node.create_subscription(State, C.TOPIC_STATE, self.states.append, C.qos_reliable())
+        self.sub = self.node.create_subscription(State, T.TOPIC_STATE, self.states.append, T.qos_reliable())
 
     spin_until = FakeController.spin_until
     close = FakeController.close

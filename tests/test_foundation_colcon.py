@@ -90,7 +90,7 @@ def test_colcon_build_installs_each_package_once(colcon_install):
     assert (inst / "orni" / "share" / "orni" / "config" / "slowhawk.yaml").is_file()
     site = "lib/python%d.%d/site-packages" % sys.version_info[:2]
     assert (inst / "orni_msgs" / site / "orni_msgs" / "msg" / "__init__.py").is_file()
-    # the loopback Fast DDS profile (orni_sim.network): package data, and a copy in share/
+    # the loopback Fast DDS profile (orni_sim.ros.network): package data, and a copy in share/
     prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"
     assert prof.is_file() and (inst / "orni_sim" / "share" / "orni_sim" / "config" / "fastdds_loopback.xml").is_file()
     assert prof.read_bytes() == (Path(__file__).resolve().parents[1] / "orni_sim" / "orni_sim" / "config" /
@@ -107,7 +107,7 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
     """As after `source install/setup.bash`: the executable comes from install/, not from the venv."""
     inst = colcon_install
     site = "lib/python%d.%d/site-packages" % sys.version_info[:2]
-    from orni_sim.network import DDS_VARIABLES
+    from orni_sim.ros.network import DDS_VARIABLES
 
     env = {k: v for k, v in ros_env.items() if k not in DDS_VARIABLES}   # the installed orni_sim decides
     pkgs = ["orni_msgs", "orni_sim", "orni_control", "orni"]

@@ -287,7 +287,7 @@ def test_installed_interface_files(venv_prefix):
 
 
 if __name__ == "__main__":
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()
     role = sys.argv[1]

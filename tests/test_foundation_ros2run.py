@@ -220,8 +220,8 @@ def test_shim_is_not_mistaken_for_a_real_ros2(ros2_exe, ros_env, repo_root):
 
 
 def test_shim_sets_loopback_dds(ros2_exe, ros_env):
-    """The shim applies orni_sim.network: the loopback profile by default, a user's choice kept."""
-    from orni_sim.network import DDS_VARIABLES, profile_path
+    """The shim applies orni_sim.ros.network: the loopback profile by default, a user's choice kept."""
+    from orni_sim.ros.network import DDS_VARIABLES, profile_path
 
     env = {k: v for k, v in ros_env.items() if k not in (*DDS_VARIABLES, "AMENT_PREFIX_PATH")}
     show = "printenv FASTDDS_DEFAULT_PROFILES_FILE ROS_AUTOMATIC_DISCOVERY_RANGE AMENT_PREFIX_PATH"

@@ -92,7 +92,7 @@ def lockstep(tmp_path_factory, venv_prefix, ros_env):
 @pytest.fixture(scope="module")
 def own_data(lockstep):
     """The run's own data: the plant's State and the controller's status, as their nodes wrote them."""
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
 
     return load_series(lockstep["run"] / "state.npz")[1], load_series(lockstep["run"] / "status.npz")[1]
 

@@ -2,12 +2,12 @@
 import math
 import os
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 
 ensure_ros_env()
 os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 200 + 20))
 
-from orni_sim import frames  # noqa: E402
+from orni_sim.ros import frames  # noqa: E402
 from orni_sim.model.kinematics import quat_from_euler, quat_rotate  # noqa: E402
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import OrniError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.plant import Plant

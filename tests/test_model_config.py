@@ -6,10 +6,10 @@ import sys
 import pytest
 import yaml
 
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import ConfigError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import LBM_PER_SLUG, load_aircraft
-from orni_sim.resources import config_file
+from orni_sim.base.resources import config_file
 
 ensure_ros_env()
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.kinematics import quat_to_dcm
@@ -191,7 +191,7 @@ def test_plant_contract_and_failures():
     assert out.step == 1 and abs(out.t_s - 0.005) < 1e-15 and out.tail_pitch_rad == 0.1
     p.set_failures(tail_effectiveness=0.5)
     assert p.failures["tail_effectiveness"] == 0.5 and p.step(0.1, 0.0).tail_effectiveness == 0.5
-    from orni_sim.errors import OrniError
+    from orni_sim.base.errors import OrniError
     with pytest.raises(OrniError):
         p.set_failures(cm_alpha_scale=float("nan"))
     with pytest.raises(OrniError):

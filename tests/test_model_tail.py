@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.tail import cm_slope, solve_tail_pitch, tail_loads, tail_pitch_moment
 

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.tail import tail_loads

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.wing_mst import WingMST, jones_scherer_ck, wing_body_loads
 

@@ -1,6 +1,6 @@
 """Closed to the network (issue 15): no host but this one can reach the stack.
 
-* The DDS policy (orni_sim.network): pure decisions on environments, bad values, the profile.
+* The DDS policy (orni_sim.ros.network): pure decisions on environments, bad values, the profile.
 * ``orni run`` with the DDS environment unset: every socket of every process it starts
   (recorder, viewer, pilot, mrac, plant) is bound to 127.0.0.1 -- read from /proc and from ``ss``;
   ``orni run --dds open`` (in a namespace of its own) reaches every node.
@@ -41,7 +41,7 @@ USER_DDS = ("ORNI_DDS", "FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVER
 # 1. the policy, on plain dicts
 # =============================================================================================
 def _decide(**env):
-    from orni_sim.network import apply_dds_policy
+    from orni_sim.ros.network import apply_dds_policy
 
     e = dict(env)
     cfg = apply_dds_policy(e)
@@ -49,7 +49,7 @@ def _decide(**env):
 
 
 def test_default_is_the_loopback_profile():
-    from orni_sim.network import profile_path
+    from orni_sim.ros.network import profile_path
 
     cfg, env = _decide()
     assert cfg.mode == "loopback" and cfg.closed and cfg.reason == "default"
@@ -111,7 +111,7 @@ def test_a_users_profile_is_used_as_it_is(tmp_path):
 
 def test_a_copy_of_the_orni_profile_counts_as_ours(tmp_path):
     """e.g. inherited from another orni checkout: the loopback rules apply (the range is fixed too)."""
-    from orni_sim.network import profile_path
+    from orni_sim.ros.network import profile_path
 
     cp = tmp_path / "copy.xml"
     cp.write_bytes(profile_path().read_bytes())
@@ -134,7 +134,7 @@ def test_other_rmw_keeps_localhost_discovery():
     ({"FASTDDS_DEFAULT_PROFILES_FILE": "/nonexistent/p.xml"}, "FASTDDS_DEFAULT_PROFILES_FILE: /nonexistent/p.xml"),
 ])
 def test_bad_values_one_line_naming_the_variable(env, needle):
-    from orni_sim.errors import ConfigError
+    from orni_sim.base.errors import ConfigError
 
     with pytest.raises(ConfigError) as ei:
         _decide(**env)
@@ -160,7 +160,7 @@ def test_the_profile_restricts_udp_to_loopback():
     discovery on 127.0.0.1 with the initial peer 127.0.0.1 (no multicast locator)."""
     import xml.etree.ElementTree as ET
 
-    from orni_sim.network import profile_path
+    from orni_sim.ros.network import profile_path
 
     ns = {"d": "http://www.eprosima.com"}
     root = ET.parse(profile_path()).getroot()
@@ -181,7 +181,7 @@ def test_the_profile_restricts_udp_to_loopback():
 
 
 def test_loopback_helpers_for_servers():
-    from orni_sim.network import LOOPBACK_HOST, dask_local_cluster_kwargs, loopback_address
+    from orni_sim.ros.network import LOOPBACK_HOST, dask_local_cluster_kwargs, loopback_address
 
     assert LOOPBACK_HOST == "127.0.0.1" and loopback_address(8787) == "127.0.0.1:8787"
     assert dask_local_cluster_kwargs() == {"host": "127.0.0.1", "dashboard_address": None}
@@ -334,7 +334,7 @@ def _wait_for(pred, timeout_s, period_s=0.05):
 def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, venv_prefix):
     """closed: the DDS environment unset (the default).  open: ORNI_DDS=open on host A -- the
     documented multi-host switch -- and the same checks must see B get in."""
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
     from sil_util import exe, ros_args, write_scenario
 
     sc = write_scenario(tmp_path, duration_s=600.0)   # real time; stopped by the test

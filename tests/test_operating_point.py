@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from orni_sim import frames
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import OrniError
+from orni_sim.ros import frames
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.plant import Plant
@@ -95,7 +95,7 @@ def test_tail_limits_are_enforced_in_the_core():
 
 
 def test_plant_node_limits_default_to_the_aircraft_and_override_it():
-    from orni_sim.configio import Validator
+    from orni_sim.base.configio import Validator
     from orni_sim.nodes import plant_node
 
     raw = {name: default for name, default, _ in plant_node.PARAMETERS}

@@ -96,7 +96,7 @@ def test_bag_record_style_file_reports_same(original, tmp_path):
 
 
 def test_batch_run_as_recording_reports_batch_metrics(tmp_path):
-    """A batch run written as a recording (through orni_sim.frames) gives the batch's own metrics."""
+    """A batch run written as a recording (through orni_sim.ros.frames) gives the batch's own metrics."""
     import math
 
     import yaml

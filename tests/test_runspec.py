@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import orni.runspec as R
-from orni_sim import frames
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros import frames
+from orni_sim.ros.env import ensure_ros_env
 from orni_sim.episode import PlantSpec
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 from orni_control.core import mrac as mrac_mod
 from orni_control.core.mrac import controller_input_from_model
 from orni_control.core.specs import ControllerSpec, PilotSpec

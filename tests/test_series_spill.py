@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from orni_sim.nodes.msgconv import SeriesLog, SpillRows, load_series, write_npz_stream
+from orni_sim.ros.wire import SeriesLog, SpillRows, load_series, write_npz_stream
 
 
 def test_spill_rows_round_trip_with_one_block_in_memory(tmp_path):

@@ -1,5 +1,5 @@
 """Lockstep SIL == `orni sim`: the plant's State stream and the controller's status are
-bit-identical to the batch runner's numbers (converted by the same orni_sim.frames functions),
+bit-identical to the batch runner's numbers (converted by the same orni_sim.ros.frames functions),
 two SIL runs are bit-identical, and the recorded MCAP gives the batch series within 1e-12."""
 from __future__ import annotations
 
@@ -28,13 +28,13 @@ def runs(tmp_path_factory, venv_prefix, ros_env):
 
 
 def _cols(d):
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
 
     return load_series(d / "state.npz")[1], load_series(d / "status.npz")[1]
 
 
 def test_state_stream_bit_identical_to_batch(runs):
-    from orni_sim import frames
+    from orni_sim.ros import frames
 
     S = runs["batch"].series
     st, cs = _cols(runs["a"])

@@ -13,7 +13,7 @@ from sil_util import FakeController, orni_run, start, stop, wait_log, write_scen
 
 
 def _load(path):
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
 
     return load_series(path)
 

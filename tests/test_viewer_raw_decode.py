@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from orni_sim.env import ensure_ros_env
+from orni_sim.ros.env import ensure_ros_env
 
 ensure_ros_env()
 

@@ -136,7 +136,7 @@ def clean_env(venv: Path) -> dict:
         env.pop(k, None)
     env["VIRTUAL_ENV"] = str(venv)
     env["PATH"] = os.pathsep.join([str(venv / "bin"), env.get("PATH", "")])
-    # nothing run here starts DDS (cmake, pip, imports); the DDS policy is orni_sim.network's
+    # nothing run here starts DDS (cmake, pip, imports); the DDS policy is orni_sim.ros.network's
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     return env
 

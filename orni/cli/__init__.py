@@ -15,8 +15,8 @@ import argparse
 import importlib
 import sys
 
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import OrniError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import OrniError
 
 #: sub-command name -> module under orni.cli
 SUBCOMMANDS = {
@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: "list[str] | None" = None) -> int:
     try:
-        ensure_ros_env()     # the DDS configuration (orni_sim.network): children inherit it
+        ensure_ros_env()     # the DDS configuration (orni_sim.ros.network): children inherit it
     except OrniError as err:
         print(f"orni: error: {err}", file=sys.stderr)
         return err.exit_code

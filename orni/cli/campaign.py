@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.trim import TRIM_MODES
 
 from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode

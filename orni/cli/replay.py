@@ -45,7 +45,7 @@ def run(args) -> int:
 
     from orni.recording.replay import replay
 
-    from orni_sim.network import log_line
+    from orni_sim.ros.network import log_line
 
     rclpy.init()
     node = rclpy.create_node("orni_replay")

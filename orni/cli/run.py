@@ -9,7 +9,7 @@ other nodes (SIGINT, SIGTERM after a grace period, then SIGKILL), and prints the
 prints (orni.metrics.compute_metrics) -- from the recording when it is complete, else from the
 plant's and controller's own result files.
 
-Environment: the DDS configuration of :mod:`orni_sim.network` (the loopback profile unless you chose
+Environment: the DDS configuration of :mod:`orni_sim.ros.network` (the loopback profile unless you chose
 otherwise; ``--dds open`` = ``ORNI_DDS=open``: plain ROS defaults for a multi-host run), inherited
 by every node and named in one log line; ``ROS_DOMAIN_ID``: kept if set, else a free one in 1..101 is
 claimed with the test suite's lock files (orni.launch).
@@ -68,7 +68,7 @@ def _log(msg: str) -> None:
 
 
 def _parse_extra(items) -> dict:
-    from orni_sim.errors import ConfigError
+    from orni_sim.base.errors import ConfigError
     import yaml
 
     out: dict = {}
@@ -83,7 +83,7 @@ def _parse_extra(items) -> dict:
 
 def _series_from_results(state_file: Path, status_file: Path):
     from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, Recording, to_series
-    from orni_sim.nodes.msgconv import load_series
+    from orni_sim.ros.wire import load_series
 
     meta, st = load_series(state_file)
     rec = Recording(path=state_file)
@@ -104,8 +104,8 @@ def _series_from_recording(mcap: Path, expect_states: int):
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from orni_sim.env import ensure_ros_env
-    from orni_sim.errors import ConfigError, OrniError
+    from orni_sim.ros.env import ensure_ros_env
+    from orni_sim.base.errors import ConfigError, OrniError
     from orni_sim.model.aircraft import load_aircraft
 
     from orni.launch import Launcher, claim_domain_id, find_executable
@@ -166,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
     L = Launcher(logs)
     _log(f"scenario {sc.name} ({sc.description or src}); timing {args.timing}; ROS_DOMAIN_ID="
          f"{os.environ['ROS_DOMAIN_ID']}; outputs in {out}")
-    from orni_sim.network import applied
+    from orni_sim.ros.network import applied
 
     _log(f"DDS: {applied().describe()}")
     t0 = time.monotonic()
@@ -250,7 +250,7 @@ def run(args: argparse.Namespace) -> int:
     series, source, plant_meta = None, None, {}
     if state_file.is_file() and state_file.stat().st_size > 0:
         try:
-            from orni_sim.nodes.msgconv import load_series
+            from orni_sim.ros.wire import load_series
 
             plant_meta, cols = load_series(state_file)
             if len(cols.get("step", ())):

@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pathlib import Path
 
-    from orni_sim.errors import ConfigError
+    from orni_sim.base.errors import ConfigError
 
     sc = load_scenario(args.scenario)
     out = args.output or f"{sc.name}.npz"

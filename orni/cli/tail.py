@@ -22,7 +22,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from orni_sim.errors import OrniError
+    from orni_sim.base.errors import OrniError
     from orni_sim.model.aircraft import load_aircraft
     from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
 

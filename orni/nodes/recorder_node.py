@@ -7,7 +7,7 @@ ROS parameters (each also a command-line option): ``output`` (path, default
 ``orni_<UTC date-time>.mcap``), ``topics`` (extra topics), ``discover`` (bool, default true: also
 record any other ``/orni/...`` topic that appears), ``chunk_size_bytes`` (default 65536),
 ``chunk_period_s`` (default 1.0, sim time), ``compression`` (zstd|lz4|none), ``scenario_file``,
-``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 10000, as orni_sim.nodes.common.QOS_DEPTH).
+``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 10000, as orni_sim.ros.runner.QOS_DEPTH).
 
 Messages are taken raw (CDR bytes, no deserialization); ``log_time`` is the sim time read from
 each message's own stamp (bytes 4..12; every orni type and ``/clock`` starts with one).
@@ -23,8 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import OrniError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import OrniError
 
 PROG = "recorder"
 
@@ -191,11 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: "list[str] | None" = None) -> int:
     try:
-        ensure_ros_env()             # the DDS configuration (orni_sim.network), before rclpy.init
+        ensure_ros_env()             # the DDS configuration (orni_sim.ros.network), before rclpy.init
     except OrniError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return err.exit_code
-    from orni_sim.network import log_line
+    from orni_sim.ros.network import log_line
 
     print(log_line(PROG), file=sys.stderr, flush=True)
     import rclpy

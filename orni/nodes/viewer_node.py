@@ -27,9 +27,9 @@ import time
 
 import numpy as np
 
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import OrniError
-from orni_sim.network import LOOPBACK_HOST
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import OrniError
+from orni_sim.ros.network import LOOPBACK_HOST
 
 PROG = "viewer"
 #: the viewer this node connects to (a client; this node serves nothing): loopback
@@ -60,7 +60,7 @@ STATUS_FIELDS = [
 ]
 
 
-from orni_sim.nodes.msgconv import field_getter as _getter  # noqa: E402
+from orni_sim.ros.wire import field_getter as _getter  # noqa: E402
 
 
 class ColumnBuffer:
@@ -100,7 +100,7 @@ _CDR_HEADER = 4          # encapsulation header (CDR_LE: 00 01 00 00); alignment
 
 # [(flattened field name, primitive type or 'string')] in wire order: the serialized-message layout
 # walker the nodes use too (TypeError on arrays / sequences)
-from orni_sim.nodes.cdr import leaves as _leaves  # noqa: E402
+from orni_sim.ros.cdr import leaves as _leaves  # noqa: E402
 
 
 def _walk(leaves, data: bytes):
@@ -391,7 +391,7 @@ def build_parser():
                         "down; it catches up from the DDS history, keep-last 10000, when the run pauses or ends) "
                         "or 'normal'")
     p.add_argument("--queue-depth", type=int, default=None,
-                   help="subscription history depth (messages; default orni_sim.nodes.common.QOS_DEPTH)")
+                   help="subscription history depth (messages; default orni_sim.ros.runner.QOS_DEPTH)")
     p.add_argument("--ready-file", help="touch this file once subscribed (tests/launchers)")
     return p
 
@@ -403,11 +403,11 @@ def _fail(msg: str) -> int:
 
 def main(argv=None) -> int:
     try:
-        ensure_ros_env()             # the DDS configuration (orni_sim.network), before rclpy.init
+        ensure_ros_env()             # the DDS configuration (orni_sim.ros.network), before rclpy.init
     except OrniError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return err.exit_code
-    from orni_sim.network import log_line
+    from orni_sim.ros.network import log_line
 
     print(log_line(PROG), file=sys.stderr, flush=True)
     import signal
@@ -418,7 +418,7 @@ def main(argv=None) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
-    from orni_sim.nodes.common import SPIN_POLL_S, make_executor
+    from orni_sim.ros.runner import SPIN_POLL_S, make_executor
 
     full = sys.argv if argv is None else [PROG] + list(argv)
     opts = build_parser().parse_args(remove_ros_args(full)[1:])
@@ -431,7 +431,7 @@ def main(argv=None) -> int:
     if not 0 <= opts.nice <= 19:
         return _fail("--nice must be in 0..19")
     if opts.queue_depth is None:
-        from orni_sim.nodes.common import QOS_DEPTH
+        from orni_sim.ros.topics import QOS_DEPTH
 
         opts.queue_depth = QOS_DEPTH
     if opts.queue_depth < 1:
@@ -451,7 +451,7 @@ def main(argv=None) -> int:
                   file=sys.stderr, flush=True)
     term = []
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    # SIGINT: KeyboardInterrupt; SIGTERM: a flag polled by the spin loop (as orni_sim.nodes.common)
+    # SIGINT: KeyboardInterrupt; SIGTERM: a flag polled by the spin loop (as orni_sim.ros.runner)
     rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.SIGINT)
     signal.signal(signal.SIGTERM, lambda signum, frame: term.append(signum))
     node = None

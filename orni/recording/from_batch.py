@@ -1,7 +1,7 @@
 """Write an ``orni.episode`` run (series dict, thesis units) as an orni recording (MCAP).
 
 Lets a batch run be watched (``orni replay X.mcap --to-rerun``), replayed onto ROS and reported
-exactly like a SIL recording.  Conversions go through ``orni_sim.frames`` (the one converter).
+exactly like a SIL recording.  Conversions go through ``orni_sim.ros.frames`` (the one converter).
 Fields a batch run does not keep (wing/tail forces, flapping phase and rate, world velocity)
 are written as 0; the attitude quaternion is rebuilt from the Euler angles.
 
@@ -24,7 +24,7 @@ def write_batch_recording(series: dict, path, metadata: "dict | None" = None, co
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
 
-    from orni_sim import frames
+    from orni_sim.ros import frames
     from orni_sim.model.kinematics import quat_from_euler
 
     from orni.recording import ORNI_TOPICS
@@ -108,8 +108,8 @@ def write_batch_recording(series: dict, path, metadata: "dict | None" = None, co
 def main(argv=None) -> int:
     import yaml
 
-    from orni_sim.env import ensure_ros_env
-    from orni_sim.errors import OrniError
+    from orni_sim.ros.env import ensure_ros_env
+    from orni_sim.base.errors import OrniError
 
     ensure_ros_env()
     argv = sys.argv[1:] if argv is None else argv

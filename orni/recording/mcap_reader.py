@@ -26,7 +26,8 @@ from typing import Iterable
 import numpy as np
 
 from orni.recording.mcap_writer import RecordingError
-from orni_sim.nodes.msgconv import field_getter as _getter
+from orni_sim.ros.frames import STATUS_SERIES_KEYS, state_series, status_series
+from orni_sim.ros.wire import field_getter as _getter
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -201,74 +202,8 @@ def file_size(path: "str | Path") -> int:
 # --------------------------------------------------------------------------------------------
 # The orni.results series dict from a recording
 # --------------------------------------------------------------------------------------------
-# the project's one converter's constants, applied the way frames.ros_to_model applies them
-# (multiplication), so these series equal what the SIL controller reconstructs
-from orni_sim.frames import FT_TO_M as FT_M  # noqa: E402
-from orni_sim.frames import M_TO_FT, NM_TO_LBFFT  # noqa: E402
-
 STATE_TOPIC = "/orni/state"
 STATUS_TOPIC = "/orni/controller_status"
-
-
-FLU_NEG_STATUS = {"q_cmd_radps": "pitch_rate_cmd_flu_radps", "q_model_radps": "pitch_rate_model_flu_radps",
-                  "qdot_model_radps2": "pitch_accel_model_flu_radps2", "tracking_error_radps": "tracking_error_flu_radps",
-                  "pid_output_radps2": "pid_output_flu_radps2", "adaptive_bias_radps2": "adaptive_bias_flu_radps2",
-                  "pseudo_control_radps2": "pseudo_control_flu_radps2",
-                  "modelling_error_radps2": "modelling_error_flu_radps2"}
-SAME_STATUS = {"tail_pitch_cmd_rad": "tail_pitch_cmd_rad", "tail_roll_cmd_rad": "tail_roll_cmd_rad",
-               "sideslip_error_rad": "sideslip_error_rad"}
-FLAG_STATUS = ["tail_pitch_saturated", "tail_pitch_rate_limited", "tail_roll_saturated", "inverse_guard_active",
-               "adaptive_bias_limited"]
-STATUS_KEYS = list(FLU_NEG_STATUS) + list(SAME_STATUS) + ["control_effectiveness_lbf_ft_per_rad"] + FLAG_STATUS
-
-
-def state_to_thesis(s: dict) -> dict:
-    """State fields (flattened topic names, SI, FLU/ENU) -> thesis-unit FRD/NED series (orni.results keys).
-
-    The array form of ``orni_sim.frames.ros_to_model`` (same constants, same operations): FLU y
-    and z flip sign into FRD, NED x/y are ENU y/x, lengths * M_TO_FT, moments * NM_TO_LBFFT.
-    """
-    f = lambda k: np.asarray(s[k], dtype=np.float64)  # noqa: E731
-    out = {}
-    out["t_s"] = f("sim_time_s") if "sim_time_s" in s else np.asarray(s["t_s"], dtype=np.float64).copy()
-    out["u_fts"] = f("velocity_body_flu_mps.x") * M_TO_FT
-    out["v_fts"] = -f("velocity_body_flu_mps.y") * M_TO_FT
-    out["w_fts"] = -f("velocity_body_flu_mps.z") * M_TO_FT
-    out["airspeed_fts"] = f("airspeed_mps") * M_TO_FT
-    out["alpha_rad"] = f("alpha_rad")
-    out["beta_rad"] = f("beta_rad")
-    out["phi_rad"] = f("euler_ned_frd_rad.x")
-    out["theta_rad"] = f("euler_ned_frd_rad.y")
-    out["psi_rad"] = f("euler_ned_frd_rad.z")
-    out["p_radps"] = f("angular_velocity_body_flu_radps.x")
-    out["q_radps"] = -f("angular_velocity_body_flu_radps.y")
-    out["r_radps"] = -f("angular_velocity_body_flu_radps.z")
-    out["qdot_radps2"] = -f("angular_acceleration_body_flu_radps2.y")
-    out["x_ned_ft"] = f("position_enu_m.y") * M_TO_FT
-    out["y_ned_ft"] = f("position_enu_m.x") * M_TO_FT
-    out["z_ned_ft"] = -f("position_enu_m.z") * M_TO_FT
-    out["flap_angle_rad"] = f("flap_angle_rad")
-    out["wing_moment_lbf_ft"] = -(f("wrench_port_wing_flu.torque.y") + f("wrench_starboard_wing_flu.torque.y")) * NM_TO_LBFFT
-    out["tail_moment_lbf_ft"] = -f("wrench_tail_flu.torque.y") * NM_TO_LBFFT
-    out["tail_pitch_rad"] = f("tail_pitch_applied_rad")
-    out["tail_roll_rad"] = f("tail_roll_applied_rad")
-    out["cm_alpha_scale"] = f("failures.cm_alpha_scale")
-    out["tail_effectiveness"] = f("failures.tail_effectiveness")
-    return out
-
-
-def status_to_thesis(st: dict) -> dict:
-    """ControllerStatus fields (flattened, FLU sign) -> thesis-unit series (orni.results keys), plus ``t_s``."""
-    out = {"t_s": np.asarray(st["t_s"], dtype=np.float64)}
-    for k, src in FLU_NEG_STATUS.items():
-        out[k] = -np.asarray(st[src], dtype=np.float64)
-    for k, src in SAME_STATUS.items():
-        out[k] = np.asarray(st[src], dtype=np.float64)
-    out["control_effectiveness_lbf_ft_per_rad"] = np.asarray(st["control_effectiveness_nm_per_rad"],
-                                                             dtype=np.float64) * NM_TO_LBFFT
-    for k in FLAG_STATUS:
-        out[k] = np.asarray(st[k], dtype=np.float64)
-    return out
 
 
 def to_series(rec: Recording) -> dict:
@@ -280,12 +215,12 @@ def to_series(rec: Recording) -> dict:
     """
     s = rec.series(STATE_TOPIC)
     n = len(s["t_s"])
-    out = state_to_thesis(s)
-    for k in STATUS_KEYS:
+    out = state_series(s)
+    for k in STATUS_SERIES_KEYS:
         out[k] = np.full(n, np.nan)
     st = rec.topics.get(STATUS_TOPIC)
     if st is not None and len(st["t_s"]):
-        conv = status_to_thesis(st)
+        conv = status_series(st)
         steps = np.asarray(s["step"], dtype=np.int64)
         ssteps = np.asarray(st["step"], dtype=np.int64)
         order = np.argsort(ssteps, kind="stable")
@@ -293,6 +228,6 @@ def to_series(rec: Recording) -> dict:
         pos = np.searchsorted(srt, steps, side="right") - 1   # last status per step wins
         ok = (pos >= 0) & (srt[np.clip(pos, 0, None)] == steps)
         idx = order[np.clip(pos, 0, None)][ok]
-        for k in STATUS_KEYS:
+        for k in STATUS_SERIES_KEYS:
             out[k][ok] = conv[k][idx]
     return out

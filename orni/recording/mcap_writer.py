@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping
 
-from orni_sim.errors import OrniError
+from orni_sim.base.errors import OrniError
 
 #: Uncompressed message bytes per chunk.  At the default rates (200 Hz State + TailCommand +
 #: ControllerStatus + PilotCommand + /clock, about 1.0 kB per step) this closes a chunk about

@@ -16,7 +16,7 @@ import time
 
 
 def main(argv=None) -> int:
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()
     ap = argparse.ArgumentParser(prog="pubtool")

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from orni.recording.mcap_reader import FT_M, state_to_thesis, status_to_thesis
+from orni_sim.ros.frames import FT_TO_M as FT_M
+from orni_sim.ros.frames import state_series, status_series
 
 TIMELINE = "sim_time"
 #: rows per send_columns call in the offline converter
@@ -72,7 +73,7 @@ def geometry() -> dict:
     try:
         import yaml
 
-        from orni_sim.resources import config_file
+        from orni_sim.base.resources import config_file
 
         cfg = yaml.safe_load(config_file("slowhawk.yaml").read_text())
         w = cfg.get("wing", {})
@@ -235,7 +236,7 @@ def send_state(s: dict, stream=None, rows: int = BATCH_ROWS, pose_mask=None) -> 
     n = len(s["sim_time_s"]) if "sim_time_s" in s else len(s["t_s"])
     if n == 0:
         return 0
-    th = state_to_thesis(s)
+    th = state_series(s)
     t = th["t_s"]
     for ent, _title, lines in PLOTS:
         for name, _label, _ck, src in lines:
@@ -275,7 +276,7 @@ def send_status(st: dict, stream=None, rows: int = BATCH_ROWS) -> int:
     n = len(st["t_s"])
     if n == 0:
         return 0
-    th = status_to_thesis(st)
+    th = status_series(st)
     for ent, _title, lines in PLOTS:
         for name, _label, _ck, src in lines:
             if src in th and src not in STATE_KEYS:
@@ -354,9 +355,9 @@ def recording_to_rrd(mcap_path: "str | Path", rrd_path: "str | Path", applicatio
     rec = read_recording(mcap_path, topics=[STATE_TOPIC, STATUS_TOPIC], require=[STATE_TOPIC])
     stream = rr.RecordingStream(application_id, recording_id=f"orni-{Path(mcap_path).stem}")
     s = rec.series(STATE_TOPIC)
-    th = state_to_thesis(s)
+    th = state_series(s)
     if STATUS_TOPIC in rec.topics:
-        th.update({k: v for k, v in status_to_thesis(rec.topics[STATUS_TOPIC]).items() if k != "t_s"})
+        th.update({k: v for k, v in status_series(rec.topics[STATUS_TOPIC]).items() if k != "t_s"})
     stream.save(str(rrd_path), default_blueprint=blueprint(plot_ranges(th)))
     log_static(stream)
     n_state = send_state(s, stream)

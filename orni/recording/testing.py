@@ -11,11 +11,11 @@ REPO = Path(__file__).resolve().parents[2]
 
 def isolated_env(tmp: "str | Path", domain_id: "int | None" = None) -> dict:
     """Environment for a child process: own ROS_DOMAIN_ID, orni's DDS configuration, HOME/XDG in ``tmp``."""
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     tmp = Path(tmp)
     env = dict(os.environ)
-    ensure_ros_env(env)                          # the DDS policy (orni_sim.network) + AMENT_PREFIX_PATH
+    ensure_ros_env(env)                          # the DDS policy (orni_sim.ros.network) + AMENT_PREFIX_PATH
     if domain_id is None:
         # the test run's own domain (tests/conftest.py claims a free one per run)
         domain_id = int(env.get("ROS_DOMAIN_ID") or 10 + (os.getpid() * 7 + int(time.time() * 1000)) % 90)
@@ -58,7 +58,7 @@ def disable_rerun_analytics(env: dict) -> None:
 
 def apply_env(env: dict) -> None:
     """Make this process use ``env``'s ROS domain, DDS configuration and HOME (before rclpy.init)."""
-    from orni_sim.network import DDS_VARIABLES
+    from orni_sim.ros.network import DDS_VARIABLES
 
     for k in ("ROS_DOMAIN_ID", *DDS_VARIABLES, "HOME", "XDG_CONFIG_HOME",
               "XDG_CACHE_HOME", "XDG_DATA_HOME", "AMENT_PREFIX_PATH"):

@@ -6,5 +6,5 @@ Layers (imports point downwards only):
   orni_control.nodes  thin rclpy nodes (mrac, pilot)
 
 The core works in the thesis's US-customary units and body FRD axes (ft, slug,
-lbf, s, rad; nose-up pitch rate positive).  Nodes convert through orni_sim.frames.
+lbf, s, rad; nose-up pitch rate positive).  Nodes convert through orni_sim.ros.frames.
 """

@@ -2,7 +2,7 @@
 # Units: SI. Frames (REP-103): body = FLU (x forward, y left, z up) at the
 # body centre of gravity; world = ENU (x east, y north, z up).
 # The model core works in the thesis's US-customary FRD/NED axes; the one
-# conversion lives in orni_sim/orni_sim/frames.py.
+# conversion lives in orni_sim/orni_sim/ros/frames.py.
 
 std_msgs/Header header            # stamp = sim time (s since run start); frame_id = "world" (ENU)
 uint64 step                       # control-step index k; a TailCommand answering this state carries the same k

@@ -33,8 +33,8 @@ from typing import Iterable, Optional
 
 import numpy as np
 
-from orni_sim.configio import Validator
-from orni_sim.errors import ConfigError, OrniError
+from orni_sim.base.configio import Validator
+from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.model.plant import Plant, PlantOutput
 from orni_sim.model.tail import command_within_limits

@@ -34,7 +34,7 @@ A scenario fixes everything a closed-loop run needs.  Keys (units in the names):
       start_s: 20.0
       half_duration_s: 1.5
 
-Every key is validated on load (orni_sim.configio.Validator): a missing file, an unknown
+Every key is validated on load (orni_sim.base.configio.Validator): a missing file, an unknown
 key, a wrong type or an out-of-range value raises ConfigError with ONE line naming the
 key.  ``load_scenario(name_or_path)`` accepts a bare name (looked up as
 ``config/scenarios/<name>.yaml``) or a path to a YAML file.
@@ -47,9 +47,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orni_sim.configio import Validator, deep_merge, load_yaml  # noqa: F401 (deep_merge re-exported)
-from orni_sim.errors import ConfigError
-from orni_sim.resources import config_dir, config_file
+from orni_sim.base.configio import Validator, deep_merge, load_yaml  # noqa: F401 (deep_merge re-exported)
+from orni_sim.base.errors import ConfigError
+from orni_sim.base.resources import config_dir, config_file
 
 PILOT_TYPES = ("doublet", "step", "ramp", "csv", "none")
 #: explicit initial-condition keys (thesis units, FRD body / NED world); unspecified ones come from trim

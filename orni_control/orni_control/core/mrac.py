@@ -35,7 +35,7 @@ acceleration at sample k is the response to it.
 "open loop" (inverse only, section 12.3).
 
 The input is a :class:`ControllerInput` built by :func:`controller_input_from_model`
-from whatever ``orni_sim.frames.ros_to_model()`` reconstructs from a State message, so
+from whatever ``orni_sim.ros.frames.ros_to_model()`` reconstructs from a State message, so
 the batch runner and the SIL mrac node feed the controller identical numbers.
 """
 from __future__ import annotations
@@ -45,8 +45,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from orni_sim.configio import Validator, load_yaml
-from orni_sim.errors import ConfigError
+from orni_sim.base.configio import Validator, load_yaml
+from orni_sim.base.errors import ConfigError
 
 from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
@@ -67,8 +67,6 @@ class ControllerConfig:
     rise_time_s: float
     omega_m_radps: float
     # PI (Table 15)
-    pi_zeta: float
-    pi_omega_n_radps: float
     pi_kp_per_s: float
     pi_ki_per_s2: float
     pi_anti_windup: bool
@@ -109,7 +107,7 @@ class ControllerConfig:
 
 
 def controller_config_path(mode_or_path: "str | Path") -> Path:
-    from orni_sim.resources import config_file
+    from orni_sim.base.resources import config_file
 
     s = str(mode_or_path)
     if s in MODES:
@@ -154,7 +152,7 @@ def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict |
             what = "missing required section" if sec not in raw else f"must be a mapping, got {raw[sec]!r}"
             raise ConfigError(f"{src}: '{sec}': {what} (truncated file?)")
     if overrides:
-        from orni_sim.configio import deep_merge
+        from orni_sim.base.configio import deep_merge
         raw = deep_merge(raw, overrides)
         src = f"{path} (+ scenario overrides)"
     return config_from_mapping(raw, src, adaptation=adaptation, feedback=feedback)
@@ -167,15 +165,13 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
     tr = v.number("reference_model.rise_time_s", min=0.0, exclusive_min=True, max=10.0)
     wm = omega_from_rise_time(tr)
 
-    zeta = v.number("pi.zeta", 0.9, min=0.0, exclusive_min=True, max=10.0)
-    wn = v.number("pi.omega_n_radps", 5.77, min=0.0, exclusive_min=True, max=1000.0)
-    kp0, ki0 = pi_gains(zeta, wn)
-    pi_kp = v.number("pi.kp_per_s", kp0, min=0.0) if v.has("pi.kp_per_s") else kp0
-    pi_ki = v.number("pi.ki_per_s2", ki0, min=0.0) if v.has("pi.ki_per_s2") else ki0
+    kp0, ki0 = pi_gains(0.9, 5.77)          # Table 15's design (the files set these keys)
+    pi_kp = v.number("pi.kp_per_s", kp0, min=0.0, max=1e4)
+    pi_ki = v.number("pi.ki_per_s2", ki0, min=0.0, max=1e5)
     pi_aw = v.boolean("pi.anti_windup", False)
 
-    pd_kp = v.number("pd.kp_per_s", 10.0, min=0.0)
-    pd_kd = v.number("pd.kd", 1.27, min=0.0)
+    pd_kp = v.number("pd.kp_per_s", 10.0, min=0.0, max=1e4)
+    pd_kd = v.number("pd.kd", 1.27, min=0.0, max=1e3)
     pd_src = v.choice("pd.derivative_source", list(DERIVATIVE_SOURCES), "measured_accel")
     pd_fc = v.number("pd.derivative_cutoff_hz", 0.0, min=0.0, max=1e4)
     if mode == "pi":
@@ -213,7 +209,7 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
         fb = bool(feedback)
     return ControllerConfig(
         mode=mode, source=source, rise_time_s=tr, omega_m_radps=wm,
-        pi_zeta=zeta, pi_omega_n_radps=wn, pi_kp_per_s=pi_kp, pi_ki_per_s2=pi_ki, pi_anti_windup=pi_aw,
+        pi_kp_per_s=pi_kp, pi_ki_per_s2=pi_ki, pi_anti_windup=pi_aw,
         pd_kp_per_s=pd_kp, pd_kd=pd_kd, pd_derivative_source=pd_src, pd_derivative_cutoff_hz=pd_fc,
         adaptation=adapt, learning_rate=eta, abc_dead_zone_radps2=dz, abc_sigma_per_s=sigma,
         abc_limit_radps2=lim, abc_anti_windup=aw, abc_error_signal=esig, abc_update=abc_upd, feedback=fb, inverse=inv,
@@ -259,7 +255,7 @@ _INPUT_FIELDS = tuple(f.name for f in fields(ControllerInput))
 def controller_input_from_model(obj: Any) -> ControllerInput:
     """Build a ControllerInput from a PlantOutput-like object or mapping (thesis units, FRD).
 
-    Used on the result of ``orni_sim.frames.ros_to_model()`` by both the batch runner and the
+    Used on the result of ``orni_sim.ros.frames.ros_to_model()`` by both the batch runner and the
     SIL mrac node.  Missing fields raise ConfigError naming the field.
     """
     if isinstance(obj, dict):

@@ -22,7 +22,7 @@ import csv
 import math
 from pathlib import Path
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
 
 class Zero:
@@ -169,3 +169,53 @@ def make_pilot(spec: dict, source: str = "scenario"):
     if t == "csv":
         return TimeSeries.from_csv(spec["file"], spec.get("interpolation", "linear"))
     return Zero()
+
+
+class CommandSchedule:
+    """Which pilot commands to send when, in lockstep (the pilot node's bookkeeping, without ROS).
+
+    Command k is ``pilot.command(t_k)`` with t_k accumulated exactly as the plant accumulates it
+    (t_0 = 0, t_{j+1} = t_j + control_dt_s: ``Plant.step``), so the value is the batch runner's.
+    :meth:`top_up` returns the (step, t) pairs that keep the commands ``lookahead_steps`` ahead of
+    step k; :meth:`anchor` re-anchors the accumulation when the plant's clock says otherwise.
+    """
+
+    def __init__(self, pilot, control_dt_s: float, lookahead_steps: int):
+        self.pilot = pilot
+        self.dt = float(control_dt_s)
+        half = int(math.ceil(0.5 / self.dt - 1e-9))              # steps per half second of sim time
+        self.lookahead_steps = max(int(lookahead_steps), half + max(2, half // 2))
+        self.published_upto = -1
+        self._acc = (0, 0.0)
+
+    def t_of(self, k: int) -> float:
+        j, t = self._acc
+        if k < j:
+            j, t = 0, 0.0
+        dt = self.dt
+        while j < k:
+            t = t + dt
+            j += 1
+        self._acc = (j, t)
+        return t
+
+    def anchor(self, k: int, t_s: float) -> None:
+        self._acc = (k, float(t_s))
+
+    def top_up(self, k: int) -> list:
+        """(step, t) for every step up to k + lookahead_steps not sent yet (from k on if the plant is
+        past them, from k again if it restarted far behind)."""
+        if k < self.published_upto - 2 * self.lookahead_steps:      # the plant restarted
+            self.published_upto = k - 1
+        out = []
+        j = max(self.published_upto + 1, k)
+        end = k + self.lookahead_steps
+        while j <= end:
+            out.append((j, self.t_of(j)))
+            j += 1
+        self.published_upto = max(self.published_upto, end)
+        return out
+
+    def window_from(self, k: int) -> list:
+        """(step, t) from step k to the last one sent (for a subscriber that joined late)."""
+        return [(j, self.t_of(j)) for j in range(k, self.published_upto + 1)]

@@ -10,8 +10,8 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 
-from orni_sim.configio import Validator, deep_merge
-from orni_sim.errors import ConfigError
+from orni_sim.base.configio import Validator, deep_merge
+from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.scenario import PILOT_TYPES, Scenario
 

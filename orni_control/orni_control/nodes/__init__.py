@@ -1,1 +1,1 @@
-"""Thin rclpy nodes of orni_control (mrac, pilot); plumbing in orni_sim.nodes.common."""
+"""Thin rclpy nodes of orni_control (mrac, pilot); plumbing in orni_sim.ros.runner."""

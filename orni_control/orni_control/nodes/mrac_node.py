@@ -4,7 +4,7 @@ Subscribes ``/orni/state`` (orni_msgs/State) and ``/orni/pilot_cmd`` (orni_msgs/
 publishes ``/orni/tail_cmd`` (orni_msgs/TailCommand) and ``/orni/controller_status``
 (orni_msgs/ControllerStatus), one of each per State answered.  QoS: reliable, keep-last 10000,
 volatile (README "Topics").  State is taken and the answers are sent as serialized CDR
-(``orni_sim.nodes.cdr``, self-checked at start-up; message objects otherwise).
+(``orni_sim.ros.cdr``, self-checked at start-up; message objects otherwise).
 
 The controller input is rebuilt from the State message with exactly the functions orni.batch
 uses -- ``controller_input_from_model(frames.ros_to_model(state_dict))`` -- and the controller is
@@ -25,7 +25,7 @@ Timing
 
 Status conversion: ControllerStatus carries the pitch axis about body FLU +y, so each thesis
 (FRD, nose-up +) pitch quantity is negated; the control effectiveness goes lbf ft/rad -> N m/rad
-with ``orni_sim.frames.LBFFT_TO_NM``.
+with ``orni_sim.ros.frames.LBFFT_TO_NM``.
 
 Parameters (``--ros-args -p name:=value`` or ``--params-file FILE``); "(scenario)" = from the scenario.
 
@@ -54,10 +54,10 @@ from __future__ import annotations
 import sys
 import time
 
-from orni_sim.errors import ConfigError, OrniError
-from orni_sim.frames import LBFFT_TO_NM as _LBFFT_TO_NM
-from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
-from orni_sim.nodes.common import cpu_s as _cpu_s
+from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.ros.frames import LBFFT_TO_NM as _LBFFT_TO_NM
+from orni_sim.ros.runner import declare_parameters, format_params, run_node, stop_requested
+from orni_sim.ros.runner import cpu_s as _cpu_s
 
 PROG = "mrac"
 NODE_NAME = "mrac"
@@ -178,9 +178,10 @@ def _make_node_class():
 
     from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
 
-    from orni_sim import frames
-    from orni_sim.nodes import common as C
-    from orni_sim.nodes.msgconv import SeriesLog, StateValues, WirePublisher, WireReader
+    from orni_sim.ros import frames
+    from orni_sim.ros import runner as C
+    from orni_sim.ros import topics as T
+    from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
     from orni_control.core.mrac import controller_input_from_model
 
@@ -193,23 +194,23 @@ def _make_node_class():
             self.params = p
             self.get_logger().info(f"resolved parameters: {format_params(p)}")
             self.lockstep = p["timing"] == "lockstep"
-            self.qos = C.qos_reliable()
+            self.qos = T.qos_reliable()
             # lockstep: /orni/state is subscribed only once every command/status subscriber
             # (plant, recorder, viewer) is matched -- the plant waits for this subscription, so a
             # recording holds every command from step 0 (spin_loop)
-            # serialized messages (orni_sim.nodes.cdr): State read straight from CDR, TailCommand and
+            # serialized messages (orni_sim.ros.cdr): State read straight from CDR, TailCommand and
             # ControllerStatus packed straight to it (self-checked; message objects otherwise)
             self.state_reader = WireReader(State, {"header.frame_id": "world"})
             self.state_values = StateValues(self.state_reader.names)
             self.sub_state = (None if self.lockstep else
-                              self.create_subscription(State, C.TOPIC_STATE, self._on_state, self.qos, raw=True))
-            self.sub_pilot = self.create_subscription(PilotCommand, C.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
-            self.pub_status = self.create_publisher(ControllerStatus, C.TOPIC_STATUS, self.qos)
+                              self.create_subscription(State, T.TOPIC_STATE, self._on_state, self.qos, raw=True))
+            self.sub_pilot = self.create_subscription(PilotCommand, T.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
+            self.pub_status = self.create_publisher(ControllerStatus, T.TOPIC_STATUS, self.qos)
             self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.config.mode})
             self.pub_cmd = None
             self.cmd_wire = None
             if not self.lockstep:
-                self.pub_cmd = self.create_publisher(TailCommand, C.TOPIC_TAIL_CMD, self.qos)
+                self.pub_cmd = self.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, self.qos)
                 self.cmd_wire = WirePublisher(self.pub_cmd, TailCommand)
             self.states = {}         # step -> State (waiting for its pilot command)
             self.pilot = {}          # step -> q_cmd (thesis sign, rad/s)
@@ -348,15 +349,15 @@ def _make_node_class():
 
                 p = self.params
                 while not stop_requested() and self.pub_cmd is None:
-                    if self.count_publishers(C.TOPIC_STATE) >= 1 and self.sub_pilot.get_publisher_count() >= 1:
-                        self.pub_cmd = self.create_publisher(_TC, C.TOPIC_TAIL_CMD, self.qos)
+                    if self.count_publishers(T.TOPIC_STATE) >= 1 and self.sub_pilot.get_publisher_count() >= 1:
+                        self.pub_cmd = self.create_publisher(_TC, T.TOPIC_TAIL_CMD, self.qos)
                         self.cmd_wire = WirePublisher(self.pub_cmd, _TC)
                         break
                     spin(timeout_sec=0.01)
                 while not stop_requested() and self.sub_state is None:
                     if (self.pub_cmd.get_subscription_count() >= p["min_cmd_subscribers"]
                             and self.pub_status.get_subscription_count() >= p["min_status_subscribers"]):
-                        self.sub_state = self.create_subscription(_State, C.TOPIC_STATE, self._on_state, self.qos,
+                        self.sub_state = self.create_subscription(_State, T.TOPIC_STATE, self._on_state, self.qos,
                                                                   raw=True)
                         self.get_logger().info("state, pilot command and subscribers matched: answering")
                         break

@@ -47,9 +47,9 @@ from __future__ import annotations
 import math
 import sys
 
-from orni_sim.errors import ConfigError
-from orni_sim.nodes.common import declare_parameters, format_params, run_node
-from orni_sim.nodes.common import cpu_s as _cpu_s
+from orni_sim.base.errors import ConfigError
+from orni_sim.ros.runner import declare_parameters, format_params, run_node
+from orni_sim.ros.runner import cpu_s as _cpu_s
 
 PROG = "pilot"
 NODE_NAME = "pilot"
@@ -155,8 +155,9 @@ def _make_node_class():
 
     from orni_msgs.msg import PilotCommand
 
-    from orni_sim.nodes import common as C
-    from orni_sim.nodes.msgconv import WirePublisher, WireReader, stamp_ns
+    from orni_sim.ros import runner as C
+    from orni_sim.ros import topics as T
+    from orni_sim.ros.wire import WirePublisher, WireReader, stamp_ns
 
     class PilotNode(Node):
         def __init__(self):
@@ -166,14 +167,14 @@ def _make_node_class():
             self.pilot = make_pilot(p["spec"])
             shown = {k: val for k, val in p.items() if k != "spec" and val is not None}
             self.get_logger().info(f"resolved parameters: {format_params(shown)}")
-            qos = C.qos_reliable()
+            qos = T.qos_reliable()
             # lockstep: a subscriber that joins late (a restarted mrac) gets the look-ahead window again
             from rclpy.event_handler import PublisherEventCallbacks
 
             self._n_matched = 0          # subscriptions ever matched on /orni/pilot_cmd
-            self.pub = self.create_publisher(PilotCommand, C.TOPIC_PILOT_CMD, qos,
+            self.pub = self.create_publisher(PilotCommand, T.TOPIC_PILOT_CMD, qos,
                                              event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
-            # PilotCommand packed straight to CDR (orni_sim.nodes.cdr; self-checked, message objects otherwise)
+            # PilotCommand packed straight to CDR (orni_sim.ros.cdr; self-checked, message objects otherwise)
             self.wire = WirePublisher(self.pub, PilotCommand)
             self.n = 0
             self.last_t = None
@@ -199,7 +200,7 @@ def _make_node_class():
 
                 self._gate_timer = self.create_timer(0.01, _gate)
             else:
-                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock, qos)
+                self.sub = self.create_subscription(Clock, T.TOPIC_CLOCK, self._on_clock, qos)
 
         def _subscribe_lockstep(self):
             p = self.params
@@ -214,11 +215,11 @@ def _make_node_class():
                     "clock.nanosec < %0 OR (clock.nanosec >= %1 AND clock.nanosec < %2)",
                     [str(w), "500000000", str(500_000_000 + w)])
             try:
-                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock_lockstep, self._qos,
+                self.sub = self.create_subscription(Clock, T.TOPIC_CLOCK, self._on_clock_lockstep, self._qos,
                                                     content_filter_options=cfo)
             except Exception as exc:  # noqa: BLE001 -- an RMW without content filters: every tick
                 self.get_logger().warning(f"no content filter on /clock ({exc}); the pilot wakes every step")
-                self.sub = self.create_subscription(Clock, C.TOPIC_CLOCK, self._on_clock_lockstep, self._qos)
+                self.sub = self.create_subscription(Clock, T.TOPIC_CLOCK, self._on_clock_lockstep, self._qos)
             if p["lookahead"]:
                 self._top_up(0)          # the plant starts at step 0, t = 0: the first block goes now
 

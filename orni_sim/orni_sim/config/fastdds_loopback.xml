@@ -2,7 +2,7 @@
 <!--
   orni's Fast DDS profile: the ROS 2 graph is closed to the network (README "Networking").
 
-  Applied by orni_sim.network (FASTDDS_DEFAULT_PROFILES_FILE) to every orni process, together with
+  Applied by orni_sim.ros.network (FASTDDS_DEFAULT_PROFILES_FILE) to every orni process, together with
   ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, unless you chose otherwise (ORNI_DDS=open, your own
   profile, your own discovery range).  SYSTEM_DEFAULT matters: under LOCALHOST rmw_fastrtps appends
   a UDPv4 transport of its own, with no interface whitelist, to the transports of this profile,

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-from orni_sim.configio import Validator, load_yaml
-from orni_sim.errors import ConfigError
+from orni_sim.base.configio import Validator, load_yaml
+from orni_sim.base.errors import ConfigError
 
 LBM_PER_SLUG = 32.174  #: lbm per slug (standard gravity in ft/s^2)
 
@@ -233,7 +233,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
 def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
     """Load and validate the aircraft yaml (default: the embedded ``config/slowhawk.yaml``)."""
     if path is None:
-        from orni_sim.resources import config_file
+        from orni_sim.base.resources import config_file
         path = config_file("slowhawk.yaml")
     raw = load_yaml(path)
     return aircraft_from_mapping(raw, source=str(path))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import sys
 
-from orni_sim.errors import OrniError
+from orni_sim.base.errors import OrniError
 
 BACKENDS = ("numba", "numpy")
 ENV_VAR = "ORNI_BACKEND"
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
     import argparse
     import json
 
-    from orni_sim.env import ensure_ros_env
+    from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()
     ap = argparse.ArgumentParser(prog="python -m orni_sim.model.backend",

@@ -23,7 +23,7 @@ from typing import Optional
 
 import numpy as np
 
-from orni_sim.errors import OrniError
+from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.kinematics import quat_from_euler, quat_to_euler

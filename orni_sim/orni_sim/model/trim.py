@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from orni_sim.errors import OrniError
+from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.tail import tail_loads
 from orni_sim.model.wing_mst import WingMST

@@ -5,7 +5,7 @@ control step, subscribes ``/orni/tail_cmd`` (orni_msgs/TailCommand) and serves
 ``/orni/plant/set_failure`` (orni_msgs/SetFailure).  QoS: reliable, keep-last 1000, volatile
 (README "Topics").  The model is ``orni_sim.model.plant.Plant``, built and reset exactly as
 ``orni.batch`` does it (same scenario, same rates, same initial state, same failure schedule), and
-every output goes through ``orni_sim.frames.plant_output_to_ros`` -- so a lockstep run publishes
+every output goes through ``orni_sim.ros.frames.plant_output_to_ros`` -- so a lockstep run publishes
 bit-for-bit the states ``orni sim`` computes.
 
 Timing (``timing``)
@@ -55,7 +55,7 @@ applied at the next step boundary: State k+1's ``failures`` are the scales used 
 
 End: after the answer to state N (N = duration_s / dt) the plant exits 0; divergence (the
 envelope of ``orni_sim.scenario.DIVERGENCE_LIMITS``) also ends the run, exit 0, with a log line.
-``result_file``: every published State as columns (.npz, see ``orni_sim.nodes.msgconv``) plus a
+``result_file``: every published State as columns (.npz, see ``orni_sim.ros.wire``) plus a
 JSON summary (counters, divergence, real-time figures), written at exit, also on SIGINT/SIGTERM.
 Memory stays flat however long the run: the State columns, the tick times and the latencies are
 kept in 4096-row blocks that spill to an anonymous temporary file beside ``result_file`` (or in
@@ -98,10 +98,10 @@ import math
 import sys
 import time
 
-from orni_sim.errors import ConfigError, OrniError
+from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.model.tail import command_within_limits
-from orni_sim.nodes.common import declare_parameters, format_params, run_node, stop_requested
-from orni_sim.nodes.common import cpu_s as _cpu_s
+from orni_sim.ros.runner import declare_parameters, format_params, run_node, stop_requested
+from orni_sim.ros.runner import cpu_s as _cpu_s
 
 PROG = "plant"
 NODE_NAME = "plant"
@@ -222,9 +222,10 @@ def _make_node_class():
     from orni_msgs.msg import State, TailCommand
     from orni_msgs.srv import SetFailure
 
-    from orni_sim import frames
-    from orni_sim.nodes import common as C
-    from orni_sim.nodes.msgconv import SeriesLog, SpillRows, StateValues, WirePublisher, WireReader, stamp_ns
+    from orni_sim.ros import frames
+    from orni_sim.ros import runner as C
+    from orni_sim.ros import topics as T
+    from orni_sim.ros.wire import SeriesLog, SpillRows, StateValues, WirePublisher, WireReader, stamp_ns
 
     class PlantNode(Node):
         def __init__(self):
@@ -236,10 +237,10 @@ def _make_node_class():
             self.sc = sc
             self.exit_status = None
             self._build_model(ac)
-            qos = C.qos_reliable()
-            self.pub_state = self.create_publisher(State, C.TOPIC_STATE, qos)
-            self.pub_clock = self.create_publisher(Clock, C.TOPIC_CLOCK, qos)
-            # serialized messages (orni_sim.nodes.cdr): State packed straight to CDR, TailCommand
+            qos = T.qos_reliable()
+            self.pub_state = self.create_publisher(State, T.TOPIC_STATE, qos)
+            self.pub_clock = self.create_publisher(Clock, T.TOPIC_CLOCK, qos)
+            # serialized messages (orni_sim.ros.cdr): State packed straight to CDR, TailCommand
             # read straight from it -- no message objects on the step path; each layout is
             # self-checked against rclpy's serializer, the message-object path otherwise
             self.state_wire = WirePublisher(self.pub_state, State, {"header.frame_id": "world"})
@@ -248,8 +249,8 @@ def _make_node_class():
             self.cmd_reader = WireReader(TailCommand)
             ci = self.cmd_reader.index
             self._cmd_ix = (ci["step"], ci["tail_pitch_rad"], ci["tail_roll_rad"])
-            self.sub_cmd = self.create_subscription(TailCommand, C.TOPIC_TAIL_CMD, self._on_cmd_raw, qos, raw=True)
-            self.srv = self.create_service(SetFailure, C.SRV_SET_FAILURE, self._on_set_failure)
+            self.sub_cmd = self.create_subscription(TailCommand, T.TOPIC_TAIL_CMD, self._on_cmd_raw, qos, raw=True)
+            self.srv = self.create_service(SetFailure, T.SRV_SET_FAILURE, self._on_set_failure)
             # every series spills to disk in 4096-row blocks: memory stays flat however long the run
             import tempfile
             from pathlib import Path
@@ -460,9 +461,9 @@ def _make_node_class():
             """The graph shows ``n`` recorder subscriptions on every command/status topic."""
             if n <= 0:
                 return True
-            return (self.count_subscribers(C.TOPIC_TAIL_CMD) >= 1 + n
-                    and self.count_subscribers(C.TOPIC_PILOT_CMD) >= 1 + n
-                    and self.count_subscribers(C.TOPIC_STATUS) >= n)
+            return (self.count_subscribers(T.TOPIC_TAIL_CMD) >= 1 + n
+                    and self.count_subscribers(T.TOPIC_PILOT_CMD) >= 1 + n
+                    and self.count_subscribers(T.TOPIC_STATUS) >= n)
 
         def _startup(self, ex) -> bool:
             p = self.params

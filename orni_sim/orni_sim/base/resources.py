@@ -9,9 +9,9 @@ import os
 import sys
 from pathlib import Path
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
-_SRC_CONFIG = Path(__file__).resolve().parents[2] / "config"
+_SRC_CONFIG = Path(__file__).resolve().parents[3] / "config"     # <checkout>/config (editable install)
 
 
 def config_dir() -> Path:

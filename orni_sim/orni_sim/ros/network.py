@@ -1,7 +1,7 @@
 """What orni opens to the network: the one place that decides it (README "Networking").
 
 **DDS.**  :func:`apply_dds_policy` runs in every orni process before ``rclpy.init`` -- through
-:func:`orni_sim.env.ensure_ros_env`, which the nodes (``ros2 run`` with or without the shim), the
+:func:`orni_sim.ros.env.ensure_ros_env`, which the nodes (``ros2 run`` with or without the shim), the
 ``orni`` CLI, the ``ros2`` shim, the test suite and the benchmarks call first.  The first rule
 that matches decides:
 
@@ -23,13 +23,13 @@ that matches decides:
    address.  The profile does what LOCALHOST does (local discovery) without them.
 
 Bad values (``ORNI_DDS``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``, a profile file that does not exist)
-raise :class:`~orni_sim.errors.ConfigError`: one line naming the variable, exit 2.
+raise :class:`~orni_sim.base.errors.ConfigError`: one line naming the variable, exit 2.
 
 **Everything else orni serves** binds :data:`LOOPBACK_HOST`.  Use :func:`loopback_address` for a
 ``host:port`` and :func:`dask_local_cluster_kwargs` for a Dask ``LocalCluster`` (scheduler,
 workers and dashboard on 127.0.0.1; the dashboard's default ``:8787`` listens on every interface).
 
-``python -m orni_sim.network`` prints the decision for the current environment;
+``python -m orni_sim.ros.network`` prints the decision for the current environment;
 ``--profile-path`` prints the shipped profile's path; ``--exports`` prints ``export`` lines that
 give any other ROS 2 program the same configuration.
 """
@@ -40,7 +40,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
 #: the address every server orni starts binds (rerun, and later Dask's scheduler, workers, dashboard)
 LOOPBACK_HOST = "127.0.0.1"
@@ -56,7 +56,7 @@ DDS_VARIABLES = (DDS_SWITCH, "FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DIS
                  "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "RMW_IMPLEMENTATION")
 _FASTDDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
-_PKG_CONFIG = Path(__file__).resolve().parent / "config"
+_PKG_CONFIG = Path(__file__).resolve().parents[1] / "config"       # orni_sim/config (package data)
 
 
 def loopback_address(port: int = 0) -> str:
@@ -236,7 +236,7 @@ def log_line(prog: str) -> str:
 def main(argv: "list[str] | None" = None) -> int:
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m orni_sim.network", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m orni_sim.ros.network", description=__doc__.splitlines()[0])
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--profile-path", action="store_true", help="print the shipped loopback profile's path")
     g.add_argument("--exports", action="store_true", help="print export lines giving this configuration")
@@ -248,7 +248,7 @@ def main(argv: "list[str] | None" = None) -> int:
         env = dict(os.environ)
         cfg = apply_dds_policy(env)
     except ConfigError as err:
-        print(f"orni_sim.network: error: {err}", file=sys.stderr)
+        print(f"orni_sim.ros.network: error: {err}", file=sys.stderr)
         return err.exit_code
     if a.exports:
         for k, v in cfg.sets.items():

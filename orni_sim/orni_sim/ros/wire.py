@@ -1,6 +1,6 @@
-"""orni_msgs <-> the plain dicts of :mod:`orni_sim.frames` (no unit or axis conversion here).
+"""orni_msgs <-> the plain dicts of :mod:`orni_sim.ros.frames` (no unit or axis conversion here).
 
-``orni_sim.frames.plant_output_to_ros(out)`` returns a dict whose keys are exactly the
+``orni_sim.ros.frames.plant_output_to_ros(out)`` returns a dict whose keys are exactly the
 ``orni_msgs/msg/State`` field names (SI, FLU/ENU); these helpers only copy that dict into a
 message and back, field by field, as float64 -- so the numbers the mrac node hands to
 ``frames.ros_to_model()`` are bit-identical to the ones the batch runner hands it.
@@ -273,7 +273,7 @@ def load_series(path: "str | Path") -> "tuple[dict, dict]":
 
 
 # --------------------------------------------------------------------------------------------
-# Serialized messages (the lockstep hot path, orni_sim.nodes.cdr): values in FixedCodec.names order
+# Serialized messages (the lockstep hot path, orni_sim.ros.cdr): values in FixedCodec.names order
 # --------------------------------------------------------------------------------------------
 def _kind(typ: str):
     return bool if typ == "boolean" else (float if typ in ("double", "float") else int)
@@ -285,7 +285,7 @@ class WireReader:
     ``rclpy.serialization.deserialize_message`` -- the same values either way."""
 
     def __init__(self, msg_type, strings: "dict | None" = None):
-        from orni_sim.nodes.cdr import FixedCodec
+        from orni_sim.ros.cdr import FixedCodec
 
         self.msg_type = msg_type
         self.codec = FixedCodec(msg_type, strings)
@@ -310,7 +310,7 @@ class WirePublisher:
     ``strings``: the constant string fields (``header.frame_id``, ...)."""
 
     def __init__(self, publisher, msg_type, strings: "dict | None" = None):
-        from orni_sim.nodes.cdr import FixedCodec
+        from orni_sim.ros.cdr import FixedCodec
 
         self.pub = publisher
         self.msg_type = msg_type
@@ -342,7 +342,7 @@ def stamp_ns(t_s: float) -> "tuple[int, int]":
 
 
 class StateValues:
-    """orni_msgs/State values (``names`` order) <-> the :mod:`orni_sim.frames` dicts."""
+    """orni_msgs/State values (``names`` order) <-> the :mod:`orni_sim.ros.frames` dicts."""
 
     def __init__(self, names):
         self.names = list(names)

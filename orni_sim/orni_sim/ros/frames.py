@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from orni_sim.model.kinematics import quat_mul
 
 FT_TO_M = 0.3048
@@ -213,3 +215,107 @@ def controller_view(out) -> dict:
         "moment_tail_lbf_ft": _rt(out.moment_tail_lbf_ft, LBFFT_TO_NM, NM_TO_LBFFT),
         "tail_pitch_rad": float(out.tail_pitch_rad), "tail_roll_rad": float(out.tail_roll_rad),
     }
+
+
+# -- the field schema: the wire (orni_msgs, SI, FLU/ENU) <-> the series (thesis units, FRD/NED) ----
+#: conversion kinds: thesis value -> wire value is ``sign * value * scale`` (the same operations, in
+#: the same order, as the functions above: a flip is exact, then one multiplication)
+SAME, FLIP = 1.0, -1.0
+
+#: orni_msgs/State leaf -> (series key of orni.results.SERIES_UNITS, sign, wire-to-thesis scale).
+#: Position: NED x/y are ENU y/x, NED z = -ENU z; body FLU y/z = -FRD y/z.
+STATE_SCHEMA = (
+    ("velocity_body_flu_mps.x", "u_fts", SAME, M_TO_FT),
+    ("velocity_body_flu_mps.y", "v_fts", FLIP, M_TO_FT),
+    ("velocity_body_flu_mps.z", "w_fts", FLIP, M_TO_FT),
+    ("airspeed_mps", "airspeed_fts", SAME, M_TO_FT),
+    ("alpha_rad", "alpha_rad", SAME, 1.0),
+    ("beta_rad", "beta_rad", SAME, 1.0),
+    ("euler_ned_frd_rad.x", "phi_rad", SAME, 1.0),
+    ("euler_ned_frd_rad.y", "theta_rad", SAME, 1.0),
+    ("euler_ned_frd_rad.z", "psi_rad", SAME, 1.0),
+    ("angular_velocity_body_flu_radps.x", "p_radps", SAME, 1.0),
+    ("angular_velocity_body_flu_radps.y", "q_radps", FLIP, 1.0),
+    ("angular_velocity_body_flu_radps.z", "r_radps", FLIP, 1.0),
+    ("angular_acceleration_body_flu_radps2.y", "qdot_radps2", FLIP, 1.0),
+    ("position_enu_m.y", "x_ned_ft", SAME, M_TO_FT),
+    ("position_enu_m.x", "y_ned_ft", SAME, M_TO_FT),
+    ("position_enu_m.z", "z_ned_ft", FLIP, M_TO_FT),
+    ("flap_angle_rad", "flap_angle_rad", SAME, 1.0),
+    ("wrench_tail_flu.torque.y", "tail_moment_lbf_ft", FLIP, NM_TO_LBFFT),
+    ("tail_pitch_applied_rad", "tail_pitch_rad", SAME, 1.0),
+    ("tail_roll_applied_rad", "tail_roll_rad", SAME, 1.0),
+    ("failures.cm_alpha_scale", "cm_alpha_scale", SAME, 1.0),
+    ("failures.tail_effectiveness", "tail_effectiveness", SAME, 1.0),
+)
+#: summed series: the wings' pitching moment (both wings, FRD, lbf ft)
+STATE_SUMS = (("wing_moment_lbf_ft", ("wrench_port_wing_flu.torque.y", "wrench_starboard_wing_flu.torque.y"),
+               FLIP, NM_TO_LBFFT),)
+#: the State leaves a reader or the viewer needs for the series and the 3-D view
+STATE_WIRE_FIELDS = tuple(["sim_time_s"] + [w for w, *_ in STATE_SCHEMA] + [w for _, ws, *_ in STATE_SUMS for w in ws]
+                          + [f"orientation_enu_flu.{c}" for c in "xyzw"])
+
+#: orni_msgs/ControllerStatus field -> (orni_control ControllerStatus attribute, series key, sign,
+#: thesis-to-wire scale).  The pitch axis is about body FLU +y, so nose-up (thesis +) is negative.
+STATUS_SCHEMA = (
+    ("pitch_rate_cmd_flu_radps", "q_cmd_radps", "q_cmd_radps", FLIP, 1.0),
+    ("pitch_rate_model_flu_radps", "q_model_radps", "q_model_radps", FLIP, 1.0),
+    ("pitch_accel_model_flu_radps2", "qdot_model_radps2", "qdot_model_radps2", FLIP, 1.0),
+    ("pitch_rate_flu_radps", "q_radps", None, FLIP, 1.0),
+    ("pid_output_flu_radps2", "u_pid_radps2", "pid_output_radps2", FLIP, 1.0),
+    ("adaptive_bias_flu_radps2", "u_ad_radps2", "adaptive_bias_radps2", FLIP, 1.0),
+    ("pseudo_control_flu_radps2", "v_radps2", "pseudo_control_radps2", FLIP, 1.0),
+    ("tracking_error_flu_radps", "tracking_error_radps", "tracking_error_radps", FLIP, 1.0),
+    ("modelling_error_flu_radps2", "modelling_error_radps2", "modelling_error_radps2", FLIP, 1.0),
+    ("control_effectiveness_nm_per_rad", "control_effectiveness_lbf_ft_per_rad",
+     "control_effectiveness_lbf_ft_per_rad", SAME, LBFFT_TO_NM),
+    ("tail_pitch_cmd_rad", "tail_pitch_cmd_rad", "tail_pitch_cmd_rad", SAME, 1.0),
+    ("tail_roll_cmd_rad", "tail_roll_cmd_rad", "tail_roll_cmd_rad", SAME, 1.0),
+    ("sideslip_error_rad", "sideslip_error_rad", "sideslip_error_rad", SAME, 1.0),
+)
+STATUS_FLAGS = ("tail_pitch_saturated", "tail_pitch_rate_limited", "tail_roll_saturated", "inverse_guard_active",
+                "adaptive_bias_limited")
+STATUS_WIRE_FIELDS = tuple([w for w, *_ in STATUS_SCHEMA] + list(STATUS_FLAGS))
+#: the series keys a ControllerStatus carries (orni.results.SERIES_UNITS)
+STATUS_SERIES_KEYS = tuple([k for _, _, k, _, _ in STATUS_SCHEMA if k] + list(STATUS_FLAGS))
+
+
+def status_to_wire(st) -> dict:
+    """A controller status (orni_control.core.mrac.ControllerStatus, thesis units) -> the numeric
+    orni_msgs/ControllerStatus fields (SI, FLU sign) by name (``step``, ``adaptation_enabled`` too)."""
+    d = {"step": int(st.step), "adaptation_enabled": bool(st.adaptation_enabled)}
+    for wire, attr, _key, sign, scale in STATUS_SCHEMA:
+        v = getattr(st, attr)
+        d[wire] = (sign * v) * scale if scale != 1.0 else sign * v
+    for f in STATUS_FLAGS:
+        d[f] = bool(getattr(st, f))
+    return d
+
+
+def state_series(cols: dict) -> dict:
+    """Recorded State columns (flattened names, SI, FLU/ENU) -> thesis-unit series (keys of
+    orni.results.SERIES_UNITS): the array form of :func:`ros_to_model`, driven by STATE_SCHEMA."""
+    f = lambda k: np.asarray(cols[k], dtype=np.float64)  # noqa: E731
+    out = {"t_s": f("sim_time_s") if "sim_time_s" in cols else np.asarray(cols["t_s"], dtype=np.float64).copy()}
+    for wire, key, sign, scale in STATE_SCHEMA:
+        x = f(wire) if sign == SAME else -f(wire)
+        out[key] = x * scale if scale != 1.0 else x
+    for key, wires, sign, scale in STATE_SUMS:
+        x = sum(f(w) for w in wires)
+        out[key] = (x if sign == SAME else -x) * scale
+    return out
+
+
+def status_series(cols: dict) -> dict:
+    """Recorded ControllerStatus columns -> thesis-unit series (keys of orni.results.SERIES_UNITS)
+    plus ``t_s``: the inverse of :func:`status_to_wire`, driven by STATUS_SCHEMA."""
+    out = {"t_s": np.asarray(cols["t_s"], dtype=np.float64)}
+    for wire, _attr, key, sign, scale in STATUS_SCHEMA:
+        if key is None:
+            continue
+        x = np.asarray(cols[wire], dtype=np.float64)
+        x = x if sign == SAME else -x
+        out[key] = x / scale if scale != 1.0 else x
+    for fl in STATUS_FLAGS:
+        out[fl] = np.asarray(cols[fl], dtype=np.float64)
+    return out

@@ -1,7 +1,7 @@
 """Process environment defaults shared by every entry point.
 
 Call :func:`ensure_ros_env` first thing in every executable, CLI and test
-harness, *before* ``rclpy.init``.  The DDS part is :mod:`orni_sim.network`
+harness, *before* ``rclpy.init``.  The DDS part is :mod:`orni_sim.ros.network`
 (closed to the network unless the user chose otherwise, README "Networking").
 """
 from __future__ import annotations
@@ -14,12 +14,12 @@ from pathlib import Path
 def ensure_ros_env(environ: "os._Environ[str] | dict[str, str] | None" = None) -> "dict[str, str] | os._Environ[str]":
     """Set ROS defaults in ``environ`` (default: ``os.environ``).
 
-    * the DDS configuration: :func:`orni_sim.network.apply_dds_policy` (by default the
+    * the DDS configuration: :func:`orni_sim.ros.network.apply_dds_policy` (by default the
       loopback profile; the user's own choice is kept).  Raises ConfigError for a bad value.
     * ``AMENT_PREFIX_PATH`` gains this interpreter's prefix when the prefix holds an
       ament index (the PyPI wheels do not set it).
     """
-    from orni_sim.network import apply_dds_policy
+    from orni_sim.ros.network import apply_dds_policy
 
     env = os.environ if environ is None else environ
     apply_dds_policy(env)

@@ -2,11 +2,11 @@
 
 ``run_node(prog, factory)`` is the whole ``main()`` of a node:
 
-* ``ensure_ros_env()`` first (the DDS configuration of :mod:`orni_sim.network` -- the loopback
+* ``ensure_ros_env()`` first (the DDS configuration of :mod:`orni_sim.ros.network` -- the loopback
   profile unless the user chose otherwise -- and AMENT_PREFIX_PATH), then ONE line
   ``<prog>: DDS: ...`` saying which DDS configuration is in force;
 * ``rclpy.init`` with the process arguments (``--ros-args -p``, ``--params-file``);
-* builds the node with ``factory()``; an :class:`~orni_sim.errors.OrniError`
+* builds the node with ``factory()``; an :class:`~orni_sim.base.errors.OrniError`
   (e.g. a bad parameter) becomes ONE line ``<prog>: error: <msg>`` and exit 2;
 * spins until Ctrl-C (SIGINT -> KeyboardInterrupt, rclpy's handler) or SIGTERM
   (our handler: a flag polled every ``SPIN_POLL_S``, see the note in ``run_node``),
@@ -16,12 +16,12 @@ A node may define ``spin_loop(executor) -> int`` (its own loop: the plant's lock
 stepping; it must poll :func:`stop_requested` at least every ``SPIN_POLL_S``), ``exit_status``
 (set it to end the default spin loop with that status) and ``on_shutdown()`` (result files and
 the exit summary; called after SIGINT / SIGTERM too).  The executor is :func:`make_executor`
-(``$ORNI_EXECUTOR``: ``events`` by default, ``single``).  ``qos_reliable()`` and the ``TOPIC_*``
-names are the one definition of the SIL's QoS and topics (README "Topics").
+(``$ORNI_EXECUTOR``: ``events`` by default, ``single``).  The topic names and the QoS are in
+:mod:`orni_sim.ros.topics`.
 
 ``declare_parameters(node, specs)`` declares every parameter with dynamic typing
 (so ``-p rate_hz:=100`` is accepted for a float), rejects overrides of names the
-node does not declare, and returns a :class:`~orni_sim.configio.Validator` over
+node does not declare, and returns a :class:`~orni_sim.base.configio.Validator` over
 the resolved values, so nodes validate parameters exactly like config files.
 """
 from __future__ import annotations
@@ -30,9 +30,9 @@ import signal
 import sys
 from typing import Any, Callable, Iterable
 
-from orni_sim.configio import Validator
-from orni_sim.env import ensure_ros_env
-from orni_sim.errors import ConfigError, OrniError
+from orni_sim.base.configio import Validator
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.base.errors import ConfigError, OrniError
 
 #: parameter names every rclpy node accepts without declaring them itself
 _BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
@@ -106,37 +106,6 @@ def stop_requested() -> bool:
     return bool(_TERM_REQUESTED)
 
 
-# -- QoS and topic names (README "Topics": keep the table in sync) -------------------------------
-TOPIC_STATE = "/orni/state"
-TOPIC_TAIL_CMD = "/orni/tail_cmd"
-TOPIC_PILOT_CMD = "/orni/pilot_cmd"
-TOPIC_STATUS = "/orni/controller_status"
-TOPIC_CLOCK = "/clock"
-SRV_SET_FAILURE = "/orni/plant/set_failure"
-
-#: history depth of every orni publisher / subscription: one message per control step is in
-#: flight in lockstep, but the recorder and viewer may lag behind by many steps; a reliable
-#: writer keeps this many samples for them (10000 = 50 s of sim time at 200 Hz, longer than the
-#: default 30-s scenario: a recorder that lags behind a lockstep run on a loaded 2-core machine
-#: still receives every sample; with 1000 a loaded CI run lost ~2 % of the states)
-QOS_DEPTH = 10000
-
-
-def qos_reliable(depth: int = QOS_DEPTH):
-    """Reliable, keep-last ``depth``, volatile: /orni/state, /orni/tail_cmd, /orni/pilot_cmd,
-    /orni/controller_status and /clock (a best-effort /clock subscriber still matches)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-
-
-def stamp_from_s(header_stamp, t_s: float) -> None:
-    """Set a builtin_interfaces/Time from sim seconds (rounded to the nearest ns)."""
-    ns = int(round(float(t_s) * 1e9))
-    header_stamp.sec, header_stamp.nanosec = divmod(ns, 1_000_000_000)
-
-
 #: executor of every orni node: ``events`` (rclpy.experimental.EventsExecutor, default: a round trip
 #: of p50 0.25 ms here against 0.67 ms with the SingleThreadedExecutor, benchmarks/bench_sil.py) or
 #: ``single``; environment variable ORNI_EXECUTOR
@@ -202,7 +171,7 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     except OrniError as err:
         print(f"{prog}: error: {err}", file=sys.stderr)
         return err.exit_code
-    from orni_sim.network import log_line
+    from orni_sim.ros.network import log_line
 
     print(log_line(prog), file=sys.stderr, flush=True)
     args = list(sys.argv if argv is None else argv)

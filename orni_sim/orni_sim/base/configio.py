@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from orni_sim.errors import ConfigError
+from orni_sim.base.errors import ConfigError
 
 _MISSING = object()
 

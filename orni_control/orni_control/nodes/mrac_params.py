@@ -1,0 +1,115 @@
+"""The mrac node's parameters: the table, their validation, and the controller they resolve to.
+
+==========================  ==========  ====================================================
+name                        default     meaning (unit)
+==========================  ==========  ====================================================
+run_spec                    ""          a resolved run (``orni run`` writes it); when set, the scenario, mode,
+                                        config, aircraft, rate and gain parameters must stay unset
+scenario                    default     scenario name or YAML path (mode, adaptation, gains, rates)
+mode                        (scenario)  ``pi`` or ``pd`` (thesis Tables 15 / 16)
+adaptation                  (scenario)  Adaptive Bias Corrector on/off
+controller_config           (scenario)  gains YAML ("" = config/control_<mode>.yaml)
+aircraft_config             ""          aircraft YAML path ("" = embedded config/slowhawk.yaml)
+physics_dt_s, substeps      (scenario)  rates: the control step is substeps * physics_dt_s (s)
+pi.kp_per_s, pi.ki_per_s2   (config)    gains: the controller file's own keys (one way to set each gain:
+pd.kp_per_s, pd.kd          (config)    file < scenario ``controller.overrides`` < this parameter)
+adaptive_bias.learning_rate (config)    ABC learning rate eta (1/s)
+timing                      lockstep    ``lockstep`` or ``realtime``
+pilot_timeout_s             0.5         lockstep: wall time to wait for PilotCommand k (s)
+status_file                 ""          write every ControllerStatus here at exit (.npz; "" = none)
+min_cmd_subscribers         1           lockstep: /orni/tail_cmd subscriptions (plant + recorders) before
+                                        subscribing to /orni/state
+min_status_subscribers      0           lockstep: /orni/controller_status subscriptions (recorders, viewers) first
+==========================  ==========  ====================================================
+"""
+from __future__ import annotations
+
+from orni_sim.base.configio import load_yaml
+from orni_sim.base.errors import ConfigError
+from orni_sim.episode import PlantSpec
+from orni_sim.scenario import load_scenario
+
+from orni_control.core.mrac import MODES
+from orni_control.core.specs import ControllerSpec
+
+#: gain parameters: the controller config's own dotted keys
+GAIN_KEYS = ("pi.kp_per_s", "pi.ki_per_s2", "pd.kp_per_s", "pd.kd", "adaptive_bias.learning_rate")
+#: parameters that define the controller; with ``run_spec`` they come from the spec
+RUN_PARAMS = ("mode", "adaptation", "controller_config", "physics_dt_s", "substeps", *GAIN_KEYS)
+
+PARAMETERS = [
+    ("run_spec", "", "resolved run spec YAML (orni run writes it); empty = from the parameters below"),
+    ("scenario", "default", "scenario name or YAML path"),
+    ("mode", None, "controller mode: pi | pd; unset = from the scenario"),
+    ("adaptation", None, "Adaptive Bias Corrector on (true) or off (false); unset = from the scenario"),
+    ("controller_config", None, "gains YAML path; unset = scenario / embedded config/control_<mode>.yaml"),
+    ("aircraft_config", "", "aircraft YAML path; empty = embedded config/slowhawk.yaml"),
+    ("timing", "lockstep", "lockstep | realtime"),
+    ("physics_dt_s", None, "physics step (s); unset = from the scenario"),
+    ("substeps", None, "physics steps per control step; unset = from the scenario"),
+    *[(k, None, f"controller config key {k}; unset = from the controller config") for k in GAIN_KEYS],
+    ("pilot_timeout_s", 0.5, "lockstep: wall time to wait for the pilot command of a state (s)"),
+    ("status_file", "", "every ControllerStatus at exit (.npz); empty = none"),
+    ("min_cmd_subscribers", 1, "lockstep: matched /orni/tail_cmd subscriptions (plant + recorders) before "
+                               "subscribing to /orni/state"),
+    ("min_status_subscribers", 0, "lockstep: matched /orni/controller_status subscriptions (recorders, viewers) "
+                                  "before subscribing to /orni/state"),
+]
+
+
+def resolve(v) -> dict:
+    """Validated parameter values (raises ConfigError naming the bad parameter)."""
+    def opt(name, fn):
+        return fn() if v.raw(name, None) is not None else None
+
+    out = {
+        "run_spec": v.string("run_spec"),
+        "scenario": v.string("scenario"),
+        "mode": opt("mode", lambda: v.choice("mode", MODES)),
+        "adaptation": opt("adaptation", lambda: v.boolean("adaptation")),
+        "controller_config": opt("controller_config", lambda: v.string("controller_config")),
+        "aircraft_config": v.string("aircraft_config"),
+        "timing": v.choice("timing", ["lockstep", "realtime"]),
+        "physics_dt_s": opt("physics_dt_s", lambda: v.number("physics_dt_s", min=1e-5, max=0.05)),
+        "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
+        "pilot_timeout_s": v.number("pilot_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
+        "status_file": v.string("status_file"),
+        "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
+        "min_status_subscribers": v.integer("min_status_subscribers", min=0, max=100),
+    }
+    for k in GAIN_KEYS:
+        out[k] = opt(k, lambda k=k: v.number(k, min=0.0, max=1e4))
+    return out
+
+
+def controller_spec(p: dict) -> ControllerSpec:
+    """The controller the node runs: the ``run_spec`` file's controller section as it is, or the
+    scenario resolved here (standalone ``ros2 run orni_control mrac``), with the same override
+    order as ``orni.runspec``: config file < scenario overrides < the gain parameters."""
+    if p["run_spec"]:
+        given = [k for k in RUN_PARAMS if p[k] is not None] + (["aircraft_config"] if p["aircraft_config"] else [])
+        if given:
+            raise ConfigError(f"parameters: '{given[0]}': comes from run_spec ({p['run_spec']}); leave it unset")
+        d = load_yaml(p["run_spec"])
+        if "controller" not in d:
+            raise ConfigError(f"{p['run_spec']}: 'controller': missing required key (not an orni run spec)")
+        return ControllerSpec.from_dict(d["controller"], p["run_spec"])
+    sc = load_scenario(p["scenario"] or "default")
+    mode = p["mode"] or sc.mode
+    changes = {}
+    if mode != sc.mode or p["controller_config"]:
+        changes["controller_config"] = p["controller_config"] or mode
+        changes["mode"] = mode
+    if p["adaptation"] is not None:
+        changes["adaptation"] = p["adaptation"]
+    if changes:
+        import dataclasses
+
+        sc = dataclasses.replace(sc, **changes)
+    overrides: dict = {}
+    for k in GAIN_KEYS:
+        if p[k] is not None:
+            sec, key = k.split(".")
+            overrides.setdefault(sec, {})[key] = p[k]
+    plant = PlantSpec.from_scenario(sc, p["aircraft_config"], None, p["physics_dt_s"], p["substeps"])
+    return ControllerSpec.from_scenario(sc, plant.control_dt_s, overrides, p["aircraft_config"], None)
