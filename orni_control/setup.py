@@ -6,8 +6,8 @@ package_name = "orni_control"
 #: `ros2 run orni_control <exe>` executables: name -> module:function.
 #: Adding an executable is one line here (then `make venv` or `colcon build`).
 EXECUTABLES = {
-    "mrac": "orni_control.nodes.mrac_node:main",
-    "pilot": "orni_control.nodes.pilot_node:main",
+    "mrac": "orni_control.nodes:mrac",
+    "pilot": "orni_control.nodes:pilot",
 }
 
 setup(

@@ -6,7 +6,7 @@ package_name = "orni_sim"
 #: `ros2 run orni_sim <exe>` executables: name -> module:function.
 #: Adding an executable is one line here (then `make venv` or `colcon build`).
 EXECUTABLES = {
-    "plant": "orni_sim.nodes.plant_node:main",
+    "plant": "orni_sim.nodes:plant",
 }
 
 setup(

@@ -617,14 +617,10 @@ def test_corrupted_config_file_one_line(tmp_path, venv_prefix, ros_env, config_c
     assert len(errs) == 1 and str(config_copy / fname) in errs[0], r.stderr
     if key:
         assert f"'{key}'" in errs[0] or key in errs[0], errs[0]
-    if fname == "control_pi.yaml" and cmd == "run":
-        # the controller config is read by the mrac node: the run stops, naming the node and the file
-        assert r.returncode == 1 and errs[0].startswith("orni run: error: node 'mrac' exited with status 2")
-        assert "mrac: error: " in errs[0]
-    else:
-        # read by the CLI itself: nothing is started and nothing is written
-        assert r.returncode == 2 and errs[0].startswith(f"orni {cmd}: error: ") and len(nonblank(r.stderr)) == 1
-        assert not out.exists() and not (tmp_path / "x.npz").exists()
+    # every config is read once, by the CLI, when it resolves the run (orni.runspec): nothing is
+    # started and nothing is written
+    assert r.returncode == 2 and errs[0].startswith(f"orni {cmd}: error: ") and len(nonblank(r.stderr)) == 1
+    assert not out.exists() and not (tmp_path / "x.npz").exists()
 
 
 # =============================================================================================

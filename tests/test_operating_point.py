@@ -96,14 +96,14 @@ def test_tail_limits_are_enforced_in_the_core():
 
 def test_plant_node_limits_default_to_the_aircraft_and_override_it():
     from orni_sim.base.configio import Validator
-    from orni_sim.nodes import plant_node
+    from orni_sim.nodes import plant_params
 
-    raw = {name: default for name, default, _ in plant_node.PARAMETERS}
-    p, _sc, ac = plant_node.resolve_with_scenario(plant_node.resolve(Validator(dict(raw))))
-    assert (p["tail_pitch_min_rad"], p["tail_pitch_max_rad"], p["tail_roll_limit_rad"]) == (-0.8, 1.4, 0.5)
+    raw = {name: default for name, default, _ in plant_params.PARAMETERS}
+    run = plant_params.plant_run(plant_params.resolve(Validator(dict(raw))))
+    assert (run.limits.pitch_min_rad, run.limits.pitch_max_rad, run.limits.roll_limit_rad) == (-0.8, 1.4, 0.5)
     raw.update(tail_pitch_min_rad=-0.6, tail_pitch_max_rad=0.6)
-    p, _sc, ac = plant_node.resolve_with_scenario(plant_node.resolve(Validator(dict(raw))))
-    assert (ac.tail.pitch_min_rad, ac.tail.pitch_max_rad) == (-0.6, 0.6)   # the node's limits ARE the plant's
+    run = plant_params.plant_run(plant_params.resolve(Validator(dict(raw))))
+    assert (run.aircraft.tail.pitch_min_rad, run.aircraft.tail.pitch_max_rad) == (-0.6, 0.6)   # the plant's too
 
 
 def test_inverse_saturates_at_the_aircraft_limits():

@@ -38,7 +38,7 @@ def test_orni_run_missing_scenario(tmp_path, venv_prefix, ros_env):
 @pytest.mark.parametrize("pkg,node,params,needle", [
     ("orni_control", "mrac", {"mode": "xyz"}, "'mode': 'xyz' is not one of pi, pd"),
     ("orni_control", "mrac", {"pilot_timeout_s": "soon"}, "'pilot_timeout_s'"),
-    ("orni_control", "mrac", {"pi_kp_per_s": -1.0}, "'pi_kp_per_s'"),
+    ("orni_control", "mrac", {"pi.kp_per_s": -1.0}, "'pi.kp_per_s'"),
     ("orni_sim", "plant", {"timing": "sometimes"}, "'timing'"),
     ("orni_sim", "plant", {"command_timeout_s": True}, "'command_timeout_s'"),
     ("orni_sim", "plant", {"failsafe_action": "panic"}, "'failsafe_action'"),
@@ -64,13 +64,28 @@ def test_node_bad_scenario_file(tmp_path, ros_env):
         assert r.returncode == 2 and len(errs) == 1 and "'rates.substepz'" in errs[0], (node, r.stderr)
 
 
-def test_orni_run_bad_node_parameter_names_the_node(tmp_path, venv_prefix, ros_env):
+def test_orni_run_bad_run_value_is_one_line_before_anything_starts(tmp_path, venv_prefix, ros_env):
+    """-p values that belong to the run spec are resolved with it: a bad one is one line, exit 2,
+    nothing started (the controller config names the key)."""
     sc = write_scenario(tmp_path)
     r = orni_run(venv_prefix, [sc, "-o", tmp_path / "o", "--no-record", "--no-viewer", "-p", "mrac:mode:=xyz"],
                  ros_env, timeout=120)
+    assert r.returncode == 2, r.stderr
+    errs = _errors(r.stderr)
+    assert len(errs) == 1 and "'mode'" in errs[0] and "pi, pd" in errs[0], r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
+    r = orni_run(venv_prefix, [sc, "-o", tmp_path / "o", "--no-record", "--no-viewer", "-p", "mrac:pd.kd:=-2"],
+                 ros_env, timeout=120)
+    assert r.returncode == 2 and "'pd.kd'" in r.stderr, r.stderr
+
+
+def test_orni_run_bad_node_parameter_names_the_node(tmp_path, venv_prefix, ros_env):
+    sc = write_scenario(tmp_path)
+    r = orni_run(venv_prefix, [sc, "-o", tmp_path / "o", "--no-record", "--no-viewer", "-p",
+                               "mrac:pilot_timeout_s:=soon"], ros_env, timeout=120)
     assert r.returncode == 1, r.stderr
     errs = _errors(r.stderr)
-    assert len(errs) == 1 and "node 'mrac'" in errs[0] and "'mode'" in errs[0] and "pi, pd" in errs[0], r.stderr
+    assert len(errs) == 1 and "node 'mrac'" in errs[0] and "'pilot_timeout_s'" in errs[0], r.stderr
     assert "Traceback" not in r.stderr
 
 

@@ -77,8 +77,9 @@ def resolve(v) -> dict:
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
         "min_status_subscribers": v.integer("min_status_subscribers", min=0, max=100),
     }
-    for k in GAIN_KEYS:
-        out[k] = opt(k, lambda k=k: v.number(k, min=0.0, max=1e4))
+    for k in GAIN_KEYS:            # flat ROS parameter names with dots (not nested config paths)
+        val = v.data.get(k)
+        out[k] = None if val is None else v.check_number(k, val, min=0.0, max=1e4)
     return out
 
 

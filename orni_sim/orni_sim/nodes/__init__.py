@@ -1,6 +1,6 @@
-"""Thin rclpy nodes of orni_sim (plant; recorder and viewer later).
+"""The plant node (``ros2 run orni_sim plant``).  The console-script entry is :func:`plant`."""
+from orni_sim.ros.runner import node_main
 
-Nodes only convert messages, keep time and call the pure core in
-``orni_sim.model``.  ``orni_sim.ros.runner`` holds the shared entry-point
-plumbing (environment, parameter validation, clean shutdown).
-"""
+
+def plant() -> int:
+    return node_main("plant", "orni_sim.nodes.plant_node", "PlantNode")

@@ -160,6 +160,23 @@ def set_rt_priority_from_env(prog: str) -> int:
     return prio
 
 
+def node_main(prog: str, module: str, cls: str, argv: "list[str] | None" = None) -> int:
+    """A node's console-script entry: quiet signal handling first, then import the node module (it
+    imports rclpy at its top, ~0.3 s: a Ctrl-C / SIGTERM meanwhile is a quiet exit 0), then
+    :func:`run_node` with its node class."""
+    signal.signal(signal.SIGINT, _quiet_exit)
+    signal.signal(signal.SIGTERM, _quiet_exit)
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ImportError:
+        if _STOP_REQUESTED:     # the SystemExit surfaced as a failed C-extension import
+            return 0
+        raise
+    return run_node(prog, getattr(mod, cls), argv)
+
+
 def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
