@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.multibody import MultiBody
 from orni_sim.model.plant import Plant, PlantState
 
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
 from orni_control.core.mrac import controller_input_from_model
+
+from oracles.multibody import MultiBody
 
 AC = load_aircraft()
 
@@ -105,6 +106,31 @@ def test_rigid_inertia_terms_equal_multibody():
         b = mb.pitch_inertia_terms(w, (15.6, 0.1, 0.5), g, gd, -om * om * g)
         assert a[0] == pytest.approx(b[0], rel=1e-12, abs=1e-15)
         assert a[1] == pytest.approx(b[1], rel=1e-9, abs=1e-14)
+
+
+def test_multibody_inertia_model_is_the_kernel_and_equals_the_oracle():
+    """``inertia_model: multibody`` evaluates the flight model's kernel (FastDynamics.pitch_inertia_terms);
+    it equals the 6x6 oracle (rho = 0 and rho != 0), and for rho = 0 the rigid closed form to 1e-16."""
+    ac_rho = AC.replace(**{"mass.wing_cg_port_ft": (0.05, -0.6, 0.03), "mass.wing_cg_stbd_ft": (-0.02, 0.5, -0.04)})
+    om = 2 * math.pi * 3.24
+    for ac in (AC, ac_rho):
+        inv = DynamicInverse(ac, InverseConfig(inertia_model="multibody"), 0.005)
+        assert inv._use_multibody and inv._mb is not None
+        mb = MultiBody(ac)
+        rigid = DynamicInverse(ac, InverseConfig(inertia_model="rigid"), 0.005)
+        for g, gd, w in [(0.3, 5.0, (0.01, 0.1, 0.02)), (0.6, -12.0, (0.1, -0.2, 0.05)), (-0.61, 0.0, (0.0, 0.3, 0.0))]:
+            a = inv._mb.pitch_inertia_terms(w, (15.6, 0.1, 0.5), g, gd, -om * om * g)
+            b = mb.pitch_inertia_terms(w, (15.6, 0.1, 0.5), g, gd, -om * om * g)
+            assert a[0] == pytest.approx(b[0], rel=1e-13) and a[1] == pytest.approx(b[1], rel=1e-11, abs=1e-15)
+            if ac is AC:
+                r = rigid.pitch_inertia_terms(g, gd, *w)
+                assert abs(a[0] - r[0]) <= 1e-16 * 2 and abs(a[1] - r[1]) <= 1e-16, (a, r)
+    # and the solve uses it: with rho != 0 the multibody inverse differs from the rigid one
+    p = Plant(ac_rho)
+    inp = controller_input_from_model(p.reset())
+    s_mb = DynamicInverse(ac_rho, InverseConfig(inertia_model="multibody"), 0.005).solve(inp, 0.5, 0.1)
+    s_r = DynamicInverse(ac_rho, InverseConfig(inertia_model="rigid"), 0.005).solve(inp, 0.5, 0.1)
+    assert s_mb.inertia_slug_ft2 != s_r.inertia_slug_ft2
 
 
 def test_guard_and_limits(cycle_states):

@@ -41,3 +41,79 @@ def test_pure_cores_do_not_import_rclpy():
     bad = [f"{f.relative_to(ROOT)}:{ln}: {mod}" for f in files for ln, mod in _imports(f)
            if mod.split(".")[0] in {"rclpy", "rosidl_runtime_py", "orni_msgs"}]
     assert bad == [], "ROS imports in the pure cores:\n" + "\n".join(bad)
+
+
+MODEL = ROOT / "orni_sim" / "orni_sim" / "model"
+#: imports allowed below module top: optional dependencies only
+OPTIONAL = {"numba", "matplotlib"}
+
+
+def _model_graph():
+    """{model module: set of model modules it imports, at any depth of the file}."""
+    mods = {f.stem: f for f in MODEL.glob("*.py") if f.stem != "__init__"}
+    graph = {}
+    for name, f in mods.items():
+        deps = set()
+        tree = ast.parse(f.read_text(encoding="utf-8"), filename=str(f))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                if node.module.startswith("orni_sim.model."):
+                    deps.add(node.module.split(".")[2])
+                elif node.module == "orni_sim.model":
+                    deps.update(a.name for a in node.names)
+            elif isinstance(node, ast.Import):
+                deps.update(a.name.split(".")[2] for a in node.names if a.name.startswith("orni_sim.model."))
+        graph[name] = deps & set(mods)
+    return graph
+
+
+def test_model_has_no_import_circles():
+    """orni_sim.model imports form a DAG (no backend <-> fastdyn, plant <-> trim, ...), lazy imports included."""
+    graph = _model_graph()
+    assert {"_kernels", "backend", "fastdyn", "plant", "trim", "wing_mst", "tail", "state"} <= set(graph)
+    state = {}
+
+    def visit(n, path):
+        state[n] = "open"
+        for d in sorted(graph[n]):
+            assert state.get(d) != "open", "import circle: " + " -> ".join(path + [d])
+            if d not in state:
+                visit(d, path + [d])
+        state[n] = "done"
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n, [n])
+    assert graph["_kernels"] == set()          # the implementation depends on nothing of the project
+
+
+@pytest.mark.parametrize("path", sorted(MODEL.glob("*.py")) + [ROOT / "orni_control" / "orni_control" / "core" /
+                                                                 "dynamic_inverse.py"], ids=lambda p: p.name)
+def test_imports_at_module_top(path):
+    """Every import of the flight model (and of the inverse that uses it) is at module level, except the
+    optional dependencies (numba inside _kernels' try block is module level too; matplotlib for plots)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    top = set(id(n) for n in tree.body)
+    for n in tree.body:                        # module-level try/except blocks count as top
+        if isinstance(n, ast.Try):
+            top.update(id(m) for m in n.body + [s for h in n.handlers for s in h.body])
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)) and id(node) not in top:
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            if not all(nm.split(".")[0] in OPTIONAL for nm in names):
+                bad.append(f"{path.name}:{node.lineno}: {names}")
+    assert bad == [], "imports below module top:\n" + "\n".join(bad)
+
+
+def test_oracles_stay_in_the_tests():
+    """The independent oracles (tests/oracles) are test code: no package module imports them, and the
+    package holds no copy of them (one physics source: orni_sim/model/_kernels.py)."""
+    assert (ROOT / "tests" / "oracles" / "multibody.py").is_file()
+    assert (ROOT / "tests" / "oracles" / "appendix_a_plain.py").is_file()
+    assert not (MODEL / "multibody.py").exists() and not (ROOT / "benchmarks" / "appendix_a_plain.py").exists()
+    pkgs = [ROOT / "orni_sim" / "orni_sim", ROOT / "orni_control" / "orni_control", ROOT / "orni"]
+    bad = [f"{f.relative_to(ROOT)}:{ln}: {mod}" for d in pkgs for f in sorted(d.rglob("*.py"))
+           for ln, mod in _imports(f) if mod.split(".")[0] in {"oracles", "tests", "appendix_a_plain", "multibody"}
+           or mod == "orni_sim.model.multibody"]
+    assert bad == [], "\n".join(bad)

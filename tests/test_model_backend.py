@@ -1,6 +1,10 @@
-"""numba backend == numpy reference (wing, tail, derivative, integration, 2-s trajectory, trim),
-backend selection (argument, ORNI_BACKEND, bad names), fallback without numba, determinism across
-processes, and the kernel cache under concurrent cold starts."""
+"""The two ways of running the ONE implementation (orni_sim/model/_kernels.py): compiled by numba and the
+same code as plain Python (the ``python`` backend, the numba-less fallback).  Bit-identical results
+(wing, stall margins, tail, derivative, integration, trim, 2-s trajectory), the python backend really is
+the kernels' own code, backend selection (argument, ORNI_BACKEND, the ``numpy`` alias, bad names), the
+fallback without numba, determinism across processes, every kernel compiled once, and the kernel cache
+under concurrent cold starts.  (Against the independent oracles: tests/test_model_wing.py,
+tests/test_model_dynamics.py.)"""
 import hashlib
 import json
 import math
@@ -16,10 +20,12 @@ import pytest
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.errors import OrniError
+from orni_sim.model import _kernels
 from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.backend import kernels
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.plant import Plant
-from orni_sim.model.tail import tail_loads
+from orni_sim.model.tail import tail_loads, tail_pitch_moment
 from orni_sim.model.trim import periodic_trim
 
 ensure_ros_env()
@@ -29,22 +35,22 @@ AC_RHO = AC.replace(**{"mass.wing_cg_port_ft": (0.05, -0.6, 0.03), "mass.wing_cg
 AC_Q = AC.replace(**{"wing.pitch_rate_in_aero": True})
 AC_CHANGED = AC.replace(**{"tail.cm_form": "changed"})
 OM = 2 * math.pi * 3.24
-REL = 1e-12
 
 
-def _close(a, b, rel=REL, floor=1e-9):
-    """|a - b| <= rel * max(|b|, floor) elementwise; returns the worst ratio |a-b| / max(|b|, floor)."""
+def _same(a, b):
+    """numba and python results are bit-identical: same shape, same bytes (nan-free)."""
     a = np.asarray(a, dtype=float).ravel()
     b = np.asarray(b, dtype=float).ravel()
-    assert a.shape == b.shape
-    assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
-    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), floor)))
+    assert a.shape == b.shape and np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    return a.tobytes() == b.tobytes()
 
 
 def _pair(ac, **kw):
     nb = FastDynamics(ac, backend="numba", **kw)
     assert nb.backend == "numba"          # numba is a project dependency: its absence is a failure here
-    return nb, FastDynamics(ac, backend="numpy", **kw)
+    py = FastDynamics(ac, backend="python", **kw)
+    assert py.backend == "python" and py.K is not nb.K
+    return nb, py
 
 
 def _random_state(rng, V=15.0):
@@ -58,94 +64,117 @@ def _random_state(rng, V=15.0):
     return x
 
 
+def test_python_backend_runs_the_kernels_own_code():
+    """The python backend is not a transcription: every plain kernel has the compiled kernel's own code
+    object (its py_func), and calls the plain twins of the other kernels."""
+    py = kernels("python")
+    nb = kernels("numba")
+    assert nb is _kernels and py is not nb and len(_kernels.KERNEL_NAMES) >= 25
+    for name in _kernels.KERNEL_NAMES:
+        f, d = getattr(py, name), getattr(nb, name)
+        assert f.__code__ is d.py_func.__code__, name
+        for callee in f.__code__.co_names:
+            if callee in _kernels.KERNEL_NAMES:
+                assert f.__globals__[callee] is getattr(py, callee), (name, callee)     # plain, not compiled
+    assert not hasattr(py.deriv, "signatures") and hasattr(nb.deriv, "signatures")
+
+
 def test_pairwise_sum_is_numpys_order():
-    nb, _ = _pair(AC)
-    K = nb._K
     rng = np.random.default_rng(3)
-    for n in list(range(1, 40)) + [96, 127, 128, 129, 150, 200]:
-        for _ in range(20):
-            a = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 6, size=n)
-            assert K.pairwise_sum(a, n) == float(a.sum()), n
+    for K in (kernels("numba"), kernels("python")):
+        for n in list(range(1, 40)) + [96, 127, 128, 129, 150, 200]:
+            for _ in range(20 if K is _kernels else 3):
+                a = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 6, size=n)
+                assert K.pairwise_sum(a, n) == float(a.sum()), n
 
 
 @pytest.mark.parametrize("ac", [AC, AC_Q], ids=["nominal", "pitch_rate_in_aero"])
 def test_wing_loads_equal(ac):
-    nb, npy = _pair(ac)
+    """Attached, stalled and held-mask branches, with and without pitch_rate_in_aero: bit-identical,
+    and the criterion flags the kernel writes back are the stall margins' flags."""
+    nb, py = _pair(ac)
     rng = np.random.default_rng(7)
-    worst, n_sep = 0.0, 0
-    for _ in range(400):
+    n_sep, n_diff = 0, 0
+    for _ in range(300):
         U, a, ph, q = rng.uniform(4, 35), rng.uniform(-0.5, 0.5), rng.uniform(0, 13), rng.normal()
         om = OM * rng.uniform(0.5, 1.5)
-        att = npy.wing.attached_mask(U, a, ph, om, q)
+        att = nb.wing.attached_mask(U, a, ph, om, q)
+        assert np.array_equal(att, py.wing.attached_mask(U, a, ph, om, q))
         n_sep += int((~att).sum())
-        worst = max(worst, _close(nb.wing_loads(U, a, ph, om, q), npy.wing.loads(U, a, ph, om, q)))
+        dLn, dTn, mn = nb.wing.strips(U, a, ph, om, q)
+        dLp, dTp, mp = py.wing.strips(U, a, ph, om, q)
+        assert np.array_equal(mn, att) and np.array_equal(mp, att)
+        n_diff += not (_same(dLn, dLp) and _same(dTn, dTp))
+        n_diff += not _same(nb.wing_loads(U, a, ph, om, q), py.wing_loads(U, a, ph, om, q))
+        n_diff += not _same(nb.wing.loads(U, a, ph, om, q, with_arms=True), py.wing.loads(U, a, ph, om, q, with_arms=True))
         m = rng.uniform(size=att.size) < 0.5              # forced mask (the integrator's held mask)
-        worst = max(worst, _close(nb.wing_loads(U, a, ph, om, q, m), npy.wing.loads(U, a, ph, om, q, m)))
+        n_diff += not _same(nb.wing_loads(U, a, ph, om, q, m), py.wing_loads(U, a, ph, om, q, m))
     assert n_sep > 100                                    # the stall branch was really exercised
-    assert worst <= REL, worst
+    assert n_diff == 0, n_diff
+    cn, cp = nb.wing.cycle(15.65, 0.02, 3.24, n=90), py.wing.cycle(15.65, 0.02, 3.24, n=90)
+    assert all(_same(cn[k], cp[k]) for k in cn) and 0.5 < cn["attached_fraction"].mean() < 0.9
 
 
 def test_stall_margin_and_tail_equal():
-    nb, npy = _pair(AC)
-    K, P = nb._K, nb._P
+    nb, py = _pair(AC)
     rng = np.random.default_rng(11)
-    out = np.empty(npy.wing.y.size)
-    worst = 0.0
     for _ in range(200):
         U, a, ph, q = rng.uniform(4, 35), rng.uniform(-0.5, 0.5), rng.uniform(0, 13), rng.normal()
-        K.stall_margin(P, U, a, ph, OM, q, out)
-        ref = npy.wing.stall_margin(U, a, ph, OM, q)
-        worst = max(worst, _close(out, ref, floor=1e-6))
-    assert worst <= REL, worst
+        assert _same(nb.wing.stall_margin(U, a, ph, OM, q), py.wing.stall_margin(U, a, ph, OM, q))
     for ac in (AC, AC_CHANGED):
-        nb2, _ = _pair(ac)
+        nb2, py2 = _pair(ac)
         for _ in range(100):
             vel = rng.normal(size=3) * 5 + (15, 0, 0)
             al, it, roll, sA, sB = math.atan2(vel[2], vel[0]), rng.normal() * 0.3, rng.normal() * 0.3, \
                 rng.uniform(-1, 2), rng.uniform(-1, 2)
-            X, Fy, Fz, M, N = nb2._K.tail_loads(nb2._P, *vel, al, 0.0, it, roll, sA, sB)
-            F, Mm = tail_loads(tuple(vel), al, 0.0, it, roll, ac.tail, sA, sB)
-            assert _close((X, Fy, Fz, 0.0, M, N), (*F, *Mm)) <= REL
+            F, Mm = nb2.tail_loads(tuple(vel), al, 0.0, it, roll, sA, sB)
+            Fp, Mp = py2.tail_loads(tuple(vel), al, 0.0, it, roll, sA, sB)
+            assert _same((*F, *Mm), (*Fp, *Mp))
+            # the module-level helpers (the controller's nominal model, orni tail) are the same kernels
+            assert (F, Mm) == tail_loads(tuple(vel), al, 0.0, it, roll, ac.tail, sA, sB)
+            V = math.sqrt(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])
+            beta = math.asin(vel[1] / V)
+            M, dM = tail_pitch_moment(V, al, beta, it, ac.tail, sA, sB)
+            assert M == Mm[1]                              # the moment of tail_loads IS tail_pitch_moment
+            assert _same((M, dM), py2.K.tail_pitch_moment(py2._Pk, V, al, beta, it, sA, sB))
 
 
-@pytest.mark.parametrize("ac", [AC, AC_RHO, AC_Q], ids=["rho0", "rho_offset", "pitch_rate_in_aero"])
+@pytest.mark.parametrize("ac", [AC, AC_RHO, AC_Q, AC.replace(**{"wing.load_application": "hinge"})],
+                         ids=["rho0", "rho_offset", "pitch_rate_in_aero", "hinge"])
 def test_derivative_equal(ac):
-    nb, npy = _pair(ac)
+    nb, py = _pair(ac)
     rng = np.random.default_rng(5)
-    worst = 0.0
     for k in range(60):
         x = _random_state(rng)
         par = (rng.normal() * 0.3, rng.normal() * 0.2, rng.uniform(0, 2), rng.uniform(0, 2), OM)
-        mask = None if k % 2 else rng.uniform(size=npy.wing.y.size) < 0.6
+        mask = None if k % 2 else rng.uniform(size=nb.n) < 0.6
         a, La = nb.deriv(x, par, mask=mask)
-        b, Lb = npy.deriv([float(c) for c in x], par, mask=mask)
-        worst = max(worst, _close(a, b))
-        for key in ("F_port", "M_port", "F_stbd", "M_stbd", "F_tail", "M_tail", "vel_dot", "omega_dot", "wing"):
-            worst = max(worst, _close(La[key], Lb[key]))
-        assert abs(La["V"] - Lb["V"]) <= REL * Lb["V"]
-    assert worst <= REL, worst
+        b, Lb = py.deriv(x, par, mask=mask)
+        assert a == b and La == Lb, k                     # every value of xdot and of the loads dict
+        assert nb.evaluate(x, par) == py.evaluate(x, par)
+        v, w = tuple(x[7:10]), tuple(x[10:13])
+        F, Mo = tuple(rng.normal(size=3)), tuple(rng.normal(size=3))
+        assert nb.accelerations(v, w, 0.3, 5.0, -40.0, F, Mo) == py.accelerations(v, w, 0.3, 5.0, -40.0, F, Mo)
+        assert nb.pitch_inertia_terms(w, v, 0.3, 5.0, -40.0, (1.0, 2.0, 31.0)) == \
+            py.pitch_inertia_terms(w, v, 0.3, 5.0, -40.0, (1.0, 2.0, 31.0))
     # with aero off the kernel must also drop the wing and tail
-    nb0, np0 = _pair(ac, aero=False)
+    nb0, py0 = _pair(ac, aero=False)
     x = _random_state(rng)
     a, La = nb0.deriv(x, (0.1, 0.0, 1.0, 1.0, OM))
-    b, Lb = np0.deriv(list(x), (0.1, 0.0, 1.0, 1.0, OM))
-    assert La["wing"] is None and Lb["wing"] is None and _close(a, b) <= REL
+    b, Lb = py0.deriv(x, (0.1, 0.0, 1.0, 1.0, OM))
+    assert La["wing"] is None and Lb["wing"] is None and a == b and La == Lb
 
 
 @pytest.mark.parametrize("locate", [True, False], ids=["stall_location", "plain_rk4"])
 def test_integrate_equal_and_stall_location_is_active(locate):
-    nb, npy = _pair(AC)
-    nb.locate_stall = npy.locate_stall = locate
+    nb, py = _pair(AC)
+    nb.locate_stall = py.locate_stall = locate
     rng = np.random.default_rng(9)
     par = (0.17, 0.0, 1.0, 1.0, OM)
     x = np.array([0, 0, 0, 1, 0, 0, 0, 15.6, 0, 0.5, 0, 0, 0, 0.0])
-    worst = 0.0
     for _ in range(6):
         x0 = x + np.concatenate([np.zeros(7), rng.normal(size=6) * 0.2, [rng.uniform(0, 6)]])
-        a = nb.integrate(x0, 0.005, 20, par)
-        b = npy.integrate(x0, 0.005, 20, par)
-        worst = max(worst, _close(a, b))
-    assert worst <= REL, worst
+        assert _same(nb.integrate(x0, 0.005, 20, par), py.integrate(x0, 0.005, 20, par))
     # the flag really reaches the kernel: with and without stall location the results differ
     other = FastDynamics(AC, backend="numba")
     other.locate_stall = not locate
@@ -166,24 +195,20 @@ def _outputs_array(outs):
 
 def test_trim_and_2s_trajectory_equal():
     tn = periodic_trim(AC, backend="numba")
-    tp = periodic_trim(AC, backend="numpy")
-    assert abs(tn.it_rad - tp.it_rad) <= REL * abs(tp.it_rad)
-    assert _close((tn.u_fts, tn.w_fts, tn.q_radps, tn.theta_rad), (tp.u_fts, tp.w_fts, tp.q_radps, tp.theta_rad),
-                  floor=1e-6) <= REL
+    tp = periodic_trim(AC, backend="python")
+    assert tn.it_rad == tp.it_rad and tn.state == tp.state and tn.cycle_means == tp.cycle_means
+    assert tn.quasi_steady.it_rad == tp.quasi_steady.it_rad
     runs = {}
-    for be in ("numba", "numpy"):
+    for be in ("numba", "python"):
         p = Plant(AC, backend=be)
         assert p.backend == be
         out0 = p.reset(tp.state)                       # the same initial state for both
         p.set_failures(cm_alpha_scale=0.7)
         outs = [out0] + [p.step(tp.it_rad + 0.02 * math.sin(0.05 * k), 0.01) for k in range(400)]   # 2 s
         runs[be] = _outputs_array(outs)
-    a, b = runs["numba"], runs["numpy"]
+    a, b = runs["numba"], runs["python"]
     assert a.shape == b.shape and a.shape[0] == 401
-    # every PlantOutput field, relative to each column's scale (near-zero samples of oscillating signals)
-    scale = np.maximum(np.max(np.abs(b), axis=0), 1e-9)
-    worst = float(np.max(np.abs(a - b) / scale))
-    assert worst <= REL, worst
+    assert a.tobytes() == b.tobytes()                  # every PlantOutput field, bit for bit
     # the trajectory really moves (not a trivially equal constant): every column but the constant ones varies
     assert a.shape[1] > 50 and int(np.sum(np.ptp(b, axis=0) > 0)) > 40, int(np.sum(np.ptp(b, axis=0) > 0))
 
@@ -191,12 +216,15 @@ def test_trim_and_2s_trajectory_equal():
 def test_plant_default_backend_and_selection(monkeypatch):
     monkeypatch.delenv("ORNI_BACKEND", raising=False)
     assert Plant(AC).backend == "numba"
-    monkeypatch.setenv("ORNI_BACKEND", "numpy")
-    assert Plant(AC).backend == "numpy"
+    monkeypatch.setenv("ORNI_BACKEND", "python")
+    assert Plant(AC).backend == "python"
+    monkeypatch.setenv("ORNI_BACKEND", "numpy")              # the former reference backend's name: an alias
+    assert Plant(AC).backend == "python"
     assert Plant(AC, backend="numba").backend == "numba"      # an explicit argument wins
     monkeypatch.setenv("ORNI_BACKEND", "fortran")
-    with pytest.raises(OrniError, match="ORNI_BACKEND"):
+    with pytest.raises(OrniError, match="ORNI_BACKEND") as e:
         Plant(AC)
+    assert "python" in str(e.value) and "fortran" in str(e.value)
     monkeypatch.delenv("ORNI_BACKEND")
     with pytest.raises(OrniError, match="backend") as e:
         Plant(AC, backend="cuda")
@@ -237,20 +265,32 @@ def _in_process_sha(backend=None):
     return hashlib.sha256(np.array(rows).tobytes()).hexdigest()
 
 
-def test_fallback_to_numpy_without_numba(tmp_path):
+def test_fallback_to_python_without_numba(tmp_path):
+    """numba missing: the same kernel source runs as plain Python, with ONE warning line, and gives the
+    bits the python backend (and so numba) gives in this process."""
     fake = tmp_path / "fake" / "numba"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text("raise ImportError('No module named numba (test stub)')\n")
     env = _env()
     env["PYTHONPATH"] = str(tmp_path / "fake") + os.pathsep + env["PYTHONPATH"]
-    r = subprocess.run([sys.executable, "-c", _RUN], env=env, capture_output=True, text=True, timeout=300)
+    code = _RUN + textwrap.dedent("""
+        from orni_sim.model import _kernels
+        from orni_sim.model.backend import kernels
+        assert _kernels.NUMBA_ERROR and kernels("numba") is _kernels and kernels("python") is _kernels
+        assert not hasattr(_kernels.deriv, "py_func")           # plain functions: the decorator returned them
+        print(json.dumps(dict(numba_error=_kernels.NUMBA_ERROR)))
+    """)
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
-    warn = [ln for ln in r.stderr.splitlines() if "numba" in ln]
-    assert len(warn) == 1 and warn[0].startswith("orni: warning:") and "numpy" in warn[0], r.stderr
-    assert "Traceback" not in r.stderr
-    d = json.loads(r.stdout.strip().splitlines()[-1])
-    assert d["backend"] == "numpy"
-    assert d["sha"] == _in_process_sha("numpy")
+    warn = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(warn) == 1, r.stderr                            # one line, nothing else on stderr
+    assert warn[0].startswith("orni: warning: numba unavailable") and "plain Python" in warn[0], warn
+    assert "test stub" in warn[0]
+    lines = r.stdout.strip().splitlines()
+    d = json.loads(lines[-2])
+    assert "test stub" in json.loads(lines[-1])["numba_error"]
+    assert d["backend"] == "python"
+    assert d["sha"] == _in_process_sha("python") == _in_process_sha("numba")
 
 
 def test_deterministic_across_processes_and_backends():
@@ -263,13 +303,23 @@ def test_deterministic_across_processes_and_backends():
     assert _in_process_sha("numba") == mine   # and run twice in one process
 
 
+_STATS = textwrap.dedent("""
+    from orni_sim.model import _kernels as K
+    st = {n: getattr(K, n).stats for n in K.KERNEL_NAMES}
+    print(json.dumps(dict(wall=time.perf_counter() - t0,
+                          hits=sum(sum(s.cache_hits.values()) for s in st.values()),
+                          misses=sum(sum(s.cache_misses.values()) for s in st.values()),
+                          max_signatures=max(len(getattr(K, n).signatures) for n in K.KERNEL_NAMES))))
+""")
+
+
 def test_concurrent_cold_cache():
     """Two processes JIT-compiling into the same EMPTY cache at once, then a third loading it: all succeed,
-    all bit-identical, the third much faster (it loads instead of compiling)."""
+    all bit-identical; the cold ones compile (cache misses), every kernel once (one signature), and the
+    third loads everything it runs from the cache (no miss)."""
     with tempfile.TemporaryDirectory(prefix="orni-numba-cache-test-") as cd:
         env = _env(NUMBA_CACHE_DIR=cd)
-        code = "import time; t0 = time.perf_counter()\n" + _RUN + \
-            "\nprint(json.dumps(dict(wall=time.perf_counter() - t0)))\n"
+        code = "import time; t0 = time.perf_counter()\n" + _RUN + _STATS
         procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
                                   stderr=subprocess.PIPE, text=True) for _ in range(2)]
         res = []
@@ -285,5 +335,8 @@ def test_concurrent_cold_cache():
         d3, t3 = json.loads(lines[-2]), json.loads(lines[-1])
     shas = {d["sha"] for d, _ in res} | {d3["sha"]}
     assert len(shas) == 1 and d3["backend"] == "numba"
-    cold = min(t["wall"] for _, t in res)
-    assert t3["wall"] < cold / 3, (t3, cold)
+    assert shas == {_in_process_sha("numba")}
+    for _, t in res:
+        assert t["misses"] > 0 and t["max_signatures"] == 1, t      # compiled, each kernel once
+    assert t3["misses"] == 0 and t3["hits"] > 0, t3                  # loaded, nothing compiled
+    print(f"cold {[round(t['wall'], 2) for _, t in res]} s, warm {t3['wall']:.2f} s")

@@ -1,4 +1,5 @@
-"""Multibody dynamics: invariants (momentum, angular momentum), free fall, step halving, determinism."""
+"""Multibody dynamics: the kernels against the independent 6x6 oracle (tests/oracles/multibody.py),
+invariants (momentum, angular momentum), free fall, step halving, determinism."""
 import math
 
 import numpy as np
@@ -6,10 +7,11 @@ import pytest
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.fastdyn import FastDynamics, pitch_inertia_terms
 from orni_sim.model.kinematics import quat_to_dcm
-from orni_sim.model.multibody import MultiBody, pitch_inertia_terms
 from orni_sim.model.plant import Plant, PlantState
+
+from oracles.multibody import MultiBody
 
 ensure_ros_env()
 AC = load_aircraft()
@@ -26,16 +28,53 @@ def _momenta(ac, x, om):
 
 
 def test_fast_equations_match_general_solve():
+    """The kernels' accelerations (scalar Schur complement) and the inverse's pitch inertia terms equal the
+    oracle's general 6x6 solve / inverse on random states, rho = 0 and rho != 0."""
     rng = np.random.default_rng(1)
     for ac in (AC, AC_RHO):
         fd, mb = FastDynamics(ac), MultiBody(ac)
-        for _ in range(5):
+        for _ in range(20):
             v, w = rng.normal(size=3) * 5, rng.normal(size=3)
             g, gd, gdd = rng.normal(), rng.normal() * 10, rng.normal() * 100
             F, M = rng.normal(size=3), rng.normal(size=3)
             a1 = fd.accelerations(tuple(v), tuple(w), g, gd, gdd, tuple(F), tuple(M))
             a2 = mb.accelerations(v, w, g, gd, gdd, F, M)
             assert np.allclose(np.concatenate(a1), np.concatenate(a2), rtol=1e-11, atol=1e-11)
+            gb = rng.normal(size=3) * 20
+            for g_body in (None, gb):
+                p1 = fd.pitch_inertia_terms(w, v, g, gd, gdd, g_body)
+                p2 = mb.pitch_inertia_terms(w, v, g, gd, gdd, g_body)
+                assert p1[0] == pytest.approx(p2[0], rel=1e-13) and p1[1] == pytest.approx(p2[1], rel=1e-11, abs=1e-13)
+
+
+@pytest.mark.parametrize("app", ["strips", "hinge"])
+def test_derivative_matches_the_oracle(app):
+    """The kernel's 14-state derivative on random states (rho != 0, loads on): its accelerations equal the
+    oracle's 6x6 solve for the loads it reports plus the oracle's gravity loads (1e-11), and the position
+    rate is R(q) v."""
+    ac = AC_RHO.replace(**{"wing.load_application": app})
+    fd, mb = FastDynamics(ac), MultiBody(ac)
+    rng = np.random.default_rng(4)
+    G = ac.wing.flap_amplitude_rad
+    for _ in range(40):
+        x = np.zeros(14)
+        q = rng.normal(size=4)
+        x[3:7] = q / np.linalg.norm(q)
+        x[7:10] = (15 + 3 * rng.normal(), rng.normal(), 2 * rng.normal())
+        x[10:13] = rng.normal(size=3)
+        x[13] = rng.uniform(0, 7)
+        par = (0.2 * rng.normal(), 0.1 * rng.normal(), 1.0, 1.0, OM)
+        xd, L = fd.deriv(x, par)
+        assert L["wing"] is not None
+        R = np.array(quat_to_dcm(tuple(x[3:7])))
+        gb = R.T @ np.array([0.0, 0.0, ac.air.gravity_fts2])
+        gam, gd, gdd = G * math.cos(x[13]), -G * OM * math.sin(x[13]), -OM * OM * G * math.cos(x[13])
+        Fg, Mg = mb.gravity_loads(gb, gam)
+        F = np.add(np.add(L["F_port"], L["F_stbd"]), L["F_tail"]) + Fg
+        M = np.add(np.add(L["M_port"], L["M_stbd"]), L["M_tail"]) + Mg
+        vd, wd = mb.accelerations(x[7:10], x[10:13], gam, gd, gdd, F, M)
+        assert np.allclose(xd[7:13], np.concatenate([vd, wd]), rtol=1e-11, atol=1e-11)
+        assert np.allclose(xd[0:3], R @ x[7:10], rtol=1e-13, atol=1e-13) and xd[13] == OM
 
 
 def _cm_ned(ac, x, om):
@@ -172,6 +211,11 @@ def test_pitch_inertia_terms_predict_qdot():
     for k in range(37):
         out = p.step(p.trim.it_rad + 0.02, 0.0)
     I_eff, other = pitch_inertia_terms(AC, out)
+    om = 2 * math.pi * out.flap_freq_hz
+    g_body = np.array(quat_to_dcm(out.quat_ned_frd)).T @ np.array([0.0, 0.0, AC.air.gravity_fts2])
+    Io, oo = MultiBody(AC).pitch_inertia_terms(out.omega_body_radps, out.vel_body_fts, out.flap_angle_rad,
+                                               out.flap_rate_radps, -om * om * out.flap_angle_rad, g_body)
+    assert I_eff == pytest.approx(Io, rel=1e-14) and other == pytest.approx(oo, rel=1e-11)
     My = out.moment_port_lbf_ft[1] + out.moment_stbd_lbf_ft[1] + out.moment_tail_lbf_ft[1]
     qdot = (My + other) / I_eff
     assert abs(qdot - out.omega_dot_body_radps2[1]) < 1e-9 * max(1.0, abs(qdot))

@@ -5,9 +5,9 @@ import numpy as np
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.plant import Plant
+from orni_sim.model.plant import Plant, open_loop_run
 from orni_sim.model.tail import tail_loads
-from orni_sim.model.trim import monodromy_eigenvalues, open_loop_run, periodic_trim, quasi_steady_trim
+from orni_sim.model.trim import monodromy_eigenvalues, periodic_trim, quasi_steady_trim
 
 ensure_ros_env()
 AC = load_aircraft()

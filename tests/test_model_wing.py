@@ -1,18 +1,17 @@
-"""Wing (Appendix A) validation: Table 9, Figs 26-28 ranges, C(k) limits, transcription equality, symmetry."""
+"""Wing (Appendix A) validation: Table 9, Figs 26-28 ranges, C(k) limits, symmetry, and the kernels
+(orni_sim/model/_kernels.py, through WingMST) against the independent oracle, the statement-by-statement
+Appendix A transcription tests/oracles/appendix_a_plain.py (loads, sections, stall branch, cycle)."""
 import math
-import os
-import sys
 
 import numpy as np
-import pytest
 
 from orni_sim.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.wing_mst import WingMST, jones_scherer_ck, wing_body_loads
+from orni_sim.model.wing_mst import WingMST, wing_body_loads
+
+from oracles.appendix_a_plain import jones_scherer_ck, lift_wing_mov, slowhawk_args
 
 ensure_ros_env()
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
-from appendix_a_plain import lift_wing_mov, slowhawk_args  # noqa: E402
 
 AC = load_aircraft()
 WING = WingMST(AC.wing, AC.air)
@@ -53,10 +52,41 @@ def test_stall_branch_matches_transcription():
     # high alpha drives some sections past the 13 deg criterion
     t = 0.0
     dL, dT, dM, *_ = lift_wing_mov(*slowhawk_args(t, U=15.65, alpha_b=0.2))
-    d = WING.sections(15.65, 0.2, np.array([[OM * t]]), OM)
-    assert not d["attached"].all()
+    assert not WING.attached_mask(15.65, 0.2, OM * t, OM).all()
     lift, side, thrust, mom = WING.loads(15.65, 0.2, OM * t, OM)
     assert abs(2 * lift - dL.sum()) < 1e-12 and abs(2 * thrust - dT.sum()) < 1e-12
+
+
+def test_sections_and_stall_margin_match_transcription():
+    """Section by section: lift, thrust, the stall criterion and the attached flags of the kernel equal the
+    transcription's (attached and separated sections both present)."""
+    worst, n_sep = 0.0, 0
+    for t in np.linspace(0.0, 0.31, 31):
+        for U, ab in ((15.65, 0.0), (12.0, 0.08), (20.0, -0.1), (15.65, 0.25)):
+            o = lift_wing_mov(*slowhawk_args(t, U=U, alpha_b=ab), full=True)
+            dL, dT, att = WING.strips(U, ab, OM * t, OM)
+            margin = WING.stall_margin(U, ab, OM * t, OM)
+            assert np.array_equal(att, o["Attached"]) and np.array_equal(att, margin <= 0.0)
+            n_sep += int((~att).sum())
+            worst = max(worst, np.abs(dL - o["dL"]).max(), np.abs(dT - o["dT"]).max(),
+                        np.abs(margin - (o["Criterion"] - AC.wing.stall_angle_rad)).max())
+    assert n_sep > 50
+    assert worst < 1e-12, worst
+
+
+def test_cycle_matches_transcription():
+    """WingMST.cycle (the kernel wing_cycle: trim and ``orni aero``) = the transcription summed over the phases."""
+    n = 90
+    for U, ab in ((15.65, 0.0), (20.05, -0.07)):
+        cy = WING.cycle(U, ab, 3.24, n=n)
+        for j in range(n):
+            t = cy["phase_rad"][j] / OM
+            dL, dT, dM, c1, c1d, gam, _ = lift_wing_mov(*slowhawk_args(t, U=U, alpha_b=ab))
+            assert abs(cy["phase_rad"][j] - 2 * math.pi * j / n) < 1e-15 and abs(cy["flap_angle_rad"][j] - gam) < 1e-12
+            assert abs(cy["lift_lbf"][j] - dL.sum()) < 1e-12 and abs(cy["thrust_lbf"][j] - dT.sum()) < 1e-12
+            assert abs(cy["moment_lbf_ft"][j] - 2 * dM) < 1e-12             # moment_wings = 2
+            o = lift_wing_mov(*slowhawk_args(t, U=U, alpha_b=ab), full=True)
+            assert cy["attached_fraction"][j] == o["Attached"].mean()
 
 
 def test_ck_limits():

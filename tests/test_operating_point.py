@@ -133,8 +133,7 @@ def test_strip_arm_moment_physics():
     gam = AC.wing.flap_amplitude_rad * math.cos(phase)
     # hand sum over the strips
     import orni_sim.model.wing_mst as wm
-    d = w.sections(U, ab, np.array([[phase]]), om)
-    dL, dT = d["dL"][0], d["dT"][0]
+    dL, dT, _att = w.strips(U, ab, phase, om)
     ca, sa, cg, sg = math.cos(ab), math.sin(ab), math.cos(gam), math.sin(gam)
     for sy in (-1.0, 1.0):
         M = np.zeros(3)
@@ -159,7 +158,7 @@ def test_strip_arm_moment_physics():
     assert seen == {True, False}
 
 
-def test_strip_arms_numba_equals_numpy_and_changes_only_the_moment():
+def test_strip_arms_numba_equals_python_and_changes_only_the_moment():
     ac_s = AC.replace(**{"wing.load_application": "strips"})
     ac_h = AC.replace(**{"wing.load_application": "hinge"})
     rng = np.random.default_rng(7)
@@ -169,7 +168,7 @@ def test_strip_arms_numba_equals_numpy_and_changes_only_the_moment():
         x[7], x[9], x[11], x[13] = 15 + rng.normal(), rng.normal(), 0.1 * rng.normal(), rng.uniform(0, 6.28)
         par = (0.2, 0.01, 1.0, 1.0, 2 * math.pi * 3.24)
         a, La = FastDynamics(ac_s, backend="numba").deriv(x, par)
-        b, Lb = FastDynamics(ac_s, backend="numpy").deriv(x, par)
+        b, Lb = FastDynamics(ac_s, backend="python").deriv(x, par)
         assert a == b and La["M_port"] == Lb["M_port"] and La["M_stbd"] == Lb["M_stbd"]
         _, Lh = FastDynamics(ac_h, backend="numba").deriv(x, par)
         assert La["F_port"] == Lh["F_port"] and La["F_tail"] == Lh["F_tail"]   # forces unchanged

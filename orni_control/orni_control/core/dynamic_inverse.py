@@ -18,10 +18,11 @@ i_t = (M_tail_req - M0) / (dM/di_t) is exact.  Inputs:
 * ``I_yy``, ``dI_yy/dt`` and the coupling term -- the nominal mass properties from the
   aircraft config at the measured flap angle/rate: each wing's inertia rotated by
   R_x(+-gamma).  ``inertia_model: rigid`` uses the closed-form expressions below (1.3 us a
-  call); ``multibody`` calls ``orni_sim.model.multibody.MultiBody.pitch_inertia_terms``
-  (general wing-cg offsets, ~480 us a call); ``auto`` (default) picks rigid when the wing
-  cg offsets rho_i are zero, as in Table 14: then the wing cgs stay fixed and the two agree
-  to 1e-16 (checked in tests/test_control_inverse.py);
+  call); ``multibody`` calls the flight model's kernel ``_kernels.pitch_inertia_terms`` through
+  ``orni_sim.model.fastdyn.FastDynamics.pitch_inertia_terms`` (the plant's own equations, general
+  wing-cg offsets, a few us a call); ``auto`` (default) picks rigid when the wing cg offsets rho_i
+  are zero, as in Table 14: then the wing cgs stay fixed and the two agree to 1e-16 (checked in
+  tests/test_control_inverse.py against the 6x6 oracle tests/oracles/multibody.py);
 * airspeed, alpha, beta from the state.
 
 Mid-step evaluation (``predict_half_step``, on in config/control_*.yaml): the command is
@@ -50,6 +51,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 from orni_sim.model import tail as tail_model
+from orni_sim.model.fastdyn import FastDynamics
 
 
 @dataclass(frozen=True)
@@ -110,10 +112,7 @@ class DynamicInverse:
         rho0 = not any(any(x) for x in (m.wing_cg_port_ft, m.wing_cg_stbd_ft))
         mode = config.inertia_model
         self._use_multibody = mode == "multibody" or (mode == "auto" and not rho0)
-        self._mb = None
-        if self._use_multibody:
-            from orni_sim.model.multibody import MultiBody
-            self._mb = MultiBody(aircraft)
+        self._mb = FastDynamics(aircraft) if self._use_multibody else None
         _, d_design = tail_model.tail_pitch_moment(aircraft.sim.trim_airspeed_fts, 0.0, 0.0, 0.0, aircraft.tail)
         self._design_sign = 1.0 if d_design >= 0.0 else -1.0
 

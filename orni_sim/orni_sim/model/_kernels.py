@@ -1,20 +1,30 @@
-"""numba-compiled kernels of the flight model (the ``numba`` backend; issue 3, performance).
+"""THE flight-model implementation: every equation of the plant, once (docs/model.md sections 1-5, 7).
 
-The SAME equations as the numpy/Python reference path (``wing_mst.WingMST.loads`` /
-``stall_margin``, ``tail.tail_loads``, ``fastdyn.FastDynamics`` deriv / RK4 / stall location),
-transcribed operation by operation in the same order of floating-point operations, so that the
-results agree with the reference to the last bits (tests: <= 1e-12 relative; in practice the only
-differences are the ULP-level ones of numpy's SIMD ``x ** 2.58`` against libm ``pow``).
+The wing strips of Appendix A (with the stall criterion and margin, the held-mask branch and the
+``load_application: strips`` arm sums), the Grauer tail of Appendix B, the 3-body Newton-Euler
+accelerations, the pitch-axis inertia terms of the dynamic inverse, the 14-state derivative, RK4 with
+stall-switch location, the output evaluation and the wing cycle statistics.  The Python API
+(``WingMST``, ``FastDynamics``, ``Plant``, ``tail.tail_loads`` ...) only wraps these functions.
+
+One source, run two ways (:mod:`orni_sim.model.backend`):
+
+* ``numba`` (default): every function here is ``@njit(cache=True, fastmath=False)`` (IEEE semantics, no
+  reassociation, no parallel).  The compiled code is cached in ``__pycache__`` next to this file (or in
+  ``$NUMBA_CACHE_DIR``); numba writes cache files atomically, so concurrent processes may compile and
+  load at the same time.
+* ``python``: the SAME functions' ``py_func`` -- their code objects, re-bound by :func:`python_module`
+  to a namespace in which every kernel name is its plain twin, so a kernel calls plain kernels.  Without
+  numba the decorator returns the function itself and this module already is the plain form.
+  Tests: the two agree bit for bit (tests/test_model_backend.py).
+
+The independent oracles these functions are tested against live in ``tests/oracles/`` (the general 6x6
+Newton-Euler form, the statement-by-statement Appendix A transcription), not here.
 
 Units: thesis US customary (ft, slug, lbf, s, rad); body FRD at the body cg, world NED.
 
-All functions are ``@njit(cache=True, fastmath=False)`` (IEEE semantics, deterministic; no
-parallel).  The compiled code is cached in ``__pycache__`` next to this file (or in
-``$NUMBA_CACHE_DIR`` if set).  numba writes cache files atomically (temp file + ``os.replace``),
-so concurrent processes may compile and load at the same time.
-
-Parameter vector ``P`` (float64) built by :func:`orni_sim.model.fastdyn.pack_params`: the scalar
-slots ``I_*`` below, then ``NARR`` per-section arrays of length n (``A_*`` blocks) from offset I_ARR.
+Parameter vector ``P`` (float64) built by :func:`pack_params` (or :func:`pack_wing` / :func:`pack_tail`
+for the wing / tail slots alone): the scalar slots ``I_*`` below, then ``NARR`` per-section arrays of
+length n (``A_*`` blocks) from offset I_ARR.
 
 State x (14): pos_ned_ft[3], quat_ned_frd[4] (w,x,y,z), vel_body_fts[3], omega_body_radps[3],
 flap_phase_rad.  params: (it_rad, tail_roll_rad, cm_alpha_scale, tail_effectiveness, flap_omega_radps).
@@ -22,9 +32,29 @@ flap_phase_rad.  params: (it_rad, tail_roll_rad, cm_alpha_scale, tail_effectiven
 from __future__ import annotations
 
 import math
+import sys
+import types
 
 import numpy as np
-from numba import njit
+
+try:                                   # numba is optional: without it the kernels run as plain Python
+    from numba import njit as _njit
+    NUMBA_ERROR: "str | None" = None
+except ImportError as _e:              # numba (or llvmlite) missing or broken
+    _njit = None
+    NUMBA_ERROR = str(_e).splitlines()[0] if str(_e) else type(_e).__name__
+
+#: names of the kernels, in definition order (python_module() re-binds each of them)
+KERNEL_NAMES: list = []
+
+
+def kernel(fn):
+    """``@njit(cache=True, fastmath=False)`` when numba is importable, else ``fn`` itself (plain Python)."""
+    KERNEL_NAMES.append(fn.__name__)
+    if _njit is None:
+        return fn
+    return _njit(cache=True, fastmath=False)(fn)
+
 
 # ---------------------------------------------------------------- layout of P (scalar slots)
 (I_N, I_RHO, I_DY, I_C1, I_C2, I_ARF, I_AR, I_ALPHA0, I_WGAMMA, I_THETA_A, I_THETA_W, I_B0, I_STALL, I_ETA_S,
@@ -57,10 +87,14 @@ O_WDOT = 35       # 3
 O_XDOT = 38       # 14
 N_OUT = 52
 
+# rows of wing_cycle()'s output
+(C_PHASE, C_LIFT, C_THRUST, C_MOMENT, C_GAMMA, C_ATTACHED) = range(6)
+N_CYCLE = 6
+
 _PI = math.pi
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def _pw_block(a, start, n):
     """numpy's pairwise_sum of a[start:start+n] for n <= 128 (8 accumulators, then the tail)."""
     if n < 8:
@@ -83,7 +117,7 @@ def _pw_block(a, start, n):
     return res
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def pairwise_sum(a, n):
     """Sum of a[:n] in exactly numpy's order (``np.add.reduce`` pairwise summation; n <= 256 exact)."""
     zero = np.int64(0)            # not a literal: one compiled specialisation of _pw_block
@@ -95,16 +129,15 @@ def pairwise_sum(a, n):
 
 
 # ================================================================= wing (Appendix A)
-@njit(cache=True, fastmath=False)
-def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
-    """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft) = WingMST.loads.
+@kernel
+def _wing_instant(P, U, alpha_b, phase, omega):
+    """The strip-independent factors of Appendix A at one instant (shared by the loads and the stall margin).
 
-    ``use_mask`` (float flag, != 0: yes; floats are never numba literals, so one specialisation): take
-    attached/separated from ``mask`` (bool[n]) instead of the Appendix A criterion.
-    ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).
+    Returns (a_h, a_hdd, a_dt, a_td, a_tdd, tbq, theta_bar, k_s, g_s, downwash, arfi, crit_s, co):
+    hDot = a_h y, hDotDot = a_hdd y, dTheta = a_dt y, ThetaDot = a_td y, ThetaDotDot = a_tdd y,
+    q' = dTheta + tbq, k = k_s c, c G'/(2 U k) = g_s c / z, alpha' = arfi (F' aU + ...) - downwash,
+    criterion = alpha' + theta_bar - crit_s c ThetaDot, co = cos(phase).
     """
-    n = int(P[I_N])
-    o = I_ARR
     s = math.sin(phase)
     co = math.cos(phase)
     G = P[I_WGAMMA]
@@ -112,7 +145,6 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     w2 = omega * omega
     theta_a = P[I_THETA_A]
     theta_bar = theta_a + P[I_THETA_W] + alpha_b
-    use_q = P[I_USE_Q] != 0.0
     a_h = omega * G * s
     a_hdd = w2 * G * co
     a_dt = -b0 * s
@@ -122,13 +154,74 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     invU = 1.0 / U
     C1 = P[I_C1]
     C2 = P[I_C2]
-    C22 = C2 * C2
     k_s = 0.5 * omega * invU
     g_s = -C1 * C2 * 0.5 * invU
-    alpha0 = P[I_ALPHA0]
-    downwash = 2.0 * (alpha0 + theta_bar) / (2.0 + P[I_AR])
+    downwash = 2.0 * (P[I_ALPHA0] + theta_bar) / (2.0 + P[I_AR])
     arfi = P[I_ARF] * invU
     crit_s = 0.75 * invU
+    return a_h, a_hdd, a_dt, a_td, a_tdd, tbq, theta_bar, k_s, g_s, downwash, arfi, crit_s, co
+
+
+@kernel
+def _strip_flow(P, i, U, q_radps, inst):
+    """Section i: plunge/pitch motion, relative angle of attack alpha' + theta_bar and the stall criterion.
+
+    ``inst`` is :func:`_wing_instant`'s tuple.  Returns (crit, apt, TDP, dTheta, ThetaDD, hcq, hsq, adU):
+    crit = the Appendix A criterion (rad; attached iff crit <= stall angle), apt = alpha' + theta_bar,
+    TDP = ThetaDot (+ q with ``pitch_rate_in_aero``), hcq / hsq = hDot cos q' / hDot sin q',
+    adU = U alphaDot.
+    """
+    a_h, a_hdd, a_dt, a_td, a_tdd, tbq, theta_bar, k_s, g_s, downwash, arfi, crit_s, co = inst
+    n = int(P[I_N])
+    o = I_ARR
+    y = P[o + A_Y * n + i]
+    c = P[o + A_C * n + i]
+    c075 = P[o + A_C075 * n + i]
+    hDot = a_h * y
+    hDD = a_hdd * y
+    dTheta = a_dt * y
+    ThetaDot = a_td * y
+    ThetaDD = a_tdd * y
+    TDP = ThetaDot + q_radps if P[I_USE_Q] != 0.0 else ThetaDot
+    qa = dTheta + tbq
+    cq = math.cos(qa)
+    sq = math.sin(qa)
+    hcq = hDot * cq
+    hsq = hDot * sq
+    aU = hcq + c075 * TDP + U * dTheta
+    adU = hDD * cq - hsq * TDP + c075 * ThetaDD + U * ThetaDot
+    C1 = P[I_C1]
+    C2 = P[I_C2]
+    k = k_s * c
+    z = k * k + C2 * C2
+    Fk = 1.0 - C1 * (k * k) / z
+    gterm = g_s * c / z
+    ap = arfi * (Fk * aU + gterm * adU) - downwash
+    apt = ap + theta_bar
+    crit = apt - crit_s * c * TDP
+    return crit, apt, TDP, dTheta, ThetaDD, hcq, hsq, adU
+
+
+@kernel
+def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
+    """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft).
+
+    lift = cos(gamma) sum dL (vertical part, + up), side = sin(gamma) sum dL (inboard dihedral component),
+    thrust = sum dT (+ forward), moment = this wing's share of moment_wings x Appendix A dM_t (+ nose up).
+    ``use_mask`` (float flag, != 0: yes; floats are never numba literals, so one specialisation): take
+    attached/separated from ``mask`` (bool[n]) instead of the Appendix A criterion; without it the
+    criterion's flags are written INTO ``mask``.
+    ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).
+    """
+    n = int(P[I_N])
+    o = I_ARR
+    inst = _wing_instant(P, U, alpha_b, phase, omega)
+    a_td = inst[3]
+    a_tdd = inst[4]
+    theta_bar = inst[6]
+    co = inst[12]
+    alpha0 = P[I_ALPHA0]
+    invU = 1.0 / U
     les_s = 0.25 * invU
     stall = P[I_STALL]
     kdync = P[I_K_DY_NC]
@@ -136,33 +229,13 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     eta_s = P[I_ETA_S]
     lU = math.log10(U)
     for i in range(n):
-        y = P[o + A_Y * n + i]
+        crit, apt, TDP, dTheta, ThetaDD, hcq, hsq, adU = _strip_flow(P, i, U, q_radps, inst)
         c = P[o + A_C * n + i]
-        c075 = P[o + A_C075 * n + i]
         c05 = P[o + A_C05 * n + i]
         c025 = P[o + A_C025 * n + i]
-        hDot = a_h * y
-        hDD = a_hdd * y
-        dTheta = a_dt * y
-        ThetaDot = a_td * y
-        ThetaDD = a_tdd * y
-        TDP = ThetaDot + q_radps if use_q else ThetaDot
         Theta = dTheta + theta_bar
-        qa = dTheta + tbq
-        cq = math.cos(qa)
-        sq = math.sin(qa)
         cT = math.cos(Theta)
         sT = math.sin(Theta)
-        hcq = hDot * cq
-        hsq = hDot * sq
-        aU = hcq + c075 * TDP + U * dTheta
-        adU = hDD * cq - hsq * TDP + c075 * ThetaDD + U * ThetaDot
-        k = k_s * c
-        z = k * k + C22
-        Fk = 1.0 - C1 * (k * k) / z
-        gterm = g_s * c / z
-        ap = arfi * (Fk * aU + gterm * adU) - downwash
-        apt = ap + theta_bar
         Vat = U * cT - hsq
         vn = U * apt - c05 * TDP
         V = math.sqrt(Vat * Vat + vn * vn)
@@ -171,8 +244,8 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
         if use_mask != 0.0:
             att = mask[i]
         else:
-            crit = apt - crit_s * c * TDP
             att = crit <= stall
+            mask[i] = att
         UVc = (U * V) * c
         dNa = P[o + A_NA_C * n + i] * vDot
         if att:
@@ -190,69 +263,143 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
             dFx = 0.0
         dL[i] = dN * cT + dFx * sT
         dT[i] = dFx * cT - dN * sT
-    gam = G * co
+    gam = P[I_WGAMMA] * co
     sL = pairwise_sum(dL, n)
     lift = math.cos(gam) * sL
     side = math.sin(gam) * sL
     thrust = pairwise_sum(dT, n)
+    # sum(dMa) + sum(dMac) (Appendix A dM_t) in closed form over the sections (ThetaDot, ThetaDotDot ~ y)
     rho = P[I_RHO]
-    dMa = -rho * _PI * P[I_DY] * ((U / 16.0) * (-omega * b0 * co) * P[I_SUM_C3Y]
-                                 + (1.0 / 128.0) * (w2 * b0 * s) * P[I_SUM_C4Y])
+    dMa = -rho * _PI * P[I_DY] * ((U / 16.0) * a_td * P[I_SUM_C3Y] + (1.0 / 128.0) * a_tdd * P[I_SUM_C4Y])
     dMac = P[I_MAC_K] * U * U * P[I_SUM_C]
     moment = P[I_MOM_FACTOR] * (dMa + dMac)
     return lift, side, thrust, moment
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def stall_margin_one(P, i, U, alpha_b, phase, omega, q_radps):
-    """Appendix A criterion minus the stall angle (rad) of section i (> 0: separated) = WingMST.stall_margin[i]."""
-    n = int(P[I_N])
-    o = I_ARR
-    s = math.sin(phase)
-    co = math.cos(phase)
-    G = P[I_WGAMMA]
-    b0 = P[I_B0]
-    w2 = omega * omega
-    theta_a = P[I_THETA_A]
-    theta_bar = theta_a + P[I_THETA_W] + alpha_b
-    y = P[o + A_Y * n + i]
-    c = P[o + A_C * n + i]
-    c075 = P[o + A_C075 * n + i]
-    hDot = (omega * G * s) * y
-    hDD = (w2 * G * co) * y
-    dTheta = (-b0 * s) * y
-    ThetaDot = (-omega * b0 * co) * y
-    ThetaDD = (w2 * b0 * s) * y
-    TDP = ThetaDot + q_radps if P[I_USE_Q] != 0.0 else ThetaDot
-    qa = dTheta + (theta_bar - theta_a)
-    cq = math.cos(qa)
-    sq = math.sin(qa)
-    invU = 1.0 / U
-    aU = hDot * cq + c075 * TDP + U * dTheta
-    adU = hDD * cq - hDot * sq * TDP + c075 * ThetaDD + U * ThetaDot
-    k = (0.5 * omega * invU) * c
-    C1 = P[I_C1]
-    C2 = P[I_C2]
-    z = k * k + C2 * C2
-    Fk = 1.0 - C1 * (k * k) / z
-    gterm = (-C1 * C2 * 0.5 * invU) * c / z
-    downwash = 2.0 * (P[I_ALPHA0] + theta_bar) / (2.0 + P[I_AR])
-    apt = P[I_ARF] * invU * (Fk * aU + gterm * adU) - downwash + theta_bar
-    return (apt - (0.75 * invU) * c * TDP) - P[I_STALL]
+    """Appendix A criterion minus the stall angle (rad) of section i (> 0: separated)."""
+    inst = _wing_instant(P, U, alpha_b, phase, omega)
+    return _strip_flow(P, i, U, q_radps, inst)[0] - P[I_STALL]
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def stall_margin(P, U, alpha_b, phase, omega, q_radps, out):
     """All sections' stall margins (rad) into out[n]."""
     n = int(P[I_N])
+    inst = _wing_instant(P, U, alpha_b, phase, omega)
     for i in range(n):
-        out[i] = stall_margin_one(P, i, U, alpha_b, phase, omega, q_radps)
+        out[i] = _strip_flow(P, i, U, q_radps, inst)[0] - P[I_STALL]
+
+
+@kernel
+def strip_first_moments(P, dL, dT):
+    """(sum y_i dL_i, sum y_i dT_i) (lbf ft) of wing_loads' section loads; OVERWRITES dL, dT with y_i dL_i, y_i dT_i."""
+    n = int(P[I_N])
+    for i in range(n):
+        yi = P[I_ARR + A_Y * n + i]
+        dL[i] = yi * dL[i]
+        dT[i] = yi * dT[i]
+    return pairwise_sum(dL, n), pairwise_sum(dT, n)
+
+
+@kernel
+def _strip_arm_parts(yL, yT, gamma, alpha_b):
+    """The side-independent parts (m_x / sy, m_y, -m_z / sy) of :func:`strip_arm_moment`."""
+    cg = math.cos(gamma)
+    sg = math.sin(gamma)
+    ca = math.cos(alpha_b)
+    sa = math.sin(alpha_b)
+    fx = ca * yT + cg * sa * yL
+    return cg * sa * yT - (cg * cg * ca + sg * sg) * yL, -sg * fx, cg * fx
+
+
+@kernel
+def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
+    """Moment (lbf ft, body FRD, about the hinge) of one wing's strip forces at their own positions.
+
+    Strip i sits at ``R_x(+-gamma) (0, sy y_i, 0)`` from the hinge (``sy`` = -1 port, +1 starboard; both
+    tips rise for gamma > 0, so its z is -y_i sin(gamma)); its force in body axes is
+    ``(dT_i cos a + cos(gamma) dL_i sin a, -sy sin(gamma) dL_i, dT_i sin a - cos(gamma) dL_i cos a)``
+    (the dihedral side force points inboard).  Summing r_i x F_i needs only ``yL = sum y_i dL_i`` and
+    ``yT = sum y_i dT_i``.  Pitch: thrust on a raised wing acts above the cg -> nose down.
+    """
+    a0, a1, a2 = _strip_arm_parts(yL, yT, gamma, alpha_b)
+    return sy * a0, a1, -sy * a2
+
+
+@kernel
+def wing_body_force(lift, side, thrust, alpha_b, sign):
+    """One wing's body-FRD force (lbf) from its wind-axis lift/thrust and dihedral side force.
+
+    thrust along the flight path (cos a, 0, sin a) + lift perpendicular, up (sin a, 0, -cos a)
+    + sign*side along +y (sign +1 port, -1 starboard).
+    """
+    ca = math.cos(alpha_b)
+    sa = math.sin(alpha_b)
+    return thrust * ca + lift * sa, sign * side, thrust * sa - lift * ca
+
+
+@kernel
+def wing_cycle(P, U, alpha_b, omega, npts, out):
+    """BOTH wings over one flapping cycle at npts equally spaced phases (Appendix A outputs), body frozen.
+
+    out[N_CYCLE, npts] rows (``C_*``): phase (rad), lift (lbf), thrust (lbf), moment (lbf ft) of both wings,
+    flap angle (rad), attached fraction of the sections.
+    """
+    n = int(P[I_N])
+    dL = np.empty(n)
+    dT = np.empty(n)
+    mask = np.empty(n, dtype=np.bool_)
+    step = 2.0 * _PI / npts
+    G = P[I_WGAMMA]
+    for j in range(npts):
+        ph = j * step
+        lift, side, thrust, mom = wing_loads(P, U, alpha_b, ph, omega, 0.0, mask, 0.0, dL, dT)
+        na = 0
+        for i in range(n):
+            if mask[i]:
+                na += 1
+        out[C_PHASE, j] = ph
+        out[C_LIFT, j] = 2.0 * lift
+        out[C_THRUST, j] = 2.0 * thrust
+        out[C_MOMENT, j] = 2.0 * mom
+        out[C_GAMMA, j] = G * math.cos(ph)
+        out[C_ATTACHED, j] = na / n
+
+
+@kernel
+def flap_kinematics(G, phase, omega):
+    """(gamma, gamma_dot, gamma_ddot) (rad, rad/s, rad/s^2) of gamma = G cos(phase), phase_dot = omega."""
+    c = math.cos(phase)
+    s = math.sin(phase)
+    return G * c, -G * omega * s, -omega * omega * G * c
 
 
 # ================================================================= tail (Appendix B)
-@njit(cache=True, fastmath=False)
+@kernel
+def tail_cm_slope(P, V):
+    """dCm/d(alpha_t) (1/rad) at airspeed V (ft/s): cm_alpha + cm_alpha_v V ("original"), negated ("changed")."""
+    slope = P[I_CM_A] + P[I_CM_AV] * V
+    if P[I_CM_SIGN] < 0.0:
+        slope = -slope
+    return slope
+
+
+@kernel
+def tail_pitch_moment(P, V, alpha_rad, beta_rad, it_rad, cm_alpha_scale, tail_effectiveness):
+    """(M lbf ft, dM/di_t lbf ft/rad) of the tail at airspeed V; M is affine in i_t."""
+    qSc = 0.5 * P[I_T_DENS] * V * V * P[I_T_AREA] * P[I_T_CHORD]
+    slope = tail_cm_slope(P, V)
+    kB = P[I_TAIL_K] * tail_effectiveness
+    cm = (P[I_CM0] * P[I_CM0_SCALE] + slope * (cm_alpha_scale * alpha_rad + kB * it_rad)
+          + P[I_CM_B] * beta_rad + P[I_CM_B2] * beta_rad * beta_rad)
+    return P[I_MOM_SCALE] * qSc * cm, P[I_MOM_SCALE] * qSc * slope * kB
+
+
+@kernel
 def tail_loads(P, u, v, w, alpha_rad, beta_rad, it_rad, roll_rad, cm_alpha_scale, tail_effectiveness):
-    """Tail (Fx, Fy, Fz) lbf FRD and (M, N) lbf ft about the cg (L = 0) = tail.tail_loads."""
+    """Tail (Fx, Fy, Fz) lbf FRD and (M, N) lbf ft about the cg (L = 0); beta from v/V (beta_rad if V = 0)."""
     V = math.sqrt(u * u + v * v + w * w)
     if V > 0.0:
         beta = math.asin(max(-1.0, min(1.0, v / V)))
@@ -269,25 +416,20 @@ def tail_loads(P, u, v, w, alpha_rad, beta_rad, it_rad, roll_rad, cm_alpha_scale
     sr = math.sin(roll_rad)
     Fy = cr * Y + sr * Z
     Fz = -sr * Y + cr * Z
-    slope = P[I_CM_A] + P[I_CM_AV] * V
-    if P[I_CM_SIGN] < 0.0:
-        slope = -slope
-    cm = (P[I_CM0] * P[I_CM0_SCALE] + slope * (cm_alpha_scale * alpha_rad + kit)
-          + P[I_CM_B] * beta + P[I_CM_B2] * beta * beta)
-    M = P[I_MOM_SCALE] * qSc * cm
+    M, _dM = tail_pitch_moment(P, V, alpha_rad, beta, it_rad, cm_alpha_scale, tail_effectiveness)
     N = P[I_MOM_SCALE] * qSc * P[I_CN_B] * beta + P[I_YAW_ARM] * Fy
     return X, Fy, Fz, M, N
 
 
 # ================================================================= multibody (docs/model.md section 4)
-@njit(cache=True, fastmath=False)
+@kernel
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def _solve3(A, b0, b1, b2):
-    """Solve the 3x3 system A x = b (Cramer's rule, as fastdyn._solve3)."""
+    """Solve the 3x3 system A x = b (Cramer's rule)."""
     a = A[0, 0]; b_ = A[0, 1]; c = A[0, 2]
     d = A[1, 0]; e = A[1, 1]; f = A[1, 2]
     g = A[2, 0]; h = A[2, 1]; i = A[2, 2]
@@ -302,7 +444,13 @@ def _solve3(A, b0, b1, b2):
     return x0, x1, x2
 
 
-@njit(cache=True, fastmath=False)
+@kernel
+def gravity_body(qw, qx, qy, qz, g):
+    """Gravity (ft/s^2) in body axes: R(q)^T (0, 0, g), the third row of R(q) times g."""
+    return 2 * (qx * qz - qw * qy) * g, 2 * (qy * qz + qw * qx) * g, (1 - 2 * (qx * qx + qy * qy)) * g
+
+
+@kernel
 def wing_geom(P, i, gamma, gd, gdd, J):
     """Wing i (0 port, 1 starboard): s, s', s'' (ft, ft/s, ft/s^2, body axes) and J (3x3 into ``J``)."""
     c = math.cos(gamma)
@@ -327,7 +475,7 @@ def wing_geom(P, i, gamma, gd, gdd, J):
     g2 = gd * gd
     sdd1 = k2 * exRp1 - g2 * Rp1
     sdd2 = k2 * exRp2 - g2 * Rp2
-    # J = R Jw R^T with R = Rx(sg gamma); sums in the reference's order (0 + t0 + t1 + t2)
+    # J = R Jw R^T with R = Rx(sg gamma); sums in the order 0 + t0 + t1 + t2
     R = np.empty((3, 3))
     R[0, 0] = 1.0; R[0, 1] = 0.0; R[0, 2] = 0.0
     R[1, 0] = 0.0; R[1, 1] = c; R[1, 2] = -s_
@@ -348,9 +496,13 @@ def wing_geom(P, i, gamma, gd, gdd, J):
     return s0, s1, s2, 0.0, sd1, sd2, 0.0, sdd1, sdd2
 
 
-@njit(cache=True, fastmath=False)
-def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo1, Mo2):
-    """(vdot[3], wdot[3]) for total external force F (lbf) and moment about O Mo (lbf ft) = FastDynamics.accelerations."""
+@kernel
+def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
+    """The 6x6 system [[M I, -C], [C, J]] [vdot; wdot] = [F - bF; M_O - bM] (docs/model.md section 4).
+
+    Fills Jt (3x3) = J_b + sum (J_i - m_i [s_i]x^2), Cv (3) = sum m_i s_i (C = [Cv]x) and the bias
+    terms bF (3), bM (3).
+    """
     M = P[I_MTOT]
     mw = P[I_MW]
     wxv0, wxv1, wxv2 = _cross(w0, w1, w2, v0, v1, v2)
@@ -358,17 +510,16 @@ def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo
     Jbw0 = Jb[0] * w0 + Jb[1] * w1 + Jb[2] * w2
     Jbw1 = Jb[3] * w0 + Jb[4] * w1 + Jb[5] * w2
     Jbw2 = Jb[6] * w0 + Jb[7] * w1 + Jb[8] * w2
-    bM = np.empty(3)
-    bF = np.empty(3)
     bM[0], bM[1], bM[2] = _cross(w0, w1, w2, Jbw0, Jbw1, Jbw2)
     bF[0] = M * wxv0
     bF[1] = M * wxv1
     bF[2] = M * wxv2
-    Jt = np.empty((3, 3))
     for a in range(3):
         for b in range(3):
             Jt[a, b] = Jb[3 * a + b]
-    Cv = np.zeros(3)
+    Cv[0] = 0.0
+    Cv[1] = 0.0
+    Cv[2] = 0.0
     J = np.empty((3, 3))
     s = np.empty(3)
     a_rel = np.empty(3)
@@ -390,6 +541,7 @@ def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo
         for k in range(3):
             bF[k] += mw * a_rel[k]
             Cv[k] += mw * s[k]
+        # omega_i = omega + sg gd e_x;  J_i' omega_i = sg gd (e_x x (J omega_i) - J (e_x x omega_i))
         wi0 = w0 + sg * gd
         wi1 = w1
         wi2 = w2
@@ -415,12 +567,13 @@ def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo
         for a in range(3):
             for b in range(3):
                 Jt[a, b] += J[a, b] + mw * ((ss if a == b else 0.0) - s[a] * s[b])
-    Fp0 = F0 - bF[0]
-    Fp1 = F1 - bF[1]
-    Fp2 = F2 - bF[2]
-    Mp0 = Mo0 - bM[0]
-    Mp1 = Mo1 - bM[1]
-    Mp2 = Mo2 - bM[2]
+
+
+@kernel
+def _solve_system(P, Jt, Cv, Fp0, Fp1, Fp2, Mp0, Mp1, Mp2):
+    """(vdot, wdot) of [[M I, -C], [C, Jt]] [vdot; wdot] = [Fp; Mp] by the Schur complement:
+    (Jt + C C / M) wdot = Mp - C Fp / M,  vdot = (Fp + C wdot) / M  (C = 0: decoupled)."""
+    M = P[I_MTOT]
     if Cv[0] == 0.0 and Cv[1] == 0.0 and Cv[2] == 0.0:
         wd0, wd1, wd2 = _solve3(Jt, Mp0, Mp1, Mp2)
         return Fp0 / M, Fp1 / M, Fp2 / M, wd0, wd1, wd2
@@ -444,8 +597,58 @@ def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo
     return (Fp0 + Cw0) / M, (Fp1 + Cw1) / M, (Fp2 + Cw2) / M, wd0, wd1, wd2
 
 
-# ================================================================= derivative (FastDynamics.loads + deriv)
-@njit(cache=True, fastmath=False)
+@kernel
+def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo1, Mo2):
+    """(vdot[3], wdot[3]) for total external force F (lbf) and moment about O Mo (lbf ft)."""
+    Jt = np.empty((3, 3))
+    Cv = np.empty(3)
+    bF = np.empty(3)
+    bM = np.empty(3)
+    _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM)
+    return _solve_system(P, Jt, Cv, F0 - bF[0], F1 - bF[1], F2 - bF[2], Mo0 - bM[0], Mo1 - bM[1], Mo2 - bM[2])
+
+
+@kernel
+def _add_gravity_moment(P, gamma, gd, gdd, gb0, gb1, gb2, J, Mo0, Mo1, Mo2):
+    """Mo + sum m_w s_i x g_b (the wings' weight about O; s_i = the hinge unless the geometry is general)."""
+    mw = P[I_MW]
+    for iw in range(2):
+        if P[I_GEOM_GEN] != 0.0:
+            r0, r1, r2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, gd, gdd, J)
+        else:
+            r0 = P[I_R + 3 * iw]; r1 = P[I_R + 3 * iw + 1]; r2 = P[I_R + 3 * iw + 2]
+        sxg0, sxg1, sxg2 = _cross(r0, r1, r2, gb0, gb1, gb2)
+        Mo0 += mw * sxg0
+        Mo1 += mw * sxg1
+        Mo2 += mw * sxg2
+    return Mo0, Mo1, Mo2
+
+
+@kernel
+def pitch_inertia_terms(P, w0, w1, w2, v0, v1, v2, gamma, gd, gdd, gb0, gb1, gb2):
+    """Pitch axis of the solved dynamics, qdot = (M_y,ext + other) / I_eff (the dynamic inverse's terms).
+
+    I_eff (slug ft^2) = 1 / (A^-1)[4,4], the pitch-acceleration response to a pure pitching moment about O;
+    other (lbf ft) = I_eff x qdot with no aerodynamic load (gyroscopic / inertia-coupling / flapping-inertia
+    terms, plus the weight's moment for g_b != 0; pass g_b = 0 to leave it out).
+    """
+    Jt = np.empty((3, 3))
+    Cv = np.empty(3)
+    bF = np.empty(3)
+    bM = np.empty(3)
+    _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM)
+    _a, _b, _c, _d, unit, _f = _solve_system(P, Jt, Cv, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    I_eff = 1.0 / unit
+    M = P[I_MTOT]
+    J = np.empty((3, 3))
+    Mo0, Mo1, Mo2 = _add_gravity_moment(P, gamma, gd, gdd, gb0, gb1, gb2, J, 0.0, 0.0, 0.0)
+    _a, _b, _c, _d, qd, _f = _solve_system(P, Jt, Cv, M * gb0 - bF[0], M * gb1 - bF[1], M * gb2 - bF[2],
+                                           Mo0 - bM[0], Mo1 - bM[1], Mo2 - bM[2])
+    return I_eff, I_eff * qd
+
+
+# ================================================================= derivative (loads + accelerations)
+@kernel
 def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     """Plant derivative: xdot (14) into ``xd``; the loads (output layout ``O_*``) into ``lo`` (>= N_OUT).
 
@@ -463,26 +666,19 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     alpha = math.atan2(w, u)
     beta = math.asin(max(-1.0, min(1.0, v / V))) if V > 0 else 0.0
     phase = x[13]
-    G = P[I_DGAMMA]
-    cph = math.cos(phase)
-    sph = math.sin(phase)
-    gamma = G * cph
-    gd = -G * om * sph
-    gdd = -om * om * G * cph
+    gamma, gd, gdd = flap_kinematics(P[I_DGAMMA], phase, om)
     qw = x[3]
     qx = x[4]
     qy = x[5]
     qz = x[6]
-    g = P[I_G]
-    gb0 = 2 * (qx * qz - qw * qy) * g
-    gb1 = 2 * (qy * qz + qw * qx) * g
-    gb2 = (1 - 2 * (qx * qx + qy * qy)) * g
+    gb0, gb1, gb2 = gravity_body(qw, qx, qy, qz, P[I_G])
     J = np.empty((3, 3))
     rho_nz = P[I_RHO_NZ] != 0.0
     sp0 = P[I_R]; sp1 = P[I_R + 1]; sp2 = P[I_R + 2]
     ss0 = P[I_R + 3]; ss1 = P[I_R + 4]; ss2 = P[I_R + 5]
     arms = P[I_ARMS] != 0.0
     if rho_nz and not arms:
+        # load_application "hinge": each wing's resultant at its cg
         for iw in range(2):
             t0, t1, t2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, 0.0, 0.0, J)
             if iw == 0:
@@ -495,29 +691,14 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     az = 0.0
     if wing_ok:
         lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
-        ca = math.cos(alpha)
-        sa = math.sin(alpha)
-        Fx = thrust * ca + lift * sa
-        Fz = thrust * sa - lift * ca
-        Fp0, Fp1, Fp2 = Fx, side, Fz
-        Fs0, Fs1, Fs2 = Fx, -side, Fz
+        Fp0, Fp1, Fp2 = wing_body_force(lift, side, thrust, alpha, 1.0)
+        Fs0, Fs1, Fs2 = Fp0, -Fp1, Fp2
         Ft0, Ft1, Ft2, Mt1, Mt2 = tail_loads(P, u, v, w, alpha, beta, it, troll, sA, sB)
         Mt0 = 0.0
         if arms:
-            # WingMST.loads(with_arms=True) / wing_mst.strip_arm_moment: strip forces at their own positions
-            n = int(P[I_N])
-            for i in range(n):
-                yi = P[I_ARR + A_Y * n + i]
-                dL[i] = yi * dL[i]
-                dT[i] = yi * dT[i]
-            yL = pairwise_sum(dL, n)
-            yT = pairwise_sum(dT, n)
-            cg = math.cos(gamma)
-            sg = math.sin(gamma)
-            fxa = ca * yT + cg * sa * yL
-            ax0 = cg * sa * yT - (cg * cg * ca + sg * sg) * yL
-            ay = -sg * fxa
-            az = cg * fxa
+            # load_application "strips": every strip's force at its own position (strip_arm_moment)
+            yL, yT = strip_first_moments(P, dL, dT)
+            ax0, ay, az = _strip_arm_parts(yL, yT, gamma, alpha)
     else:
         lift = 0.0; side = 0.0; thrust = 0.0; mom = 0.0
         Fp0 = 0.0; Fp1 = 0.0; Fp2 = 0.0
@@ -540,19 +721,8 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     F0 = Fp0 + Fs0 + Ft0 + M * gb0
     F1 = Fp1 + Fs1 + Ft1 + M * gb1
     F2 = Fp2 + Fs2 + Ft2 + M * gb2
-    Mo0 = Mp0 + Ms0 + Mt0
-    Mo1 = Mp1 + Ms1 + Mt1
-    Mo2 = Mp2 + Ms2 + Mt2
-    mw = P[I_MW]
-    for iw in range(2):
-        if P[I_GEOM_GEN] != 0.0:
-            r0, r1, r2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, gd, gdd, J)
-        else:
-            r0 = P[I_R + 3 * iw]; r1 = P[I_R + 3 * iw + 1]; r2 = P[I_R + 3 * iw + 2]
-        sxg0, sxg1, sxg2 = _cross(r0, r1, r2, gb0, gb1, gb2)
-        Mo0 += mw * sxg0
-        Mo1 += mw * sxg1
-        Mo2 += mw * sxg2
+    Mo0, Mo1, Mo2 = _add_gravity_moment(P, gamma, gd, gdd, gb0, gb1, gb2, J,
+                                        Mp0 + Ms0 + Mt0, Mp1 + Ms1 + Mt1, Mp2 + Ms2 + Mt2)
     vd0, vd1, vd2, wd0, wd1, wd2 = accelerations(P, u, v, w, x[10], x[11], x[12], gamma, gd, gdd,
                                                  F0, F1, F2, Mo0, Mo1, Mo2)
     p = x[10]
@@ -596,8 +766,8 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
         lo[O_XDOT + k] = xd[k]
 
 
-# ================================================================= integration (FastDynamics.integrate)
-@njit(cache=True, fastmath=False)
+# ================================================================= integration (docs/model.md section 5)
+@kernel
 def _rk4(P, xs, h, params, mask, use_mask, k1, wk, lo, out):
     """One RK4 step of size h (s) from xs into ``out`` (quaternion renormalised), k1 = f(xs) given.
 
@@ -628,7 +798,7 @@ def _rk4(P, xs, h, params, mask, use_mask, k1, wk, lo, out):
     out[6] /= qn
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def _margin_at_one(P, xs, k1, tau, sec):
     """Stall margin of section ``sec`` at the Euler-predicted state xs + tau k1 (tau in s)."""
     u = xs[7] + tau * k1[7]
@@ -638,14 +808,14 @@ def _margin_at_one(P, xs, k1, tau, sec):
     return stall_margin_one(P, sec, V, math.atan2(w, u), xs[13] + tau * k1[13], k1[13], xs[11] + tau * k1[11])
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def integrate(P, x, dt, nsteps, params, locate_stall):
     """nsteps RK4 steps of size dt (s) with params held, splitting at stall-switch instants; returns the new x.
 
-    Same algorithm as FastDynamics.integrate (docs/model.md section 5): per (sub-)step the stall margins at
-    the start and at the Euler-predicted end; the earliest sign change by regula falsi (3 iterations); an
-    RK4 sub-step with the start mask held to just past it (+1e-9 of the remaining step); at most 64 splits
-    per physics step.
+    docs/model.md section 5: per (sub-)step the stall margins at the start and at the Euler-predicted end;
+    the earliest sign change by regula falsi (3 iterations); an RK4 sub-step with the start mask held to
+    just past it (+1e-9 of the remaining step); at most 64 splits per physics step.  Without stall location
+    (``locate_stall`` false, aero off, no flapping, V = 0) plain RK4 with the criterion inside every stage.
     """
     n = int(P[I_N])
     m = n if n > 14 else 14
@@ -679,8 +849,8 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
                 deriv(P, xs, params, mask, 0.0, wk[0], wk[1], k1, lo)
             else:
                 al = math.atan2(xs[9], xs[7])
+                stall_margin(P, V, al, xs[13], om, xs[11], m0)
                 for i in range(n):
-                    m0[i] = stall_margin_one(P, i, V, al, xs[13], om, xs[11])
                     mask[i] = m0[i] <= 0.0
                 deriv(P, xs, params, mask, 1.0, wk[0], wk[1], k1, lo)
                 # margins at the Euler-predicted end of the remaining step
@@ -691,11 +861,11 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
                 ale = math.atan2(we, ue)
                 phe = xs[13] + rem * k1[13]
                 qe = xs[11] + rem * k1[11]
+                stall_margin(P, Ve, ale, phe, k1[13], qe, m1)
                 any_flip = False
                 tmin = 0.0
                 sec = np.int64(0)      # (np.int64: not a literal, one specialisation of the callees)
                 for i in range(n):
-                    m1[i] = stall_margin_one(P, i, Ve, ale, phe, k1[13], qe)
                     if (m1[i] <= 0.0) != mask[i]:
                         tau = m0[i] / (m0[i] - m1[i])
                         if not any_flip or tau < tmin:
@@ -729,7 +899,7 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
     return xs
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def evaluate(P, x, params, out):
     """Loads, accelerations and xdot at state x (criterion mask) into out (layout ``O_*``, N_OUT values)."""
     n = int(P[I_N])
@@ -740,7 +910,7 @@ def evaluate(P, x, params, out):
     deriv(P, x, params, mask, 0.0, dL, dT, xd, out)
 
 
-@njit(cache=True, fastmath=False)
+@kernel
 def step_eval(P, x, dt, nsteps, params, locate_stall, out):
     """ONE control step: integrate nsteps physics steps, then evaluate the outputs at the new state.
 
@@ -751,10 +921,110 @@ def step_eval(P, x, dt, nsteps, params, locate_stall, out):
     return xs
 
 
-@njit(cache=True, fastmath=False)
-def wing_loads_masked(P, U, alpha_b, phase, omega, q_radps, mask, use_mask):
-    """Convenience for tests/benchmarks: wing_loads with its own work arrays."""
-    n = int(P[I_N])
-    dL = np.empty(n)
-    dT = np.empty(n)
-    return wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT)
+# ================================================================= parameter vector (plain Python)
+def pack_wing(wing, air, P=None) -> np.ndarray:
+    """Fill the wing slots of P (layout ``I_*`` / ``A_*``) from ``WingParams`` and ``AirParams``.
+
+    The strip constants are the factors of Appendix A's section loads (e.g. dNc = rho pi dy U V c (...)).
+    Returns P (a new vector of the right size if None).
+    """
+    n = wing.n_sections
+    if P is None:
+        P = np.zeros(I_ARR + NARR * n)
+    dy = wing.dy_ft
+    y = np.array(wing.ys_ft, dtype=float)
+    c = np.array(wing.chords_ft, dtype=float)
+    rho = air.density_slug_ft3
+    AR = wing.aspect_ratio
+    sc = {
+        I_N: n, I_RHO: rho, I_DY: dy,
+        I_C1: 0.5 * AR / (2.32 + AR), I_C2: 0.181 + 0.772 / AR, I_ARF: AR / (2.0 + AR), I_AR: AR,
+        I_ALPHA0: wing.alpha0_rad, I_WGAMMA: wing.flap_amplitude_rad, I_THETA_A: wing.flap_axis_pitch_rad,
+        I_THETA_W: wing.chord_pitch_rad, I_B0: wing.dynamic_twist_deg_per_ft * (_PI / 180.0),   # rad/ft
+        I_STALL: wing.stall_angle_rad, I_ETA_S: wing.eta_s,
+        I_K_DY_NC: rho * _PI * dy,              # dNc = rho U V 2pi(..) c dy/2 = (rho pi dy) U V c (..)
+        # sum(dMa) in closed form (ThetaDot, ThetaDotDot are const * y), sum(dMac)
+        I_SUM_C3Y: float(np.sum(c ** 3 * y)), I_SUM_C4Y: float(np.sum(c ** 4 * y)), I_SUM_C: float(np.sum(c)),
+        I_MAC_K: wing.cmac * rho * wing.surface_area_ft2 / 2.0,
+        I_MOM_FACTOR: wing.moment_wings / 2.0,  # per-wing share of moment_wings x dM_t
+        I_USE_Q: 1.0 if wing.pitch_rate_in_aero else 0.0,
+    }
+    for k, v in sc.items():
+        P[k] = v
+    arrays = ((A_Y, y), (A_C, c), (A_C075, 0.75 * c), (A_C05, 0.5 * c), (A_C025, 0.25 * c),
+              (A_LOG10CNU, np.log10(c / air.kinematic_viscosity_ft2_s)),
+              (A_NA_C, rho * _PI * dy / 4.0 * c * c),               # dNa = rho pi c^2 vDot dy / 4
+              (A_CS_C, wing.crossflow_drag_coeff * rho * dy / 2.0 * c),
+              (A_DF_C, rho * dy / 2.0 * c))
+    for k, arr in arrays:
+        P[I_ARR + k * n:I_ARR + (k + 1) * n] = arr
+    return P
+
+
+def pack_tail(tp, P=None) -> np.ndarray:
+    """Fill the tail slots of P from ``TailParams``; returns P (a new vector of size I_ARR if None)."""
+    if P is None:
+        P = np.zeros(I_ARR)
+    sc = {
+        I_T_DENS: tp.density_slug_ft3, I_T_AREA: tp.ref_area_ft2, I_T_CHORD: tp.ref_chord_ft,
+        I_CX0: tp.cx0, I_CX_A2: tp.cx_alpha2, I_CY_AB: tp.cy_alpha_beta, I_CZ0: tp.cz0,
+        I_CZ_A: tp.cz_alpha, I_CZ_B: tp.cz_beta, I_CM0: tp.cm0, I_CM0_SCALE: tp.cm0_scale,
+        I_CM_A: tp.cm_alpha, I_CM_AV: tp.cm_alpha_v_per_fts, I_CM_B: tp.cm_beta, I_CM_B2: tp.cm_beta2,
+        I_CN_B: tp.cn_beta, I_MOM_SCALE: tp.moment_scale, I_YAW_ARM: tp.yaw_arm_ft,
+        I_CM_SIGN: 1.0 if tp.cm_form == "original" else -1.0, I_TAIL_K: tp.tail_angle_gain,
+    }
+    for k, v in sc.items():
+        P[k] = v
+    return P
+
+
+def pack_params(ac, *, aero: bool = True, gravity: bool = True, flapping: bool = True) -> np.ndarray:
+    """The whole parameter vector P of an ``Aircraft``; ``aero``, ``gravity``, ``flapping`` switch parts off."""
+    P = pack_wing(ac.wing, ac.air)
+    pack_tail(ac.tail, P)
+    m = ac.mass
+    rho = (m.wing_cg_port_ft, m.wing_cg_stbd_ft)
+    r = (m.hinge_port_ft, m.hinge_stbd_ft)
+    P[I_MB] = m.body_slug
+    P[I_MW] = m.wing_slug
+    P[I_MTOT] = m.body_slug + 2.0 * m.wing_slug
+    P[I_G] = ac.air.gravity_fts2 if gravity else 0.0
+    P[I_DGAMMA] = ac.wing.flap_amplitude_rad if flapping else 0.0
+    P[I_AERO] = 1.0 if aero else 0.0
+    rho_nz = tuple(rho[0]) != (0.0, 0.0, 0.0) or tuple(rho[1]) != (0.0, 0.0, 0.0)
+    P[I_RHO_NZ] = 1.0 if rho_nz else 0.0
+    gen = rho_nz or r[0][0] != -r[1][0] or r[0][1] != -r[1][1] or r[0][2] != -r[1][2]
+    P[I_GEOM_GEN] = 1.0 if gen else 0.0
+    P[I_ARMS] = 1.0 if ac.wing.load_application == "strips" else 0.0   # strip forces at their own positions
+    P[I_JB:I_JB + 9] = np.array(m.body_inertia_slug_ft2, dtype=float).reshape(9)
+    P[I_JW:I_JW + 9] = np.array(m.wing_inertia_slug_ft2, dtype=float).reshape(9)
+    P[I_R:I_R + 6] = np.array(r, dtype=float).reshape(6)
+    P[I_RHOV:I_RHOV + 6] = np.array(rho, dtype=float).reshape(6)
+    return P
+
+
+# ================================================================= the same kernels as plain Python
+_PYTHON_MODULE = None
+
+
+def python_module():
+    """This module with every kernel as plain Python (the ``python`` backend).
+
+    Without numba the kernels already are plain functions: this module itself.  With numba, a module
+    object whose kernels are ``types.FunctionType(k.py_func.__code__, <its own globals>)``: the same code
+    objects, with every kernel name in their globals bound to the plain twin, so a plain kernel calls
+    plain kernels (a bare ``k.py_func`` would call the compiled callees).
+    """
+    global _PYTHON_MODULE
+    if _PYTHON_MODULE is None:
+        if _njit is None:
+            _PYTHON_MODULE = sys.modules[__name__]
+        else:
+            mod = types.ModuleType(__name__ + "[python]", __doc__)
+            g = mod.__dict__
+            g.update({k: v for k, v in globals().items() if k not in ("__name__", "__doc__", "__spec__")})
+            for name in KERNEL_NAMES:
+                f = globals()[name].py_func
+                g[name] = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
+            _PYTHON_MODULE = mod
+    return _PYTHON_MODULE

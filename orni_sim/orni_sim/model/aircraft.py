@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 from orni_sim.configio import Validator, load_yaml
 from orni_sim.errors import ConfigError
+from orni_sim.resources import config_file
 
 LBM_PER_SLUG = 32.174  #: lbm per slug (standard gravity in ft/s^2)
 
@@ -233,7 +234,6 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
 def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
     """Load and validate the aircraft yaml (default: the embedded ``config/slowhawk.yaml``)."""
     if path is None:
-        from orni_sim.resources import config_file
         path = config_file("slowhawk.yaml")
     raw = load_yaml(path)
     return aircraft_from_mapping(raw, source=str(path))

@@ -1,38 +1,52 @@
-"""Choice of the flight-model backend: ``"numba"`` (compiled kernels, default) or ``"numpy"`` (reference).
+"""How the flight-model kernels run: ``"numba"`` (compiled, default) or ``"python"`` (the same code, plain).
 
-    resolve_backend(None)      -> $ORNI_BACKEND if set, else "numba"
-    resolve_backend("numpy")   -> "numpy" (an explicit argument wins over $ORNI_BACKEND)
-    kernels()                  -> the orni_sim.model._kernels module, or None if numba cannot be imported
+    resolve_backend(None)       -> $ORNI_BACKEND if set, else "numba"
+    resolve_backend("python")   -> "python" (an explicit argument wins over $ORNI_BACKEND)
+    resolve_backend("numpy")    -> "python" ("numpy", the name of the former reference backend, is an alias)
+    kernels("numba" | "python") -> the kernel namespace: orni_sim.model._kernels, or its plain-Python twin
 
-If numba is requested but cannot be imported, the numpy backend is used and ONE warning line is
-written to stderr (once per process).  A bad name raises OrniError naming ``backend`` or ``ORNI_BACKEND``.
-Both backends compute the same equations (tests: equal to <= 1e-12 relative); the numba one is ~20x faster.
+Both run the ONE implementation, :mod:`orni_sim.model._kernels`: ``python`` runs its functions' ``py_func``
+code (tests: bit-identical to ``numba``).  If numba is requested but cannot be imported, ``python`` is used
+and ONE warning line is written to stderr (once per process).  A bad name raises OrniError naming
+``backend`` or ``ORNI_BACKEND``.
+
+``python -m orni_sim.model.backend [--json]`` compiles (cold cache) or loads (warm cache) every kernel and
+prints the timings; the bootstrap runs it once so that no simulation pays the JIT compile.
 """
 from __future__ import annotations
 
+import argparse
+import json
+import math
 import os
 import sys
+import time
 
+import numpy as np
+
+from orni_sim.env import ensure_ros_env
 from orni_sim.errors import OrniError
+from orni_sim.model import _kernels
+from orni_sim.model.aircraft import load_aircraft
 
-BACKENDS = ("numba", "numpy")
+BACKENDS = ("numba", "python")
+ALIASES = {"numpy": "python"}
 ENV_VAR = "ORNI_BACKEND"
 
-_KERNELS = None
-_KERNELS_ERR: "str | None" = None
 _WARNED = False
+_DEFAULT = None
 
 
-def kernels():
-    """The compiled-kernel module, or None (with the import error kept for the warning)."""
-    global _KERNELS, _KERNELS_ERR
-    if _KERNELS is None and _KERNELS_ERR is None:
-        try:
-            from orni_sim.model import _kernels
-            _KERNELS = _kernels
-        except ImportError as e:     # numba (or llvmlite) missing or broken
-            _KERNELS_ERR = str(e).splitlines()[0] if str(e) else type(e).__name__
-    return _KERNELS
+def numba_available() -> bool:
+    """True if numba could be imported (the kernels are compiled)."""
+    return _kernels.NUMBA_ERROR is None
+
+
+def kernels(backend: str):
+    """The kernel namespace of a resolved backend name (see :func:`resolve_backend`)."""
+    if backend == "numba" and numba_available():
+        return _kernels
+    return _kernels.python_module()
 
 
 def resolve_backend(backend: "str | None" = None) -> str:
@@ -45,64 +59,87 @@ def resolve_backend(backend: "str | None" = None) -> str:
             backend, src = env.lower(), ENV_VAR
         else:
             backend = "numba"
+    if isinstance(backend, str):
+        backend = ALIASES.get(backend, backend)
     if not isinstance(backend, str) or backend not in BACKENDS:
-        raise OrniError(f"{src}: must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    if backend == "numba" and kernels() is None:
+        raise OrniError(f"{src}: must be one of {', '.join(BACKENDS)} (numpy = python), got {backend!r}")
+    if backend == "numba" and not numba_available():
         if not _WARNED:
             _WARNED = True
-            print(f"orni: warning: numba unavailable ({_KERNELS_ERR}); using the slower numpy flight-model backend",
-                  file=sys.stderr, flush=True)
-        return "numpy"
+            print(f"orni: warning: numba unavailable ({_kernels.NUMBA_ERROR}); running the flight-model kernels "
+                  "as plain Python (backend python, about 40x slower)", file=sys.stderr, flush=True)
+        return "python"
     return backend
+
+
+def default_kernels():
+    """The kernel namespace of the default backend (``resolve_backend(None)``), chosen at the first call.
+
+    Used by the module-level helpers that take no ``backend`` argument (``tail.tail_loads``,
+    ``tail.tail_pitch_moment``, ...); every backend gives the same bits, so this only sets their speed.
+    """
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = kernels(resolve_backend(None))
+    return _DEFAULT
+
+
+def as_params(backend: str, P: np.ndarray):
+    """P as the kernels of ``backend`` take it: the array (numba), a list of floats (python: faster
+    element access for the same values)."""
+    return P if backend == "numba" else P.tolist()
 
 
 def warm_up(aircraft=None) -> dict:
     """Compile (cold cache) or load (warm cache) every kernel entry point; returns timings in s.
 
-    Run once after installing or editing the kernels (``python -m orni_sim.model.backend``) so that the
-    first simulation does not pay the JIT compile (~10 s on this 2-core machine).
+    The arguments have the types the wrappers (``FastDynamics``, ``WingMST``, ``tail``) pass, so every
+    kernel is compiled once, here.  Run once after installing or editing the kernels
+    (``python -m orni_sim.model.backend``) so that the first simulation does not pay the JIT compile.
     """
-    import math
-    import time
-
-    import numpy as np
-
     t0 = time.perf_counter()
     if resolve_backend("numba") != "numba":
-        return {"backend": "numpy", "total_s": 0.0}
-    from orni_sim.model.aircraft import load_aircraft
-    from orni_sim.model.fastdyn import FastDynamics
-
+        return {"backend": "python", "total_s": 0.0}
+    K = _kernels
     ac = aircraft or load_aircraft()
-    fd = FastDynamics(ac, backend="numba")
-    K, P = fd._K, fd._P
+    P = K.pack_params(ac)
+    n = ac.wing.n_sections
     om = 2.0 * math.pi * ac.wing.flap_frequency_hz
     x = np.array([0, 0, 0, 1, 0, 0, 0, 15.6, 0, 0.5, 0, 0, 0, 0.0])
     par = (0.17, 0.0, 1.0, 1.0, om)
-    t_imp = time.perf_counter() - t0
+    mask = np.zeros(n, dtype=np.bool_)
+    dL, dT = np.empty(n), np.empty(n)
+    t_setup = time.perf_counter() - t0
     times = {}
-    for name, fn in (("wing_loads", lambda: fd.wing_loads(15.6, 0.1, 0.2, om)),
-                     ("stall_margin", lambda: K.stall_margin(P, 15.6, 0.1, 0.2, om, 0.0, np.empty(fd.wing.y.size))),
-                     ("tail_loads", lambda: K.tail_loads(P, 15.6, 0.0, 0.5, 0.03, 0.0, 0.1, 0.0, 1.0, 1.0)),
-                     ("pairwise_sum", lambda: K.pairwise_sum(np.ones(12), 12)),
-                     ("deriv", lambda: fd.deriv(x, par)),
-                     ("integrate", lambda: fd.integrate(x, 0.005, 1, par)),
-                     ("evaluate", lambda: fd.evaluate(x, par)),
-                     ("step_eval", lambda: fd.step_eval(x, 0.005, 1, par))):
+    for name, fn in (
+            ("wing_loads", lambda: K.wing_loads(P, 15.6, 0.1, 0.2, om, 0.0, mask, 0.0, dL, dT)),
+            ("strip_first_moments", lambda: K.strip_first_moments(P, dL, dT)),
+            ("strip_arm_moment", lambda: K.strip_arm_moment(0.1, 0.2, 0.3, 0.05, 1.0)),
+            ("wing_body_force", lambda: K.wing_body_force(0.5, 0.1, 0.2, 0.05, 1.0)),
+            ("flap_kinematics", lambda: K.flap_kinematics(0.6, 0.2, om)),
+            ("stall_margin", lambda: K.stall_margin(P, 15.6, 0.1, 0.2, om, 0.0, np.empty(n))),
+            ("wing_cycle", lambda: K.wing_cycle(P, 15.6, 0.0, om, 8, np.empty((K.N_CYCLE, 8)))),
+            ("tail_loads", lambda: K.tail_loads(P, 15.6, 0.0, 0.5, 0.03, 0.0, 0.1, 0.0, 1.0, 1.0)),
+            ("tail_pitch_moment", lambda: K.tail_pitch_moment(P, 15.6, 0.03, 0.0, 0.1, 1.0, 1.0)),
+            ("tail_cm_slope", lambda: K.tail_cm_slope(P, 15.6)),
+            ("pairwise_sum", lambda: K.pairwise_sum(np.ones(12), 12)),
+            ("accelerations", lambda: K.accelerations(P, 15.6, 0.0, 0.5, 0.0, 0.1, 0.0, 0.3, 1.0, 2.0,
+                                                      0.1, 0.0, 0.2, 0.0, 0.01, 0.0)),
+            ("pitch_inertia_terms", lambda: K.pitch_inertia_terms(P, 0.0, 0.1, 0.0, 15.6, 0.0, 0.5, 0.3, 1.0, 2.0,
+                                                                  0.0, 0.0, 32.0)),
+            ("deriv", lambda: K.deriv(P, x, par, mask, 0.0, dL, dT, np.empty(14), np.empty(K.N_OUT))),
+            ("integrate", lambda: K.integrate(P, x, 0.005, 1, par, True)),
+            ("evaluate", lambda: K.evaluate(P, x, par, np.empty(K.N_OUT))),
+            ("step_eval", lambda: K.step_eval(P, x, 0.005, 1, par, True, np.empty(K.N_OUT)))):
         t = time.perf_counter()
         fn()
         times[name + "_s"] = time.perf_counter() - t
     cache_dir = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(os.path.dirname(K.__file__), "__pycache__")
-    return dict(backend="numba", import_s=t_imp, **times, total_s=time.perf_counter() - t0, cache_dir=cache_dir)
+    return dict(backend="numba", setup_s=t_setup, **times, total_s=time.perf_counter() - t0, cache_dir=cache_dir)
 
 
 def main(argv=None) -> int:
     """``python -m orni_sim.model.backend [--json]``: compile/load the numba kernels, print the timings."""
-    import argparse
-    import json
-
-    from orni_sim.env import ensure_ros_env
-
     ensure_ros_env()
     ap = argparse.ArgumentParser(prog="python -m orni_sim.model.backend",
                                  description="Compile (or load from the cache) the flight-model numba kernels.")

@@ -1,10 +1,11 @@
-"""The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4.
+"""The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4 (the kernels of orni_sim.model._kernels).
 
-Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  numpy (+ numba kernels), no rclpy.
+Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  numpy + the flight-model kernels, no rclpy.
 
-Backend (docs/model.md "Performance"): ``Plant(..., backend="numba"|"numpy")``; default ``$ORNI_BACKEND``
-or ``"numba"`` (one compiled call per control step); ``"numpy"`` is the reference implementation.
-Without numba the numpy backend is used (one warning line on stderr).
+Backend (docs/model.md section 7): ``Plant(..., backend="numba"|"python")``; default ``$ORNI_BACKEND``
+or ``"numba"`` (one compiled call per control step); ``"python"`` runs the same kernel code as plain
+Python (``"numpy"`` is accepted as its former name).  Without numba the python backend is used (one
+warning line on stderr).
 
     plant = Plant(load_aircraft())                 # physics step / substeps from the yaml `simulation:`
     out = plant.reset()                            # periodic trim (cached), or reset(state=PlantState(...))
@@ -18,8 +19,6 @@ floating-point operations): the same inputs give bit-identical outputs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -27,58 +26,14 @@ from orni_sim.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.fastdyn import FastDynamics
 from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
+from orni_sim.model.state import PlantOutput, PlantState
 from orni_sim.model.tail import command_within_limits
+from orni_sim.model.trim import periodic_trim
+
+__all__ = ["Plant", "PlantOutput", "PlantState", "open_loop_run"]
 
 TWO_PI = 2.0 * math.pi
 _TRIM_CACHE: dict = {}   # (Aircraft, physics_dt_s, backend) -> TrimResult; trim is deterministic, so caching is safe
-
-
-@dataclass(frozen=True)
-class PlantState:
-    """An initial state for :meth:`Plant.reset` (thesis units, FRD/NED)."""
-    pos_ned_ft: tuple = (0.0, 0.0, 0.0)
-    quat_ned_frd: Optional[tuple] = None      # (w,x,y,z); if None, euler_rad is used
-    euler_rad: tuple = (0.0, 0.0, 0.0)         # (phi, theta, psi)
-    vel_body_fts: tuple = (15.65, 0.0, 0.0)
-    omega_body_radps: tuple = (0.0, 0.0, 0.0)
-    flap_phase_rad: float = 0.0
-    t_s: float = 0.0
-    tail_pitch_rad: float = 0.0
-    tail_roll_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class PlantOutput:
-    """Plant state and loads after a control step (thesis units, body FRD, world NED; moments about cg)."""
-    step: int
-    t_s: float
-    pos_ned_ft: tuple
-    quat_ned_frd: tuple
-    euler_rad: tuple
-    vel_body_fts: tuple
-    omega_body_radps: tuple
-    omega_dot_body_radps2: tuple
-    airspeed_fts: float
-    alpha_rad: float
-    beta_rad: float
-    flap_angle_rad: float
-    flap_rate_radps: float
-    flap_phase_rad: float
-    flap_freq_hz: float
-    force_port_lbf: tuple
-    moment_port_lbf_ft: tuple
-    force_stbd_lbf: tuple
-    moment_stbd_lbf_ft: tuple
-    force_tail_lbf: tuple
-    moment_tail_lbf_ft: tuple
-    tail_pitch_rad: float
-    tail_roll_rad: float
-    cm_alpha_scale: float
-    tail_effectiveness: float
-    vel_dot_body_fts2: tuple = (0.0, 0.0, 0.0)
-
-    def as_dict(self) -> dict:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
 class Plant:
@@ -104,7 +59,7 @@ class Plant:
         self.flap_freq_hz = f if flapping else 0.0
         self.dyn = FastDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping,
                                 backend=backend)
-        self.backend = self.dyn.backend          # the backend actually used ("numba" or "numpy")
+        self.backend = self.dyn.backend          # the backend actually used ("numba" or "python")
         self._cm_alpha_scale = 1.0
         self._tail_effectiveness = 1.0
         self._trim_cache = None
@@ -139,7 +94,6 @@ class Plant:
     def trim(self):
         """The periodic trim (computed once per Plant, deterministic); a trim.TrimResult."""
         if self._trim_cache is None:
-            from orni_sim.model.trim import periodic_trim
             key = (self.ac, self.dt, self.backend)
             if key not in _TRIM_CACHE:
                 _TRIM_CACHE[key] = periodic_trim(self.ac, physics_dt_s=self.dt, backend=self.backend)
@@ -212,10 +166,8 @@ class Plant:
         params = self._params()
         if d is None:
             d = self.dyn.evaluate(x, params)
-        om = params[4]
         xl = x.tolist()
         phase = xl[13]
-        G = self.ac.wing.flap_amplitude_rad if self.flapping else 0.0
         q = (xl[3], xl[4], xl[5], xl[6])
         return PlantOutput(
             step=self.k, t_s=self.t,
@@ -223,7 +175,7 @@ class Plant:
             vel_body_fts=(xl[7], xl[8], xl[9]), omega_body_radps=(xl[10], xl[11], xl[12]),
             omega_dot_body_radps2=d["omega_dot"], vel_dot_body_fts2=d["vel_dot"],
             airspeed_fts=d["V"], alpha_rad=d["alpha"], beta_rad=d["beta"],
-            flap_angle_rad=G * math.cos(phase), flap_rate_radps=-G * om * math.sin(phase),
+            flap_angle_rad=d["gamma"], flap_rate_radps=d["gd"],
             flap_phase_rad=phase % TWO_PI, flap_freq_hz=self.flap_freq_hz,
             force_port_lbf=d["F_port"], moment_port_lbf_ft=d["M_port"],
             force_stbd_lbf=d["F_stbd"], moment_stbd_lbf_ft=d["M_stbd"],
@@ -239,3 +191,50 @@ class Plant:
         for _ in range(n):
             outs.append(self.step(tail_pitch_rad, tail_roll_rad))
         return outs
+
+
+def open_loop_run(ac: Aircraft, seconds=30.0, it_offset_rad=0.0, png: "str | None" = None,
+                  backend: "str | None" = None):
+    """Hold the trim tail angle (plus an offset) from the periodic trim; returns a summary dict.
+
+    Optionally saves a PNG plot (u, alpha, theta, q, altitude vs time).
+    """
+    p = Plant(ac, backend=backend)
+    out = p.reset()
+    it = p.trim.it_rad + it_offset_rad
+    rows = [(out.t_s, out.vel_body_fts[0], out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], -out.pos_ned_ft[2],
+             out.airspeed_fts)]
+    for _ in range(int(round(seconds / p.control_dt_s))):
+        out = p.step(it, 0.0)
+        rows.append((out.t_s, out.vel_body_fts[0], out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1],
+                     -out.pos_ned_ft[2], out.airspeed_fts))
+    a = np.array(rows)
+    n_cyc = max(1, int(round(1.0 / (p.flap_freq_hz * p.control_dt_s))))
+    first = a[:n_cyc]
+    last = a[-n_cyc:]
+    summary = {
+        "seconds": seconds, "it_rad": it,
+        "theta_first_cycle_mean_rad": float(first[:, 3].mean()), "theta_last_cycle_mean_rad": float(last[:, 3].mean()),
+        "airspeed_first_cycle_mean_fts": float(first[:, 6].mean()), "airspeed_last_cycle_mean_fts": float(last[:, 6].mean()),
+        "alpha_last_cycle_mean_rad": float(last[:, 2].mean()),
+        "max_theta_departure_rad": float(np.max(np.abs(a[:, 3] - first[:, 3].mean()))),
+        "max_airspeed_departure_fts": float(np.max(np.abs(a[:, 6] - first[:, 6].mean()))),
+        "altitude_change_ft": float(a[-1, 5] - a[0, 5]),
+        "final_euler_theta_rad": float(a[-1, 3]),
+    }
+    if png:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(5, 1, figsize=(8, 10), sharex=True)
+        for k, (col, lab) in enumerate([(1, "u (ft/s)"), (2, "alpha (rad)"), (3, "theta (rad)"), (4, "q (rad/s)"),
+                                        (5, "altitude (ft)")]):
+            ax[k].plot(a[:, 0], a[:, col], lw=0.8)
+            ax[k].set_ylabel(lab)
+            ax[k].grid(True, alpha=0.3)
+        ax[-1].set_xlabel("time (s)")
+        ax[0].set_title(f"Open loop, tail held at trim i_t = {it:.4f} rad ({p.trim.cycle_means['mode']} trim)")
+        fig.tight_layout()
+        fig.savefig(png, dpi=90)
+        plt.close(fig)
+    return summary, a

@@ -1,4 +1,7 @@
-"""Grauer tail / body aerodynamics (thesis sec. 2.4, eq 45-48, Appendix B ``mdlOutputs``).
+"""Grauer tail / body aerodynamics (thesis sec. 2.4, eq 45-48, Appendix B ``mdlOutputs``): the Python API.
+
+The equations are :mod:`orni_sim.model._kernels` (``tail_loads``, ``tail_pitch_moment``, ``tail_cm_slope``);
+these functions wrap them (the kernels of the default backend, :func:`orni_sim.model.backend.default_kernels`).
 
 Units: ft/s, rad, lbf, lbf ft.  Axes: body FRD.  Moments are about the body cg (Grauer's
 coefficients are whole-aircraft coefficients; Appendix B applies them as given).
@@ -35,39 +38,36 @@ from __future__ import annotations
 
 import math
 
+from orni_sim.model import _kernels
 from orni_sim.model.aircraft import TailParams
+from orni_sim.model.backend import default_kernels
+
+_TAIL_P: dict = {}     # id(TailParams) -> (TailParams, its parameter vector as the default kernels take it)
+
+
+def _tail_params(p: TailParams):
+    hit = _TAIL_P.get(id(p))
+    if hit is None or hit[0] is not p:
+        P = _kernels.pack_tail(p)
+        hit = (p, P if default_kernels() is _kernels else P.tolist())
+        if len(_TAIL_P) > 256:
+            _TAIL_P.clear()
+        _TAIL_P[id(p)] = hit
+    return hit[1]
 
 
 def cm_slope(V_fts: float, p: TailParams) -> float:
     """dCm/d(alpha_t) (1/rad) at airspeed V (ft/s), including the alpha_t*V term."""
-    s = p.cm_alpha + p.cm_alpha_v_per_fts * V_fts
-    return s if p.cm_form == "original" else -s
+    return default_kernels().tail_cm_slope(_tail_params(p), float(V_fts))
 
 
 def tail_loads(vel_body_fts, alpha_rad, beta_rad, it_rad, roll_rad, params: TailParams,
                cm_alpha_scale=1.0, tail_effectiveness=1.0):
     """Tail force (lbf, FRD) and moment (lbf ft, FRD, about cg); see the module docstring."""
-    p = params
     u, v, w = vel_body_fts
-    V = math.sqrt(u * u + v * v + w * w)
-    if V > 0.0:
-        beta = math.asin(max(-1.0, min(1.0, v / V)))
-    else:
-        beta = beta_rad
-    kit = p.tail_angle_gain * tail_effectiveness * it_rad
-    aF = alpha_rad + kit
-    qS = 0.5 * p.density_slug_ft3 * V * V * p.ref_area_ft2
-    qSc = qS * p.ref_chord_ft
-    X = qS * (p.cx0 + p.cx_alpha2 * aF * aF)
-    Y = qS * p.cy_alpha_beta * aF * beta
-    Z = qS * (p.cz0 + p.cz_alpha * aF + p.cz_beta * beta)
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    Fy = cr * Y + sr * Z
-    Fz = -sr * Y + cr * Z
-    cm = (p.cm0 * p.cm0_scale + cm_slope(V, p) * (cm_alpha_scale * alpha_rad + kit)
-          + p.cm_beta * beta + p.cm_beta2 * beta * beta)
-    M = p.moment_scale * qSc * cm
-    N = p.moment_scale * qSc * p.cn_beta * beta + p.yaw_arm_ft * Fy
+    X, Fy, Fz, M, N = default_kernels().tail_loads(
+        _tail_params(params), float(u), float(v), float(w), float(alpha_rad), float(beta_rad), float(it_rad),
+        float(roll_rad), float(cm_alpha_scale), float(tail_effectiveness))
     return (X, Fy, Fz), (0.0, M, N)
 
 
@@ -82,14 +82,9 @@ def command_within_limits(it_rad: float, roll_rad: float, pitch_min_rad: float, 
 def tail_pitch_moment(airspeed_fts, alpha_rad, beta_rad, it_rad, params: TailParams,
                       cm_alpha_scale=1.0, tail_effectiveness=1.0):
     """(M_lbf_ft, dM/di_t in lbf ft/rad) of the tail at the given state."""
-    p = params
-    V = airspeed_fts
-    qSc = 0.5 * p.density_slug_ft3 * V * V * p.ref_area_ft2 * p.ref_chord_ft
-    slope = cm_slope(V, p)
-    kB = p.tail_angle_gain * tail_effectiveness
-    cm = (p.cm0 * p.cm0_scale + slope * (cm_alpha_scale * alpha_rad + kB * it_rad)
-          + p.cm_beta * beta_rad + p.cm_beta2 * beta_rad * beta_rad)
-    return p.moment_scale * qSc * cm, p.moment_scale * qSc * slope * kB
+    return default_kernels().tail_pitch_moment(
+        _tail_params(params), float(airspeed_fts), float(alpha_rad), float(beta_rad), float(it_rad),
+        float(cm_alpha_scale), float(tail_effectiveness))
 
 
 def solve_tail_pitch(M_required_lbf_ft, airspeed_fts, alpha_rad, beta_rad, params: TailParams,

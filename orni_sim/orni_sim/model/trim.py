@@ -10,7 +10,8 @@ Two levels (docs/model.md "Trim"):
    (u(T)-u0, w(T)-w0, q(T)-q0, theta(T)-theta0, altitude(T)-altitude0).  Newton with a forward-difference
    Jacobian, started from level 1.  Deterministic (fixed iteration count limits, fixed steps).
 
-``periodic_trim`` is cached per (aircraft, step) by :class:`orni_sim.model.plant.Plant`.
+``periodic_trim`` is cached per (aircraft, step) by :class:`orni_sim.model.plant.Plant`.  The loads and the
+integration are the kernels of :mod:`orni_sim.model._kernels` (through ``FastDynamics`` / ``WingMST``).
 """
 from __future__ import annotations
 
@@ -21,8 +22,9 @@ import numpy as np
 
 from orni_sim.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
-from orni_sim.model.tail import tail_loads
-from orni_sim.model.wing_mst import WingMST
+from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.kinematics import quat_from_euler
+from orni_sim.model.state import PlantState
 
 
 @dataclass(frozen=True)
@@ -52,41 +54,42 @@ class TrimResult:
         return d
 
 
-def cycle_mean_loads(ac: Aircraft, V, alpha, it, n=180, wing: "WingMST | None" = None):
+def cycle_mean_loads(ac: Aircraft, V, alpha, it, n=180, dyn: "FastDynamics | None" = None):
     """Cycle-mean body-axis (X, Z, M) of wings + tail + weight, body frozen at theta = alpha (lbf, lbf ft)."""
-    wing = wing or WingMST(ac.wing, ac.air)
-    cy = wing.cycle(V, alpha, ac.wing.flap_frequency_hz, n=n)
+    dyn = dyn or FastDynamics(ac)
+    cy = dyn.wing.cycle(V, alpha, ac.wing.flap_frequency_hz, n=n)
     L = cy["lift_lbf"].mean()
     T = cy["thrust_lbf"].mean()
     Mw = cy["moment_lbf_ft"].mean()
+    Fx, _, Fz = dyn.K.wing_body_force(float(L), 0.0, float(T), float(alpha), 1.0)
     ca, sa = math.cos(alpha), math.sin(alpha)
-    Ft, Mt = tail_loads((V * ca, 0.0, V * sa), alpha, 0.0, it, 0.0, ac.tail)
+    Ft, Mt = dyn.tail_loads((V * ca, 0.0, V * sa), alpha, 0.0, it, 0.0)
     W = ac.mass.total_slug * ac.air.gravity_fts2
-    X = T * ca + L * sa + Ft[0] - W * math.sin(alpha)
-    Z = T * sa - L * ca + Ft[2] + W * math.cos(alpha)
+    X = Fx + Ft[0] - W * math.sin(alpha)
+    Z = Fz + Ft[2] + W * math.cos(alpha)
     M = Mw + Mt[1]
     return np.array([X, Z, M]), dict(lift_mean_lbf=L, thrust_mean_lbf=T, wing_moment_mean_lbf_ft=Mw,
                                     tail_force_lbf=Ft, tail_moment_lbf_ft=Mt, weight_lbf=W)
 
 
-def quasi_steady_trim(ac: Aircraft, V0=None, tol=1e-11, max_iter=30) -> TrimResult:
-    wing = WingMST(ac.wing, ac.air)
+def quasi_steady_trim(ac: Aircraft, V0=None, tol=1e-11, max_iter=30, backend: "str | None" = None) -> TrimResult:
+    dyn = FastDynamics(ac, backend=backend)
     z = np.array([V0 or ac.sim.trim_airspeed_fts, 0.0, 0.1])
     scale = np.array([1e-6, 1e-7, 1e-7])
     it_count = 0
     for it_count in range(1, max_iter + 1):
-        r, _ = cycle_mean_loads(ac, *z, wing=wing)
+        r, _ = cycle_mean_loads(ac, *z, dyn=dyn)
         if np.max(np.abs(r)) < tol:
             break
         Jm = np.empty((3, 3))
         for j in range(3):
             dz = z.copy()
             dz[j] += scale[j]
-            Jm[:, j] = (cycle_mean_loads(ac, *dz, wing=wing)[0] - r) / scale[j]
+            Jm[:, j] = (cycle_mean_loads(ac, *dz, dyn=dyn)[0] - r) / scale[j]
         z = z - np.linalg.solve(Jm, r)
         if not (0.5 < z[0] < 100 and abs(z[1]) < 1.0 and abs(z[2]) < 3.0):
             raise OrniError(f"trim: quasi-steady trim diverged (V={z[0]:.3g} ft/s, alpha={z[1]:.3g}, it={z[2]:.3g})")
-    r, info = cycle_mean_loads(ac, *z, wing=wing)
+    r, info = cycle_mean_loads(ac, *z, dyn=dyn)
     V, a, it = (float(c) for c in z)
     info = dict(info)
     info["tail_alpha_t_rad"] = a + ac.tail.tail_angle_gain * it
@@ -98,9 +101,8 @@ def quasi_steady_trim(ac: Aircraft, V0=None, tol=1e-11, max_iter=30) -> TrimResu
 TRIM_MODES = ("airspeed", "level", "frequency")
 
 
-def _orbit(dyn, z, mode, n_steps, f0, collect=False):
+def _orbit(dyn, z, mode, n_steps, f0, trim_V, collect=False):
     """Integrate one flapping period from phase 0; returns (residual, samples or None)."""
-    from orni_sim.model.kinematics import quat_from_euler
     u0, w0, q0, th0, it = z[:5]
     f = z[5] if mode == "frequency" else f0
     T = 1.0 / f
@@ -108,7 +110,6 @@ def _orbit(dyn, z, mode, n_steps, f0, collect=False):
     x = np.zeros(14)
     x[3:7] = quat_from_euler(0.0, th0, 0.0)
     x[7], x[9], x[11] = u0, w0, q0
-    dyn._cache = None
     vsum = 0.0
     rows = []
     h = T / n_steps
@@ -125,9 +126,9 @@ def _orbit(dyn, z, mode, n_steps, f0, collect=False):
     if mode == "level":
         r.append(-x[2])
     elif mode == "airspeed":
-        r.append(Vmean - dyn._trim_V)
+        r.append(Vmean - trim_V)
     else:
-        r += [-x[2], Vmean - dyn._trim_V]
+        r += [-x[2], Vmean - trim_V]
     return np.array(r), (np.array(rows) if collect else None)
 
 
@@ -142,22 +143,19 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
     Damped Newton with forward differences; deterministic.  OrniError if it does not converge.
     ``backend``: flight-model backend of the shooting integrations (orni_sim.model.backend).
     """
-    from orni_sim.model.fastdyn import FastDynamics
-    from orni_sim.model.plant import PlantState
-
     mode = mode or ac.sim.trim_mode
     if mode not in TRIM_MODES:
         raise OrniError(f"trim: mode must be one of {', '.join(TRIM_MODES)}, got {mode!r}")
-    qs = quasi_steady_trim(ac)
+    qs = quasi_steady_trim(ac, backend=backend)
     f0 = ac.wing.flap_frequency_hz
     if f0 <= 0:
         return qs
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / f0 / dt)))
     dyn = FastDynamics(ac, backend=backend)
-    dyn._trim_V = float(airspeed_fts or ac.sim.trim_airspeed_fts)
+    trim_V = float(airspeed_fts or ac.sim.trim_airspeed_fts)
     z = np.array([qs.u_fts, qs.w_fts, 0.0, qs.theta_rad, qs.it_rad] + ([f0] if mode == "frequency" else []))
-    r, _ = _orbit(dyn, z, mode, n_steps, f0)
+    r, _ = _orbit(dyn, z, mode, n_steps, f0, trim_V)
     k = 0
     for k in range(1, max_iter + 1):
         if np.max(np.abs(r)) < tol:
@@ -167,19 +165,19 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
         for j in range(m):
             dz = z.copy()
             dz[j] += 1e-7
-            Jm[:, j] = (_orbit(dyn, dz, mode, n_steps, f0)[0] - r) / 1e-7
+            Jm[:, j] = (_orbit(dyn, dz, mode, n_steps, f0, trim_V)[0] - r) / 1e-7
         step = np.linalg.solve(Jm, r)
         lam = 1.0
         while True:
             zn = z - lam * step
-            rn, _ = _orbit(dyn, zn, mode, n_steps, f0)
+            rn, _ = _orbit(dyn, zn, mode, n_steps, f0, trim_V)
             if np.max(np.abs(rn)) < np.max(np.abs(r)) or lam < 1e-3:
                 break
             lam *= 0.5
         z, r = zn, rn
     if not np.max(np.abs(r)) < 1e-8:
         raise OrniError(f"trim: periodic trim ({mode}) did not converge (residual {np.max(np.abs(r)):.3g})")
-    _, rows = _orbit(dyn, z, mode, n_steps, f0, collect=True)
+    _, rows = _orbit(dyn, z, mode, n_steps, f0, trim_V, collect=True)
     u0, w0, q0, th0, it = (float(c) for c in z[:5])
     f = float(z[5]) if mode == "frequency" else f0
     T = 1.0 / f
@@ -205,18 +203,17 @@ def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_
 
     |lambda| > 1 means a perturbation grows by that factor per flapping cycle (open-loop unstable).
     """
-    from orni_sim.model.fastdyn import FastDynamics
     tr = tr or periodic_trim(ac, physics_dt_s=physics_dt_s, backend=backend)
     f = tr.cycle_means["flap_freq_hz"]
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / ac.wing.flap_frequency_hz / dt)))
     dyn = FastDynamics(ac, backend=backend)
-    dyn._trim_V = ac.sim.trim_airspeed_fts
+    trim_V = ac.sim.trim_airspeed_fts
     z0 = np.array([tr.u_fts, tr.w_fts, tr.q_radps, tr.theta_rad, tr.it_rad] + ([f] if tr.cycle_means["mode"] == "frequency" else []))
     mode = tr.cycle_means["mode"]
 
     def pmap(z):
-        r, _ = _orbit(dyn, z, mode, n_steps, ac.wing.flap_frequency_hz)
+        r, _ = _orbit(dyn, z, mode, n_steps, ac.wing.flap_frequency_hz, trim_V)
         return r[:4] + z[:4]
     base = pmap(z0)
     Phi = np.empty((4, 4))
@@ -225,51 +222,3 @@ def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_
         dz[j] += 1e-6
         Phi[:, j] = (pmap(dz) - base) / 1e-6
     return np.linalg.eigvals(Phi)
-
-
-def open_loop_run(ac: Aircraft, seconds=30.0, it_offset_rad=0.0, png: "str | None" = None,
-                  backend: "str | None" = None):
-    """Hold the trim tail angle (plus an offset) from the periodic trim; returns a summary dict.
-
-    Optionally saves a PNG plot (u, alpha, theta, q, altitude vs time).
-    """
-    from orni_sim.model.plant import Plant
-    p = Plant(ac, backend=backend)
-    out = p.reset()
-    it = p.trim.it_rad + it_offset_rad
-    rows = [(out.t_s, out.vel_body_fts[0], out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], -out.pos_ned_ft[2],
-             out.airspeed_fts)]
-    for _ in range(int(round(seconds / p.control_dt_s))):
-        out = p.step(it, 0.0)
-        rows.append((out.t_s, out.vel_body_fts[0], out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1],
-                     -out.pos_ned_ft[2], out.airspeed_fts))
-    a = np.array(rows)
-    n_cyc = max(1, int(round(1.0 / (p.flap_freq_hz * p.control_dt_s))))
-    first = a[:n_cyc]
-    last = a[-n_cyc:]
-    summary = {
-        "seconds": seconds, "it_rad": it,
-        "theta_first_cycle_mean_rad": float(first[:, 3].mean()), "theta_last_cycle_mean_rad": float(last[:, 3].mean()),
-        "airspeed_first_cycle_mean_fts": float(first[:, 6].mean()), "airspeed_last_cycle_mean_fts": float(last[:, 6].mean()),
-        "alpha_last_cycle_mean_rad": float(last[:, 2].mean()),
-        "max_theta_departure_rad": float(np.max(np.abs(a[:, 3] - first[:, 3].mean()))),
-        "max_airspeed_departure_fts": float(np.max(np.abs(a[:, 6] - first[:, 6].mean()))),
-        "altitude_change_ft": float(a[-1, 5] - a[0, 5]),
-        "final_euler_theta_rad": float(a[-1, 3]),
-    }
-    if png:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(5, 1, figsize=(8, 10), sharex=True)
-        for k, (col, lab) in enumerate([(1, "u (ft/s)"), (2, "alpha (rad)"), (3, "theta (rad)"), (4, "q (rad/s)"),
-                                        (5, "altitude (ft)")]):
-            ax[k].plot(a[:, 0], a[:, col], lw=0.8)
-            ax[k].set_ylabel(lab)
-            ax[k].grid(True, alpha=0.3)
-        ax[-1].set_xlabel("time (s)")
-        ax[0].set_title(f"Open loop, tail held at trim i_t = {it:.4f} rad ({p.trim.cycle_means['mode']} trim)")
-        fig.tight_layout()
-        fig.savefig(png, dpi=90)
-        plt.close(fig)
-    return summary, a

@@ -1,7 +1,11 @@
-"""2-panel multibody flight dynamics: body + two wings with a prescribed flapping rotation.
+"""TEST ORACLE (tests only): 2-panel multibody dynamics in the general 6x6 numpy form.
 
-Derived from first principles in docs/model.md (Newton-Euler for the three bodies, hinge reactions
-eliminated by summing).  Units: ft, slug, lbf, s, rad.  Axes: body FRD at the BODY cg O.
+Body + two wings with a prescribed flapping rotation, derived from first principles in docs/model.md
+section 4 (Newton-Euler for the three bodies, hinge reactions eliminated by summing) and solved with
+``np.linalg.solve`` / ``np.linalg.inv``.  The implementation is ``orni_sim.model._kernels``
+(``accelerations``, ``pitch_inertia_terms``: scalar Schur complement); this independent form checks it
+(tests/test_model_dynamics.py, tests/test_control_inverse.py) and gives the momenta of the invariant tests.
+Units: ft, slug, lbf, s, rad.  Axes: body FRD at the BODY cg O.
 
 Notation (body-frame components throughout):
   v, w        velocity of O and angular velocity of the body
@@ -20,7 +24,6 @@ Public API
 ``MultiBody(aircraft)``; ``.wing_frames(gamma, gdot, gddot)``; ``.accelerations(...)`` -> (vdot, wdot);
 ``.momentum(pos, R_nb, v, w, gamma, gdot)`` -> (P_ned, H_ned about the NED origin);
 ``.pitch_inertia_terms(omega, vel, gamma, gdot, gddot, g_body=None)`` -> (I_eff_slug_ft2, other_moment_lbf_ft)
-``pitch_inertia_terms(aircraft_or_multibody, out)`` module helper taking a PlantOutput.
 """
 from __future__ import annotations
 
@@ -151,20 +154,3 @@ class MultiBody:
         acc = Ainv @ np.concatenate([F - bF, Mo - bM])
         return float(I_eff), float(I_eff * acc[4])
 
-
-def pitch_inertia_terms(model, out):
-    """(I_eff_slug_ft2, other_moment_lbf_ft) at a PlantOutput-like ``out`` (thesis units).
-
-    ``model`` is an Aircraft or a MultiBody.  Uses out.omega_body_radps, out.vel_body_fts,
-    out.flap_angle_rad, out.flap_rate_radps, out.flap_freq_hz (gddot = -(2 pi f)^2 gamma) and
-    the attitude (out.quat_ned_frd) for the wing-weight moment.
-    """
-    mb = model if isinstance(model, MultiBody) else MultiBody(model)
-    om = 2.0 * math.pi * out.flap_freq_hz
-    gam = out.flap_angle_rad
-    qw, qx, qy, qz = out.quat_ned_frd
-    # third row of R_nb (NED z axis in body) times g
-    g = mb.g
-    g_body = np.array([2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)]) * g
-    return mb.pitch_inertia_terms(out.omega_body_radps, out.vel_body_fts, gam, out.flap_rate_radps,
-                                  -om * om * gam, g_body)

@@ -1,14 +1,18 @@
-"""Plain, line-by-line numpy transcription of thesis Appendix A (``Lift_wing_mov``).
+"""TEST ORACLE (tests and benchmarks only): plain, line-by-line numpy transcription of thesis Appendix A
+(``Lift_wing_mov``).
 
 This is the *baseline*: the MATLAB function evaluated at one time instant over the
-section arrays, statement by statement, with no precomputation.  The optimised wing
-(:mod:`orni_sim.model.wing_mst`) is tested against it and benchmarked against it.
+section arrays, statement by statement, with no precomputation.  The implementation, the strip loop
+of ``orni_sim.model._kernels.wing_loads``, is tested against it (tests/test_model_wing.py) and
+benchmarked against it (benchmarks/bench_model.py).
 
 Units: US customary (ft, lbf, s); angles as in the MATLAB (``...In`` in deg, Beta0 in deg/ft).
 Returns (dL_t, dT_t, dM_t, c1, c1_dot, gamma, gammasin) exactly as Appendix A:
   dL_t  per-section lift of BOTH wings incl. the dihedral projection, 2 cos(gamma) dL  (lbf)
   dT_t  per-section thrust of both wings, 2 dT (lbf)
   dM_t  sum(dMa) + sum(dMac): the section pitching moments of ONE semi-span, not doubled (lbf ft)
+With ``full=True`` it returns instead a dict of those and the per-section ``dL``, ``dT`` (one wing, wind
+axes, before the 2 cos(gamma) of dL_t), ``Criterion`` (rad) and ``Attached``.
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ from numpy import pi, sin, cos, log10
 
 
 def lift_wing_mov(cs, ys, Alpha0In, EtaS, Cmac, MaxAlphaStallIn, time, dy, ThetaWIn, Beta0, U, f, alpha_b,
-                  *, Density=0.00238, Viscosity=1.57e-4, GammaIn=35.0, ThetaAIn=5.2):
+                  *, Density=0.00238, Viscosity=1.57e-4, GammaIn=35.0, ThetaAIn=5.2, full=False):
     cs = np.asarray(cs, dtype=float)
     y = np.asarray(ys, dtype=float)
     Alpha0 = (pi / 180) * Alpha0In
@@ -95,7 +99,22 @@ def lift_wing_mov(cs, ys, Alpha0In, EtaS, Cmac, MaxAlphaStallIn, time, dy, Theta
     c1_dot = -w * w * GammaVal * cos(w * t)
     gamma = GammaVal * cos(w * t)
     gammasin = GammaVal * sin(w * t)
+    if full:
+        return dict(dL_t=dL_t, dT_t=dT_t, dM_t=dM_t, c1=c1, c1_dot=c1_dot, gamma=gamma, dL=dL, dT=dT,
+                    Criterion=Criterion, Attached=Attached)
     return dL_t, dT_t, dM_t, c1, c1_dot, gamma, gammasin
+
+
+def jones_scherer_ck(k, aspect_ratio: float):
+    """C'(k) = F'(k) + i G'(k) (Scherer 1968 approximation of Jones's function), eq 10-13, as in the lines
+    ``C1 = ...`` to ``Gk = ...`` above.  Returns (F, G, c1, c2); the full Jones function is AR/(2+AR) C'(k)."""
+    c1 = 0.5 * aspect_ratio / (2.32 + aspect_ratio)
+    c2 = 0.181 + 0.772 / aspect_ratio
+    k = np.asarray(k, dtype=float)
+    z = k * k + c2 * c2
+    F = 1.0 - c1 * k * k / z
+    G = -c1 * c2 * k / z
+    return F, G, c1, c2
 
 
 def slowhawk_args(time, U=15.65, f=3.24, alpha_b=0.0):
