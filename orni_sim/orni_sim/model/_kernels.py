@@ -304,17 +304,6 @@ def strip_first_moments(P, dL, dT):
 
 
 @kernel
-def _strip_arm_parts(yL, yT, gamma, alpha_b):
-    """The side-independent parts (m_x / sy, m_y, -m_z / sy) of :func:`strip_arm_moment`."""
-    cg = math.cos(gamma)
-    sg = math.sin(gamma)
-    ca = math.cos(alpha_b)
-    sa = math.sin(alpha_b)
-    fx = ca * yT + cg * sa * yL
-    return cg * sa * yT - (cg * cg * ca + sg * sg) * yL, -sg * fx, cg * fx
-
-
-@kernel
 def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
     """Moment (lbf ft, body FRD, about the hinge) of one wing's strip forces at their own positions.
 
@@ -324,8 +313,12 @@ def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
     (the dihedral side force points inboard).  Summing r_i x F_i needs only ``yL = sum y_i dL_i`` and
     ``yT = sum y_i dT_i``.  Pitch: thrust on a raised wing acts above the cg -> nose down.
     """
-    a0, a1, a2 = _strip_arm_parts(yL, yT, gamma, alpha_b)
-    return sy * a0, a1, -sy * a2
+    cg = math.cos(gamma)
+    sg = math.sin(gamma)
+    ca = math.cos(alpha_b)
+    sa = math.sin(alpha_b)
+    fx = ca * yT + cg * sa * yL
+    return sy * (cg * sa * yT - (cg * cg * ca + sg * sg) * yL), -sg * fx, -sy * (cg * fx)
 
 
 @kernel
@@ -475,24 +468,31 @@ def wing_geom(P, i, gamma, gd, gdd, J):
     g2 = gd * gd
     sdd1 = k2 * exRp1 - g2 * Rp1
     sdd2 = k2 * exRp2 - g2 * Rp2
-    # J = R Jw R^T with R = Rx(sg gamma); sums in the order 0 + t0 + t1 + t2
-    R = np.empty((3, 3))
-    R[0, 0] = 1.0; R[0, 1] = 0.0; R[0, 2] = 0.0
-    R[1, 0] = 0.0; R[1, 1] = c; R[1, 2] = -s_
-    R[2, 0] = 0.0; R[2, 1] = s_; R[2, 2] = c
-    RJ = np.empty((3, 3))
-    for a in range(3):
-        for b in range(3):
-            acc = 0.0
-            for k in range(3):
-                acc = acc + R[a, k] * P[I_JW + 3 * k + b]
-            RJ[a, b] = acc
-    for a in range(3):
-        for b in range(3):
-            acc = 0.0
-            for k in range(3):
-                acc = acc + RJ[a, k] * R[b, k]
-            J[a, b] = acc
+    # J = (R Jw) R^T with R = Rx(sg gamma) = [[1, 0, 0], [0, c, -s_], [0, s_, c]], every sum in the order
+    # 0 + t0 + t1 + t2 with all nine products (scalars, not 3x3 arrays: the same operations, faster as Python)
+    ms = -s_
+    o = I_JW
+    jw00 = P[o]; jw01 = P[o + 1]; jw02 = P[o + 2]
+    jw10 = P[o + 3]; jw11 = P[o + 4]; jw12 = P[o + 5]
+    jw20 = P[o + 6]; jw21 = P[o + 7]; jw22 = P[o + 8]
+    rj00 = 0.0 + 1.0 * jw00 + 0.0 * jw10 + 0.0 * jw20
+    rj01 = 0.0 + 1.0 * jw01 + 0.0 * jw11 + 0.0 * jw21
+    rj02 = 0.0 + 1.0 * jw02 + 0.0 * jw12 + 0.0 * jw22
+    rj10 = 0.0 + 0.0 * jw00 + c * jw10 + ms * jw20
+    rj11 = 0.0 + 0.0 * jw01 + c * jw11 + ms * jw21
+    rj12 = 0.0 + 0.0 * jw02 + c * jw12 + ms * jw22
+    rj20 = 0.0 + 0.0 * jw00 + s_ * jw10 + c * jw20
+    rj21 = 0.0 + 0.0 * jw01 + s_ * jw11 + c * jw21
+    rj22 = 0.0 + 0.0 * jw02 + s_ * jw12 + c * jw22
+    J[0, 0] = 0.0 + rj00 * 1.0 + rj01 * 0.0 + rj02 * 0.0
+    J[0, 1] = 0.0 + rj00 * 0.0 + rj01 * c + rj02 * ms
+    J[0, 2] = 0.0 + rj00 * 0.0 + rj01 * s_ + rj02 * c
+    J[1, 0] = 0.0 + rj10 * 1.0 + rj11 * 0.0 + rj12 * 0.0
+    J[1, 1] = 0.0 + rj10 * 0.0 + rj11 * c + rj12 * ms
+    J[1, 2] = 0.0 + rj10 * 0.0 + rj11 * s_ + rj12 * c
+    J[2, 0] = 0.0 + rj20 * 1.0 + rj21 * 0.0 + rj22 * 0.0
+    J[2, 1] = 0.0 + rj20 * 0.0 + rj21 * c + rj22 * ms
+    J[2, 2] = 0.0 + rj20 * 0.0 + rj21 * s_ + rj22 * c
     return s0, s1, s2, 0.0, sd1, sd2, 0.0, sdd1, sdd2
 
 
@@ -501,7 +501,8 @@ def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
     """The 6x6 system [[M I, -C], [C, J]] [vdot; wdot] = [F - bF; M_O - bM] (docs/model.md section 4).
 
     Fills Jt (3x3) = J_b + sum (J_i - m_i [s_i]x^2), Cv (3) = sum m_i s_i (C = [Cv]x) and the bias
-    terms bF (3), bM (3).
+    terms bF (3), bM (3).  (Scalar arithmetic rather than 3-vectors: the same operations, and as plain
+    Python much faster than numpy element access.)
     """
     M = P[I_MTOT]
     mw = P[I_MW]
@@ -510,63 +511,82 @@ def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
     Jbw0 = Jb[0] * w0 + Jb[1] * w1 + Jb[2] * w2
     Jbw1 = Jb[3] * w0 + Jb[4] * w1 + Jb[5] * w2
     Jbw2 = Jb[6] * w0 + Jb[7] * w1 + Jb[8] * w2
-    bM[0], bM[1], bM[2] = _cross(w0, w1, w2, Jbw0, Jbw1, Jbw2)
-    bF[0] = M * wxv0
-    bF[1] = M * wxv1
-    bF[2] = M * wxv2
-    for a in range(3):
-        for b in range(3):
-            Jt[a, b] = Jb[3 * a + b]
-    Cv[0] = 0.0
-    Cv[1] = 0.0
-    Cv[2] = 0.0
+    bM0, bM1, bM2 = _cross(w0, w1, w2, Jbw0, Jbw1, Jbw2)
+    bF0 = M * wxv0
+    bF1 = M * wxv1
+    bF2 = M * wxv2
+    t00 = Jb[0]; t01 = Jb[1]; t02 = Jb[2]
+    t10 = Jb[3]; t11 = Jb[4]; t12 = Jb[5]
+    t20 = Jb[6]; t21 = Jb[7]; t22 = Jb[8]
+    cv0 = 0.0
+    cv1 = 0.0
+    cv2 = 0.0
     J = np.empty((3, 3))
-    s = np.empty(3)
-    a_rel = np.empty(3)
-    Jwi = np.empty(3)
-    Jexwi = np.empty(3)
-    exJwi = np.empty(3)
-    Jex = np.empty(3)
-    wxJwi = np.empty(3)
-    sxa = np.empty(3)
     for iw in range(2):
         sg = 1.0 if iw == 0 else -1.0
-        s[0], s[1], s[2], sd0, sd1, sd2, sdd0, sdd1, sdd2 = wing_geom(P, iw, gamma, gd, gdd, J)
-        wxs0, wxs1, wxs2 = _cross(w0, w1, w2, s[0], s[1], s[2])
+        s0, s1, s2, sd0, sd1, sd2, sdd0, sdd1, sdd2 = wing_geom(P, iw, gamma, gd, gdd, J)
+        j00 = J[0, 0]; j01 = J[0, 1]; j02 = J[0, 2]
+        j10 = J[1, 0]; j11 = J[1, 1]; j12 = J[1, 2]
+        j20 = J[2, 0]; j21 = J[2, 1]; j22 = J[2, 2]
+        wxs0, wxs1, wxs2 = _cross(w0, w1, w2, s0, s1, s2)
         wxwxs0, wxwxs1, wxwxs2 = _cross(w0, w1, w2, wxs0, wxs1, wxs2)
         wxsd0, wxsd1, wxsd2 = _cross(w0, w1, w2, sd0, sd1, sd2)
-        a_rel[0] = wxwxs0 + 2.0 * wxsd0 + sdd0
-        a_rel[1] = wxwxs1 + 2.0 * wxsd1 + sdd1
-        a_rel[2] = wxwxs2 + 2.0 * wxsd2 + sdd2
-        for k in range(3):
-            bF[k] += mw * a_rel[k]
-            Cv[k] += mw * s[k]
+        # s_i'' relative to O: omega x (omega x s_i) + 2 omega x s_i' + s_i''
+        ar0 = wxwxs0 + 2.0 * wxsd0 + sdd0
+        ar1 = wxwxs1 + 2.0 * wxsd1 + sdd1
+        ar2 = wxwxs2 + 2.0 * wxsd2 + sdd2
+        bF0 += mw * ar0
+        bF1 += mw * ar1
+        bF2 += mw * ar2
+        cv0 += mw * s0
+        cv1 += mw * s1
+        cv2 += mw * s2
         # omega_i = omega + sg gd e_x;  J_i' omega_i = sg gd (e_x x (J omega_i) - J (e_x x omega_i))
         wi0 = w0 + sg * gd
         wi1 = w1
         wi2 = w2
-        for a in range(3):
-            Jwi[a] = J[a, 0] * wi0 + J[a, 1] * wi1 + J[a, 2] * wi2
-        exJwi[0] = 0.0
-        exJwi[1] = -Jwi[2]
-        exJwi[2] = Jwi[1]
+        Jwi0 = j00 * wi0 + j01 * wi1 + j02 * wi2
+        Jwi1 = j10 * wi0 + j11 * wi1 + j12 * wi2
+        Jwi2 = j20 * wi0 + j21 * wi1 + j22 * wi2
+        exJwi0 = 0.0
+        exJwi1 = -Jwi2
+        exJwi2 = Jwi1
         exwi1 = -wi2
         exwi2 = wi1
-        for a in range(3):
-            Jexwi[a] = J[a, 0] * 0.0 + J[a, 1] * exwi1 + J[a, 2] * exwi2
+        Jexwi0 = j00 * 0.0 + j01 * exwi1 + j02 * exwi2
+        Jexwi1 = j10 * 0.0 + j11 * exwi1 + j12 * exwi2
+        Jexwi2 = j20 * 0.0 + j21 * exwi1 + j22 * exwi2
         k1 = sg * gd
-        Jex[0] = J[0, 0]
-        Jex[1] = J[1, 0]
-        Jex[2] = J[2, 0]
-        wxJwi[0], wxJwi[1], wxJwi[2] = _cross(w0, w1, w2, Jwi[0], Jwi[1], Jwi[2])
-        sxa[0], sxa[1], sxa[2] = _cross(s[0], s[1], s[2], wxv0 + a_rel[0], wxv1 + a_rel[1], wxv2 + a_rel[2])
+        wxJwi0, wxJwi1, wxJwi2 = _cross(w0, w1, w2, Jwi0, Jwi1, Jwi2)
+        sxa0, sxa1, sxa2 = _cross(s0, s1, s2, wxv0 + ar0, wxv1 + ar1, wxv2 + ar2)
         k2 = sg * gdd
-        for k in range(3):
-            bM[k] += k1 * (exJwi[k] - Jexwi[k]) + k2 * Jex[k] + wxJwi[k] + mw * sxa[k]
-        ss = s[0] * s[0] + s[1] * s[1] + s[2] * s[2]
-        for a in range(3):
-            for b in range(3):
-                Jt[a, b] += J[a, b] + mw * ((ss if a == b else 0.0) - s[a] * s[b])
+        # + sg gddot J_i e_x (the first column of J_i) + omega x J_i omega_i + m_i s_i x a_i
+        bM0 += k1 * (exJwi0 - Jexwi0) + k2 * j00 + wxJwi0 + mw * sxa0
+        bM1 += k1 * (exJwi1 - Jexwi1) + k2 * j10 + wxJwi1 + mw * sxa1
+        bM2 += k1 * (exJwi2 - Jexwi2) + k2 * j20 + wxJwi2 + mw * sxa2
+        # J_i - m_i [s_i]x^2 = J_i + m_i (|s_i|^2 I - s_i s_i^T)
+        ss = s0 * s0 + s1 * s1 + s2 * s2
+        t00 += j00 + mw * (ss - s0 * s0)
+        t01 += j01 + mw * (0.0 - s0 * s1)
+        t02 += j02 + mw * (0.0 - s0 * s2)
+        t10 += j10 + mw * (0.0 - s1 * s0)
+        t11 += j11 + mw * (ss - s1 * s1)
+        t12 += j12 + mw * (0.0 - s1 * s2)
+        t20 += j20 + mw * (0.0 - s2 * s0)
+        t21 += j21 + mw * (0.0 - s2 * s1)
+        t22 += j22 + mw * (ss - s2 * s2)
+    Jt[0, 0] = t00; Jt[0, 1] = t01; Jt[0, 2] = t02
+    Jt[1, 0] = t10; Jt[1, 1] = t11; Jt[1, 2] = t12
+    Jt[2, 0] = t20; Jt[2, 1] = t21; Jt[2, 2] = t22
+    Cv[0] = cv0
+    Cv[1] = cv1
+    Cv[2] = cv2
+    bF[0] = bF0
+    bF[1] = bF1
+    bF[2] = bF2
+    bM[0] = bM0
+    bM[1] = bM1
+    bM[2] = bM2
 
 
 @kernel
@@ -686,19 +706,12 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
             else:
                 ss0 = t0; ss1 = t1; ss2 = t2
     wing_ok = P[I_AERO] != 0.0 and V > 0.0
-    ax0 = 0.0
-    ay = 0.0
-    az = 0.0
     if wing_ok:
         lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
         Fp0, Fp1, Fp2 = wing_body_force(lift, side, thrust, alpha, 1.0)
         Fs0, Fs1, Fs2 = Fp0, -Fp1, Fp2
         Ft0, Ft1, Ft2, Mt1, Mt2 = tail_loads(P, u, v, w, alpha, beta, it, troll, sA, sB)
         Mt0 = 0.0
-        if arms:
-            # load_application "strips": every strip's force at its own position (strip_arm_moment)
-            yL, yT = strip_first_moments(P, dL, dT)
-            ax0, ay, az = _strip_arm_parts(yL, yT, gamma, alpha)
     else:
         lift = 0.0; side = 0.0; thrust = 0.0; mom = 0.0
         Fp0 = 0.0; Fp1 = 0.0; Fp2 = 0.0
@@ -710,13 +723,16 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     Ms0, Ms1, Ms2 = _cross(ss0, ss1, ss2, Fs0, Fs1, Fs2)
     Ms1 = Ms1 + mom
     if arms and wing_ok:
-        # port sy = -1, starboard sy = +1 (strip_arm_moment)
-        Mp0 = Mp0 - ax0
-        Mp1 = Mp1 + ay
-        Mp2 = Mp2 + az
-        Ms0 = Ms0 + ax0
-        Ms1 = Ms1 + ay
-        Ms2 = Ms2 - az
+        # load_application "strips": every strip's force at its own position; port sy = -1, starboard +1
+        yL, yT = strip_first_moments(P, dL, dT)
+        a0, a1, a2 = strip_arm_moment(yL, yT, gamma, alpha, -1.0)
+        Mp0 = Mp0 + a0
+        Mp1 = Mp1 + a1
+        Mp2 = Mp2 + a2
+        a0, a1, a2 = strip_arm_moment(yL, yT, gamma, alpha, 1.0)
+        Ms0 = Ms0 + a0
+        Ms1 = Ms1 + a1
+        Ms2 = Ms2 + a2
     M = P[I_MTOT]
     F0 = Fp0 + Fs0 + Ft0 + M * gb0
     F1 = Fp1 + Fs1 + Ft1 + M * gb1
