@@ -49,6 +49,7 @@ class WingMST:
         self.K = kernels(self.backend)
         self.P = _kernels.pack_wing(wing, air)
         self._Pk = as_params(self.backend, self.P)
+        self._compiled = self.K is _kernels and _kernels.NUMBA_ERROR is None   # results already Python floats
         n = wing.n_sections
         self.n = n
         self.y = np.array(wing.ys_ft, dtype=float)
@@ -80,7 +81,7 @@ class WingMST:
             m, use = np.ascontiguousarray(mask, dtype=np.bool_), 1.0
         r = self.K.wing_loads(self._Pk, float(U), float(alpha_b), float(phase), float(omega), float(q_radps),
                               m, use, self._dL, self._dT)
-        return tuple(float(v) for v in r), m
+        return (r if self._compiled else tuple(map(float, r))), m
 
     def loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None, with_arms=False):
         """One wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft); see module doc.
@@ -94,7 +95,7 @@ class WingMST:
         r, _ = self._eval(U, alpha_b, phase, omega, q_radps, mask)
         if with_arms:
             yL, yT = self.K.strip_first_moments(self._Pk, self._dL, self._dT)
-            return r + (float(yL), float(yT))
+            return tuple(r) + (float(yL), float(yT))
         return r
 
     def strips(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None):
