@@ -20,9 +20,10 @@ i_t = (M_tail_req - M0) / (dM/di_t) is exact.  Inputs:
   R_x(+-gamma).  ``inertia_model: rigid`` uses the closed-form expressions below (1.3 us a
   call); ``multibody`` calls the flight model's kernel ``_kernels.pitch_inertia_terms`` through
   ``orni_sim.model.fastdyn.FastDynamics.pitch_inertia_terms`` (the plant's own equations, general
-  wing-cg offsets, a few us a call); ``auto`` (default) picks rigid when the wing cg offsets rho_i
-  are zero, as in Table 14: then the wing cgs stay fixed and the two agree to 1e-16 (checked in
-  tests/test_control_inverse.py against the 6x6 oracle tests/oracles/multibody.py);
+  wing-cg offsets, 1.5 us a call; the former numpy 6x6 form took ~500 us); ``auto`` (default)
+  picks rigid when the wing cg offsets rho_i are zero, as in Table 14: then the wing cgs stay
+  fixed and the two agree to 1e-16 (checked in tests/test_control_inverse.py, both also against
+  the 6x6 oracle tests/oracles/multibody.py);
 * airspeed, alpha, beta from the state.
 
 Mid-step evaluation (``predict_half_step``, on in config/control_*.yaml): the command is

@@ -67,7 +67,7 @@ def resolve_backend(backend: "str | None" = None) -> str:
         if not _WARNED:
             _WARNED = True
             print(f"orni: warning: numba unavailable ({_kernels.NUMBA_ERROR}); running the flight-model kernels "
-                  "as plain Python (backend python, about 40x slower)", file=sys.stderr, flush=True)
+                  "as plain Python (backend python, about 30x slower)", file=sys.stderr, flush=True)
         return "python"
     return backend
 
