@@ -578,15 +578,9 @@ def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
     Jt[0, 0] = t00; Jt[0, 1] = t01; Jt[0, 2] = t02
     Jt[1, 0] = t10; Jt[1, 1] = t11; Jt[1, 2] = t12
     Jt[2, 0] = t20; Jt[2, 1] = t21; Jt[2, 2] = t22
-    Cv[0] = cv0
-    Cv[1] = cv1
-    Cv[2] = cv2
-    bF[0] = bF0
-    bF[1] = bF1
-    bF[2] = bF2
-    bM[0] = bM0
-    bM[1] = bM1
-    bM[2] = bM2
+    Cv[0], Cv[1], Cv[2] = cv0, cv1, cv2
+    bF[0], bF[1], bF[2] = bF0, bF1, bF2
+    bM[0], bM[1], bM[2] = bM0, bM1, bM2
 
 
 @kernel
