@@ -33,6 +33,7 @@ from typing import Iterable, Optional
 
 import numpy as np
 
+from orni_sim import _episode_kernels as _ek
 from orni_sim.base.configio import Validator
 from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.model.aircraft import resolve_aircraft
@@ -189,7 +190,7 @@ class FailureSchedule:
     def apply_due(self, plant: Plant, t_s: float) -> list:
         """Apply every failure due at t_s (then a pending request); returns what was applied."""
         done = []
-        while self.pending and self.pending[0].t_s <= t_s + 1e-9:
+        while self.pending and _ek.plain.failure_due(self.pending[0].t_s, t_s):
             f = self.pending.pop(0)
             plant.set_failures(cm_alpha_scale=f.cm_alpha_scale, tail_effectiveness=f.tail_effectiveness)
             done.append(f)

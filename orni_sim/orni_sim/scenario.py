@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from orni_sim import _episode_kernels as _ek
 from orni_sim.base.configio import Validator, deep_merge, load_yaml  # noqa: F401 (deep_merge re-exported)
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_dir, config_file
@@ -268,17 +269,27 @@ def initial_state_of(plant, ic: dict):
 
 
 def diverged_reason(out, lim=None) -> str:
-    """Why a PlantOutput left the envelope ``lim`` (default DIVERGENCE_LIMITS); "" if it did not."""
+    """Why a PlantOutput left the envelope ``lim`` (default DIVERGENCE_LIMITS); "" if it did not.
+
+    The rule is the kernel ``_episode_kernels.divergence_code`` (the lane loop runs it compiled)."""
     lim = DIVERGENCE_LIMITS if lim is None else lim
-    vals = (out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], out.airspeed_fts)
-    if not all(math.isfinite(x) for x in vals):
-        return "non-finite state"
-    if abs(out.alpha_rad) > lim["abs_alpha_rad"]:
-        return f"|alpha| > {lim['abs_alpha_rad']} rad"
-    if abs(out.euler_rad[1]) > lim["abs_theta_rad"]:
-        return f"|theta| > {lim['abs_theta_rad']} rad"
-    if abs(out.omega_body_radps[1]) > lim["abs_q_radps"]:
-        return f"|q| > {lim['abs_q_radps']} rad/s"
-    if not lim["min_airspeed_fts"] <= out.airspeed_fts <= lim["max_airspeed_fts"]:
-        return f"airspeed outside [{lim['min_airspeed_fts']}, {lim['max_airspeed_fts']}] ft/s"
-    return ""
+    code = _ek.plain.divergence_code(out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], out.airspeed_fts,
+                                     *divergence_limit_values(lim))
+    return divergence_message(code, lim)
+
+
+def divergence_limit_values(lim=None) -> tuple:
+    """The envelope as the kernel takes it: (|alpha|, |theta|, |q|, min airspeed, max airspeed)."""
+    lim = DIVERGENCE_LIMITS if lim is None else lim
+    return (float(lim["abs_alpha_rad"]), float(lim["abs_theta_rad"]), float(lim["abs_q_radps"]),
+            float(lim["min_airspeed_fts"]), float(lim["max_airspeed_fts"]))
+
+
+def divergence_message(code: int, lim=None) -> str:
+    """The one-line reason of a ``_episode_kernels.DIV_*`` code ("" for DIV_NONE)."""
+    lim = DIVERGENCE_LIMITS if lim is None else lim
+    return {_ek.DIV_NONE: "", _ek.DIV_NONFINITE: "non-finite state",
+            _ek.DIV_ALPHA: f"|alpha| > {lim['abs_alpha_rad']} rad",
+            _ek.DIV_THETA: f"|theta| > {lim['abs_theta_rad']} rad",
+            _ek.DIV_Q: f"|q| > {lim['abs_q_radps']} rad/s",
+            _ek.DIV_AIRSPEED: f"airspeed outside [{lim['min_airspeed_fts']}, {lim['max_airspeed_fts']}] ft/s"}[int(code)]

@@ -20,17 +20,26 @@ Optional robustness extras, ALL OFF by default so that the thesis runs reproduce
   (for the sensitivity runs in the campaign; not the thesis default).
 * anti-windup ``anti_windup`` (bool): while the tail command is saturated (angle or
   rate), adaptation that would push further into the saturation is frozen.
+
+The step is the kernel ``_kernels.abc_step`` (one source with the compiled MRAC step).
 """
 from __future__ import annotations
 
+from orni_control.core._kernels import StateSlots, kernels_for
 
-class AdaptiveBiasCorrector:
+UPDATES = ("continuous", "discrete")
+
+
+class AdaptiveBiasCorrector(StateSlots):
     """Continuous-integral ABC with optional dead-zone, sigma-mod, projection, anti-windup."""
+
+    N_STATE = 2      # u_ad (rad/s^2), limited (0/1)
 
     def __init__(self, learning_rate: float, dt_s: float, enabled: bool = True, *,
                  dead_zone_radps2: float = 0.0, sigma_per_s: float = 0.0,
-                 limit_radps2: float = 0.0, anti_windup: bool = False, update: str = "continuous"):
-        if update not in ("continuous", "discrete"):
+                 limit_radps2: float = 0.0, anti_windup: bool = False, update: str = "continuous",
+                 backend: "str | None" = None):
+        if update not in UPDATES:
             raise ValueError(f"update must be continuous or discrete, got {update!r}")
         #: "continuous" (default): u_ad += dt * eta * e_m;  "discrete": u_ad += eta * e_m every step
         #: (the other reading of eq 82, 1/dt = 200x stronger at 200 Hz; for sensitivity studies only)
@@ -42,12 +51,24 @@ class AdaptiveBiasCorrector:
         self.sigma = float(sigma_per_s)
         self.limit = float(limit_radps2)
         self.anti_windup = bool(anti_windup)
-        self.u_ad_radps2 = 0.0
-        self.limited = False
+        self._K = kernels_for(backend)
+        self._init_state()
+
+    @property
+    def u_ad_radps2(self) -> float:
+        return float(self._s[0])
+
+    @u_ad_radps2.setter
+    def u_ad_radps2(self, value: float) -> None:
+        self._s[0] = float(value)
+
+    @property
+    def limited(self) -> bool:
+        return bool(self._s[1] != 0.0)
 
     def reset(self, u0_radps2: float = 0.0) -> None:
-        self.u_ad_radps2 = float(u0_radps2)
-        self.limited = False
+        self._s[0] = float(u0_radps2)
+        self._s[1] = 0.0
 
     @property
     def output_radps2(self) -> float:
@@ -62,28 +83,8 @@ class AdaptiveBiasCorrector:
         Sign convention: more u_ad -> more commanded nose-up acceleration -> larger i_t demand
         when dM/di_t > 0; the facade passes the sign already mapped to u_ad's direction.
         """
-        self.limited = False
-        if not self.enabled:
-            return 0.0
-        e = e_m_radps2
-        if self.dead_zone > 0.0:
-            if abs(e) <= self.dead_zone:
-                e = 0.0
-            else:
-                e = e - self.dead_zone if e > 0.0 else e + self.dead_zone
-        rate = self.eta * e
-        if self.sigma > 0.0:
-            rate = rate - self.sigma * self.u_ad_radps2
-        if self.anti_windup and saturation_sign != 0 and rate * saturation_sign > 0.0:
-            rate = 0.0
-            self.limited = True
-        u = self.u_ad_radps2 + self.step_gain * rate
-        if self.limit > 0.0:
-            if u > self.limit:
-                u = self.limit
-                self.limited = True
-            elif u < -self.limit:
-                u = -self.limit
-                self.limited = True
-        self.u_ad_radps2 = u
-        return u
+        s = self._s
+        s[0], s[1] = self._K.abc_step(1.0 if self.enabled else 0.0, self.eta, self.step_gain, self.dead_zone,
+                                      self.sigma, self.limit, 1.0 if self.anti_windup else 0.0, s[0],
+                                      float(e_m_radps2), float(saturation_sign))
+        return float(s[0]) if self.enabled else 0.0

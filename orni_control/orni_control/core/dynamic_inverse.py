@@ -45,14 +45,24 @@ Limits, applied in this order: rate (|i_t - i_t_prev| <= rate_max dt, if rate_ma
 then angle [min, max].  Flags ``rate_limited`` and ``saturated``; ``saturation_direction``
 is +1 / -1 when the angle (or rate) limit held the command below / above what the inverse
 asked for, 0 otherwise (used by the optional anti-windup).
+
+The equations are the kernels ``_kernels.inverse_solve`` and ``_kernels.rigid_inertia_terms`` (one
+source with the compiled MRAC step); this class derives their parameter block once
+(:func:`inverse_params`) and keeps the previous sample (its state).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
 
+import numpy as np
+
+from orni_sim.model import _kernels as _sk
 from orni_sim.model import tail as tail_model
 from orni_sim.model.fastdyn import FastDynamics
+
+from orni_control.core import _kernels as K
+from orni_control.core._kernels import StateSlots, kernels_for
 
 
 @dataclass(frozen=True)
@@ -85,37 +95,64 @@ class InverseSolution:
     saturation_direction: int
 
 
-def _wing_yy(I, g):
-    """yy element and d/dgamma of R_x(g) I R_x(g)^T for a diagonal I = (Ixx, Iyy, Izz)."""
-    c, s = math.cos(g), math.sin(g)
-    Iyy, Izz = I[1][1], I[2][2]
-    return Iyy * c * c + Izz * s * s, (Izz - Iyy) * 2.0 * s * c
+def resolved_inverse_config(aircraft, config: InverseConfig) -> InverseConfig:
+    """``config`` with the limits left None taken from the aircraft's actuator (tail.actuator)."""
+    tp = aircraft.tail
+    return replace(config, **{k: v for k, v in (
+        ("tail_pitch_min_rad", tp.pitch_min_rad), ("tail_pitch_max_rad", tp.pitch_max_rad),
+        ("tail_pitch_rate_max_radps", tp.pitch_rate_max_radps)) if getattr(config, k) is None})
 
 
-class DynamicInverse:
-    def __init__(self, aircraft, config: InverseConfig, dt_s: float):
+def uses_multibody(aircraft, config: InverseConfig) -> bool:
+    """``inertia_model``: multibody, or auto with wing cg offsets (rigid when they are zero, as in Table 14)."""
+    m = aircraft.mass
+    rho0 = not any(any(x) for x in (m.wing_cg_port_ft, m.wing_cg_stbd_ft))
+    mode = config.inertia_model
+    return mode == "multibody" or (mode == "auto" and not rho0)
+
+
+def inverse_params(aircraft, config: InverseConfig) -> np.ndarray:
+    """The inverse's parameter block (``_kernels.IP_*``) of a RESOLVED config and the nominal aircraft."""
+    m = aircraft.mass
+    Ib, Iw = m.body_inertia_slug_ft2, m.wing_inertia_slug_ft2
+    hp, hs, mw = m.hinge_port_ft, m.hinge_stbd_ft, m.wing_slug
+    # sign used when dM/di_t is exactly zero: its sign at the trim airspeed
+    _, d_design = tail_model.tail_pitch_moment(aircraft.sim.trim_airspeed_fts, 0.0, 0.0, 0.0, aircraft.tail)
+    ip = np.zeros(K.N_IP)
+    ip[K.IP_MIN] = config.tail_pitch_min_rad
+    ip[K.IP_MAX] = config.tail_pitch_max_rad
+    ip[K.IP_RATE_MAX] = config.tail_pitch_rate_max_radps
+    ip[K.IP_FLOOR] = config.effectiveness_floor_lbf_ft_per_rad
+    ip[K.IP_COUPLING] = 1.0 if config.include_inertia_coupling else 0.0
+    ip[K.IP_MULTIBODY] = 1.0 if uses_multibody(aircraft, config) else 0.0
+    ip[K.IP_PREDICT] = 1.0 if config.predict_half_step else 0.0
+    ip[K.IP_DESIGN_SIGN] = 1.0 if d_design >= 0.0 else -1.0
+    ip[K.IP_IB_XX], ip[K.IP_IB_YY], ip[K.IP_IB_ZZ] = Ib[0][0], Ib[1][1], Ib[2][2]
+    ip[K.IP_IW_XX], ip[K.IP_IW_YY], ip[K.IP_IW_ZZ] = Iw[0][0], Iw[1][1], Iw[2][2]
+    # parallel-axis terms of the wing cgs (at the hinges) about the body cg
+    ip[K.IP_PAR_YY] = mw * (hp[0] ** 2 + hp[2] ** 2 + hs[0] ** 2 + hs[2] ** 2)
+    ip[K.IP_PAR_XX] = mw * (hp[1] ** 2 + hp[2] ** 2 + hs[1] ** 2 + hs[2] ** 2)
+    ip[K.IP_PAR_ZZ] = mw * (hp[0] ** 2 + hp[1] ** 2 + hs[0] ** 2 + hs[1] ** 2)
+    return ip
+
+
+class DynamicInverse(StateSlots):
+    N_STATE = K.N_IS   # the previous sample (mid-step prediction)
+
+    def __init__(self, aircraft, config: InverseConfig, dt_s: float, *, backend: "str | None" = None):
         self.ac = aircraft
-        tp = aircraft.tail
-        config = replace(config, **{k: v for k, v in (
-            ("tail_pitch_min_rad", tp.pitch_min_rad), ("tail_pitch_max_rad", tp.pitch_max_rad),
-            ("tail_pitch_rate_max_radps", tp.pitch_rate_max_radps)) if getattr(config, k) is None})
-        self.cfg = config
+        self.cfg = resolved_inverse_config(aircraft, config)
         self.dt_s = float(dt_s)
-        m = aircraft.mass
-        self._Ib = m.body_inertia_slug_ft2
-        self._Iw = m.wing_inertia_slug_ft2
-        # parallel-axis terms of the wing cgs about the body cg (constant with rho = 0: hinges on y)
-        self._mw = m.wing_slug
-        self._hp = m.hinge_port_ft
-        self._hs = m.hinge_stbd_ft
-        self._Ixx_zz_const = None
-        # sign used when dM/di_t is exactly zero: its sign at the trim airspeed
-        rho0 = not any(any(x) for x in (m.wing_cg_port_ft, m.wing_cg_stbd_ft))
-        mode = config.inertia_model
-        self._use_multibody = mode == "multibody" or (mode == "auto" and not rho0)
+        self._ip = inverse_params(aircraft, self.cfg)
+        self._use_multibody = bool(self._ip[K.IP_MULTIBODY])
+        self._design_sign = float(self._ip[K.IP_DESIGN_SIGN])
+        #: the nominal flight-model parameter vector (tail model and multibody inertia of the kernels)
+        self._Pc = _sk.pack_params(aircraft)
         self._mb = FastDynamics(aircraft) if self._use_multibody else None
-        _, d_design = tail_model.tail_pitch_moment(aircraft.sim.trim_airspeed_fts, 0.0, 0.0, 0.0, aircraft.tail)
-        self._design_sign = 1.0 if d_design >= 0.0 else -1.0
+        self._K = kernels_for(backend)
+        self._in = np.empty(K.N_IN)
+        self._res = np.empty(K.N_ST)
+        self._init_state()
 
     def pitch_inertia_terms(self, flap_angle_rad: float, flap_rate_radps: float, p_radps: float,
                             q_radps: float, r_radps: float) -> tuple[float, float]:
@@ -124,88 +161,34 @@ class DynamicInverse:
         Wing 1 (port) rotated by R_x(+gamma), wing 2 (starboard) by R_x(-gamma) (Appendix C);
         wing cg at the hinge; the hinges' parallel-axis contribution m (x^2 + z^2) to I_yy.
         """
-        g, gd = flap_angle_rad, flap_rate_radps
-        Ib, Iw = self._Ib, self._Iw
-        yy1, d1 = _wing_yy(Iw, g)
-        yy2, d2 = _wing_yy(Iw, -g)
-        hp, hs, mw = self._hp, self._hs, self._mw
-        par = mw * (hp[0] ** 2 + hp[2] ** 2 + hs[0] ** 2 + hs[2] ** 2)
-        Iyy = Ib[1][1] + yy1 + yy2 + par
-        if not self.cfg.include_inertia_coupling:
-            return Iyy, 0.0
-        Iyy_dot = d1 * gd + d2 * (-gd)
-        # Ixx and Izz of the system (rotated wing inertias: xx unchanged, zz = Iyy s^2 + Izz c^2)
-        c, s = math.cos(g), math.sin(g)
-        wxx = Iw[0][0]
-        wzz = Iw[1][1] * s * s + Iw[2][2] * c * c
-        par_xx = mw * (hp[1] ** 2 + hp[2] ** 2 + hs[1] ** 2 + hs[2] ** 2)
-        par_zz = mw * (hp[0] ** 2 + hp[1] ** 2 + hs[0] ** 2 + hs[1] ** 2)
-        Ixx = Ib[0][0] + 2.0 * wxx + par_xx
-        Izz = Ib[2][2] + 2.0 * wzz + par_zz
-        M_other = -Iyy_dot * q_radps - (Ixx - Izz) * p_radps * r_radps
-        return Iyy, M_other
+        Iyy, M_other = self._K.rigid_inertia_terms(self._ip, float(flap_angle_rad), float(flap_rate_radps),
+                                                   float(p_radps), float(q_radps), float(r_radps))
+        return float(Iyy), float(M_other)
 
     def reset(self) -> None:
-        self._prev = None
+        self._s[:] = 0.0
 
-    def _mid_step(self, inp):
-        """(airspeed, alpha, beta, M_wings, flap angle, flap rate) extrapolated half a control step
-        ahead from this sample and the previous one: the command is held over [t_k, t_k+dt], so the
-        mid-step state is what the zero-order-held tail acts on on average."""
-        now = (inp.airspeed_fts, inp.alpha_rad, inp.beta_rad,
-               inp.moment_port_lbf_ft[1] + inp.moment_stbd_lbf_ft[1], inp.flap_angle_rad, inp.flap_rate_radps)
-        prev = getattr(self, "_prev", None)
-        self._prev = now
-        if prev is None or not self.cfg.predict_half_step:
-            return now
-        return tuple(a + 0.5 * (a - b) for a, b in zip(now, prev))
+    @property
+    def _prev(self) -> "tuple | None":
+        """(airspeed, alpha, beta, M_wings, flap angle, flap rate) of the previous sample, or None."""
+        s = self._s
+        if s[K.IS_HAS_PREV] == 0.0:
+            return None
+        return tuple(float(x) for x in s[K.IS_PREV:K.IS_PREV + 6])
+
+    @_prev.setter
+    def _prev(self, value: "tuple | None") -> None:
+        s = self._s
+        if value is None:
+            s[:] = 0.0
+        else:
+            s[K.IS_HAS_PREV] = 1.0
+            s[K.IS_PREV:K.IS_PREV + 6] = [float(x) for x in value]
 
     def solve(self, inp, v_radps2: float, it_prev_rad: float) -> InverseSolution:
-        cfg = self.cfg
-        p, q, r = inp.omega_body_radps
-        V, alpha, beta, M_wings, gam, gdot = self._mid_step(inp)
-        if self._use_multibody:
-            om = 2.0 * math.pi * inp.flap_freq_hz
-            Iyy, M_other = self._mb.pitch_inertia_terms(inp.omega_body_radps, inp.vel_body_fts, gam,
-                                                        gdot, -om * om * gam)
-            if not self.cfg.include_inertia_coupling:
-                M_other = 0.0
-        else:
-            Iyy, M_other = self.pitch_inertia_terms(gam, gdot, p, q, r)
-        M_req = Iyy * v_radps2 - M_wings - M_other
-        M0, dM = tail_model.tail_pitch_moment(V, alpha, beta, 0.0, self.ac.tail)
-        floor = cfg.effectiveness_floor_lbf_ft_per_rad
-        guard = abs(dM) < floor
-        if guard:
-            sgn = self._design_sign if dM == 0.0 else (1.0 if dM > 0.0 else -1.0)
-            d_use = sgn * floor
-        else:
-            d_use = dM
-        it_raw = (M_req - M0) / d_use
-        it = it_raw
-        rate_limited = False
-        sat_dir = 0
-        if cfg.tail_pitch_rate_max_radps > 0.0:
-            dmax = cfg.tail_pitch_rate_max_radps * self.dt_s
-            if it > it_prev_rad + dmax:
-                it = it_prev_rad + dmax
-                rate_limited = True
-                sat_dir = 1
-            elif it < it_prev_rad - dmax:
-                it = it_prev_rad - dmax
-                rate_limited = True
-                sat_dir = -1
-        saturated = False
-        if it > cfg.tail_pitch_max_rad:
-            it = cfg.tail_pitch_max_rad
-            saturated = True
-            sat_dir = 1
-        elif it < cfg.tail_pitch_min_rad:
-            it = cfg.tail_pitch_min_rad
-            saturated = True
-            sat_dir = -1
-        if not math.isfinite(it):
-            it = it_prev_rad if math.isfinite(it_prev_rad) else 0.0
-            saturated = True
-        return InverseSolution(float(it), float(it_raw), float(dM), float(M_req), float(Iyy),
-                               saturated, rate_limited, guard, sat_dir)
+        r = self._res
+        self._K.inverse_solve(self._ip, self._s, self._Pc, K.pack_input(inp, self._in), float(v_radps2),
+                              float(it_prev_rad), self.dt_s, r)
+        return InverseSolution(float(r[K.ST_IT_CMD]), float(r[K.ST_IT_UNLIMITED]), float(r[K.ST_EFFECTIVENESS]),
+                               float(r[K.ST_M_REQ]), float(r[K.ST_IYY]), bool(r[K.ST_SATURATED]),
+                               bool(r[K.ST_RATE_LIMITED]), bool(r[K.ST_GUARD]), int(r[K.ST_SAT_DIR]))

@@ -6,13 +6,19 @@ clipped to +-roll_limit_rad (flag ``saturated``; the integrator is frozen while
 saturated in the direction of the error: clamping anti-windup).  The thesis auto-tuned
 this PI in Simulink and gives no gains; the (signed) gains come from
 config/control_*.yaml, where the tuning procedure and the measured response are recorded.
+The step is the kernel ``_kernels.lateral_step`` (one source with the compiled MRAC step).
 """
 from __future__ import annotations
 
+from orni_control.core._kernels import StateSlots, kernels_for
 
-class LateralPI:
+
+class LateralPI(StateSlots):
+    N_STATE = 3      # integral (rad s), saturated (0/1), error (rad)
+
     def __init__(self, kp: float, ki_per_s: float, dt_s: float, roll_limit_rad: float,
-                 enabled: bool = True, beta_ref_rad: float = 0.0, kr_s: float = 0.0):
+                 enabled: bool = True, beta_ref_rad: float = 0.0, kr_s: float = 0.0, *,
+                 backend: "str | None" = None):
         self.kr = float(kr_s)  # optional yaw-rate damping (rad of tail roll per rad/s of r)
         self.kp = float(kp)
         self.ki = float(ki_per_s)
@@ -20,35 +26,28 @@ class LateralPI:
         self.limit = float(roll_limit_rad)
         self.enabled = bool(enabled)
         self.beta_ref_rad = float(beta_ref_rad)
-        self.integral_rad_s = 0.0
-        self.saturated = False
-        self.error_rad = 0.0
+        self._K = kernels_for(backend)
+        self._init_state()
+
+    @property
+    def integral_rad_s(self) -> float:
+        return float(self._s[0])
+
+    @property
+    def saturated(self) -> bool:
+        return bool(self._s[1] != 0.0)
+
+    @property
+    def error_rad(self) -> float:
+        return float(self._s[2])
 
     def reset(self) -> None:
-        self.integral_rad_s = 0.0
-        self.saturated = False
-        self.error_rad = 0.0
+        self._s[:] = 0.0
 
     def update(self, beta_rad: float, r_radps: float = 0.0) -> float:
         """Return the tail roll command (rad) for measured sideslip beta (rad) and yaw rate r (rad/s)."""
-        err = self.beta_ref_rad - beta_rad
-        self.error_rad = err
-        if not self.enabled:
-            self.saturated = False
-            return 0.0
-        integ = self.integral_rad_s + err * self.dt_s
-        u = self.kp * err + self.ki * integ + self.kr * r_radps
-        if u > self.limit:
-            self.saturated = True
-            if err < 0.0:  # error pulls back inside: keep integrating
-                self.integral_rad_s = integ
-            u = self.limit
-        elif u < -self.limit:
-            self.saturated = True
-            if err > 0.0:
-                self.integral_rad_s = integ
-            u = -self.limit
-        else:
-            self.saturated = False
-            self.integral_rad_s = integ
-        return u
+        s = self._s
+        u, s[0], s[1], s[2] = self._K.lateral_step(1.0 if self.enabled else 0.0, self.kp, self.ki, self.kr,
+                                                   self.dt_s, self.limit, self.beta_ref_rad, s[0], float(beta_rad),
+                                                   float(r_radps))
+        return float(u)

@@ -37,6 +37,11 @@ acceleration at sample k is the response to it.
 The input is a :class:`ControllerInput` built by :func:`controller_input_from_model`
 from whatever ``orni_sim.ros.frames.ros_to_model()`` reconstructs from a State message, so
 the batch runner and the SIL mrac node feed the controller identical numbers.
+
+One source: the step is the kernel ``_kernels.mrac_step`` (compiled by numba, or the same code as
+plain Python), on the parameter vector :func:`pack_controller` builds -- the ONE place that reads the
+fields of a :class:`ControllerConfig` -- and a state vector the parts' attributes are views of.  The
+lane engine (``orni.lanes``) runs the same kernel for every lane.
 """
 from __future__ import annotations
 
@@ -45,9 +50,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from orni_sim.base.configio import Validator, load_yaml
 from orni_sim.base.errors import ConfigError
 
+from orni_control.core import _kernels as K
 from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
 from orni_control.core.lateral import LateralPI
@@ -312,28 +320,85 @@ class ControllerCommand:
 
 
 # ---------------------------------------------------------------------------------------------
-class MRAC:
-    """The pitch-rate MRAC with lateral sideslip hold.  Deterministic: same inputs -> same outputs."""
+@dataclass
+class ControllerParts:
+    """The MRAC's parts built from a config, and its parameter vector (``_kernels.CP_*``)."""
+    mode: str
+    ref: ReferenceModel
+    pid: "PIController | PDController"
+    abc: AdaptiveBiasCorrector
+    inverse: DynamicInverse
+    lateral: LateralPI
+    cp: np.ndarray
 
-    def __init__(self, config: ControllerConfig, aircraft, dt_s: float):
+
+def pack_controller(config: ControllerConfig, aircraft, dt_s: float, backend: "str | None" = None) -> ControllerParts:
+    """THE one place that reads the fields of a ControllerConfig: builds the parts (reference model,
+    PI or PD, ABC, dynamic inverse, lateral PI) and packs their parameters into ``cp`` (``CP_*``)."""
+    c = config
+    dt = float(dt_s)
+    ref = ReferenceModel(c.omega_m_radps, dt, backend=backend)
+    if c.mode == "pi":
+        pid = PIController(c.pi_kp_per_s, c.pi_ki_per_s2, dt, backend=backend)
+    else:
+        pid = PDController(c.pd_kp_per_s, c.pd_kd, dt, c.pd_derivative_source, c.pd_derivative_cutoff_hz,
+                           backend=backend)
+    abc = AdaptiveBiasCorrector(c.learning_rate, dt, c.adaptation, dead_zone_radps2=c.abc_dead_zone_radps2,
+                                sigma_per_s=c.abc_sigma_per_s, limit_radps2=c.abc_limit_radps2,
+                                anti_windup=c.abc_anti_windup, update=c.abc_update, backend=backend)
+    inverse = DynamicInverse(aircraft, c.inverse, dt, backend=backend)
+    lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, dt, aircraft.tail.roll_limit_rad,
+                        enabled=c.lateral_enabled, kr_s=c.lateral_kr_s, backend=backend)
+    f = lambda b: 1.0 if b else 0.0  # noqa: E731
+    cp = np.zeros(K.N_CP)
+    cp[K.CP_DT] = dt
+    cp[K.CP_MODE_PD] = f(c.mode == "pd")
+    cp[K.CP_FEEDBACK] = f(c.feedback)
+    cp[K.CP_DESIRED_ERROR] = f(c.abc_error_signal == "desired")
+    cp[K.CP_REF_OMEGA], cp[K.CP_REF_A] = ref.omega_radps, ref.a
+    if c.mode == "pi":
+        cp[K.CP_PI_KP], cp[K.CP_PI_KI], cp[K.CP_PI_ANTI_WINDUP] = pid.kp, pid.ki, f(c.pi_anti_windup)
+    else:
+        cp[K.CP_PD_KP], cp[K.CP_PD_KD], cp[K.CP_PD_SOURCE], cp[K.CP_PD_B] = pid.kp, pid.kd, pid.source_code, pid.b
+    cp[K.CP_ABC_ENABLED] = f(abc.enabled)
+    cp[K.CP_ABC_ETA], cp[K.CP_ABC_STEP_GAIN] = abc.eta, abc.step_gain
+    cp[K.CP_ABC_DEAD_ZONE], cp[K.CP_ABC_SIGMA], cp[K.CP_ABC_LIMIT] = abc.dead_zone, abc.sigma, abc.limit
+    cp[K.CP_ABC_ANTI_WINDUP] = f(abc.anti_windup)
+    cp[K.CP_LAT_ENABLED] = f(lateral.enabled)
+    cp[K.CP_LAT_KP], cp[K.CP_LAT_KI], cp[K.CP_LAT_KR] = lateral.kp, lateral.ki, lateral.kr
+    cp[K.CP_LAT_LIMIT], cp[K.CP_LAT_BETA_REF] = lateral.limit, lateral.beta_ref_rad
+    cp[K.CP_INV:K.CP_INV + K.N_IP] = inverse._ip
+    return ControllerParts(c.mode, ref, pid, abc, inverse, lateral, cp)
+
+
+class MRAC:
+    """The pitch-rate MRAC with lateral sideslip hold.  Deterministic: same inputs -> same outputs.
+
+    ``update`` is one call of the kernel ``_kernels.mrac_step``; the parts (``ref``, ``pid``, ``abc``,
+    ``inverse``, ``lateral``) show its state (their state attributes are views of the MRAC's state
+    vector).  Their gains are fixed at construction (they are packed once).  ``backend``: numba |
+    python (``orni_sim.model.backend``; default ``$ORNI_BACKEND`` or numba).
+    """
+
+    def __init__(self, config: ControllerConfig, aircraft, dt_s: float, *, backend: "str | None" = None):
         self.config = config
         self.aircraft = aircraft
         self.dt_s = float(dt_s)
-        c = config
-        self.ref = ReferenceModel(c.omega_m_radps, self.dt_s)
-        if c.mode == "pi":
-            self.pid = PIController(c.pi_kp_per_s, c.pi_ki_per_s2, self.dt_s)
-        else:
-            self.pid = PDController(c.pd_kp_per_s, c.pd_kd, self.dt_s, c.pd_derivative_source,
-                                    c.pd_derivative_cutoff_hz)
-        self.abc = AdaptiveBiasCorrector(c.learning_rate, self.dt_s, c.adaptation,
-                                         dead_zone_radps2=c.abc_dead_zone_radps2, sigma_per_s=c.abc_sigma_per_s,
-                                         limit_radps2=c.abc_limit_radps2, anti_windup=c.abc_anti_windup,
-                                         update=c.abc_update)
-        self.inverse = DynamicInverse(aircraft, c.inverse, self.dt_s)
-        self.lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, self.dt_s, aircraft.tail.roll_limit_rad,
-                                 enabled=c.lateral_enabled, kr_s=c.lateral_kr_s)
-        self._desired_error = c.abc_error_signal == "desired"
+        parts = pack_controller(config, aircraft, self.dt_s, backend)
+        self.mode = parts.mode
+        self.ref, self.pid, self.abc, self.inverse, self.lateral = (parts.ref, parts.pid, parts.abc, parts.inverse,
+                                                                    parts.lateral)
+        self._cp = parts.cp
+        self._cs = np.zeros(K.N_CS)
+        self.ref.bind_state(self._cs, K.CS_REF_QM)
+        self.pid.bind_state(self._cs, K.CS_PI if self.mode == "pi" else K.CS_PD)
+        self.abc.bind_state(self._cs, K.CS_ABC)
+        self.inverse.bind_state(self._cs, K.CS_INV)
+        self.lateral.bind_state(self._cs, K.CS_LAT)
+        self._Pc = self.inverse._Pc
+        self._K = K.kernels_for(backend)
+        self._in = np.empty(K.N_IN)
+        self._st = np.empty(K.N_ST)
         self.reset()
 
     def reset(self) -> None:
@@ -342,60 +407,47 @@ class MRAC:
         self.abc.reset()
         self.lateral.reset()
         self.inverse.reset()
-        self.v_prev = None
-        self.u_ad_prev = 0.0
-        self.it_prev = None
-        self.sat_sign_uad = 0
+        cs = self._cs
+        cs[K.CS_V_PREV] = cs[K.CS_HAS_V_PREV] = cs[K.CS_UAD_PREV] = 0.0
+        cs[K.CS_IT_PREV] = cs[K.CS_HAS_IT_PREV] = cs[K.CS_SAT_SIGN] = 0.0
+
+    def kernel_arrays(self) -> tuple:
+        """Copies of (cp, cs, Pc): the parameters, the current state and the nominal flight-model vector,
+        as ``_kernels.mrac_step`` takes them (the lane engine packs a lane from these)."""
+        return self._cp.copy(), self._cs.copy(), self._Pc.copy()
+
+    @property
+    def v_prev(self) -> "float | None":
+        return float(self._cs[K.CS_V_PREV]) if self._cs[K.CS_HAS_V_PREV] != 0.0 else None
+
+    @property
+    def u_ad_prev(self) -> float:
+        return float(self._cs[K.CS_UAD_PREV])
+
+    @property
+    def it_prev(self) -> "float | None":
+        return float(self._cs[K.CS_IT_PREV]) if self._cs[K.CS_HAS_IT_PREV] != 0.0 else None
+
+    @property
+    def sat_sign_uad(self) -> int:
+        return int(self._cs[K.CS_SAT_SIGN])
 
     def update(self, inp: ControllerInput, q_cmd_radps: float) -> ControllerCommand:
-        c = self.config
-        q = inp.omega_body_radps[1]
-        qdot_meas = inp.omega_dot_body_radps2[1]
-        if self.it_prev is None:
-            self.it_prev = inp.tail_pitch_rad
-        # Adaptive Bias Corrector: modelling error of the pseudo-control in force over the last step
-        if self.v_prev is None:
-            e_m = 0.0
-        elif self._desired_error:
-            e_m = self.v_prev - self.u_ad_prev - qdot_meas
-        else:
-            e_m = self.v_prev - qdot_meas
-        self.abc.adapt(e_m, self.sat_sign_uad)
-        u_ad = self.abc.output_radps2
-        # reference model and PI/PD
-        q_m, qdot_m = self.ref.update(q_cmd_radps)
-        e = q_m - q
-        if c.feedback:
-            u_pid = self.pid.update(e, qdot_m, qdot_meas)
-        else:
-            u_pid = 0.0
-        v = qdot_m + u_pid + u_ad
-        # dynamic inverse
-        sol = self.inverse.solve(inp, v, self.it_prev)
-        it_cmd = sol.tail_pitch_rad
-        sat_dir = sol.saturation_direction
-        if sat_dir != 0 and sol.effectiveness_lbf_ft_per_rad != 0.0:
-            self.sat_sign_uad = sat_dir if sol.effectiveness_lbf_ft_per_rad > 0.0 else -sat_dir
-        else:
-            self.sat_sign_uad = 0
-        if c.mode == "pi" and c.pi_anti_windup:
-            # designed low-authority behaviour: no integration while the tail is on a limit or its
-            # effectiveness is below the floor (the integrator would wind up on a demand it cannot meet)
-            self.pid.freeze = sat_dir != 0 or sol.guard_active
-        # lateral
-        roll_cmd = self.lateral.update(inp.beta_rad, inp.omega_body_radps[2])
-        self.v_prev = v
-        self.u_ad_prev = u_ad
-        self.it_prev = it_cmd
-        status = ControllerStatus(
-            step=inp.step, t_s=inp.t_s, mode=c.mode, adaptation_enabled=self.abc.enabled,
-            q_cmd_radps=float(q_cmd_radps), q_model_radps=q_m, qdot_model_radps2=qdot_m, q_radps=q,
-            u_pid_radps2=u_pid, u_ad_radps2=u_ad, v_radps2=v, tracking_error_radps=e,
-            modelling_error_radps2=e_m,
-            control_effectiveness_lbf_ft_per_rad=sol.effectiveness_lbf_ft_per_rad,
-            tail_pitch_cmd_rad=it_cmd, tail_roll_cmd_rad=roll_cmd,
-            sideslip_error_rad=self.lateral.error_rad,
-            tail_pitch_saturated=sol.saturated, tail_pitch_rate_limited=sol.rate_limited,
-            tail_roll_saturated=self.lateral.saturated, inverse_guard_active=sol.guard_active,
-            adaptive_bias_limited=self.abc.limited)
-        return ControllerCommand(float(it_cmd), float(roll_cmd), status)
+        st = self._st
+        self._K.mrac_step(self._cp, self._cs, self._Pc, K.pack_input(inp, self._in), float(q_cmd_radps), st)
+        return command_from_status(st.tolist(), inp.step, inp.t_s, self.mode, self.abc.enabled)
+
+
+def command_from_status(v: list, step: int, t_s: float, mode: str, adaptation_enabled: bool) -> ControllerCommand:
+    """The ControllerCommand of a ``_kernels.mrac_step`` status (``v``: the ST_* values as a list)."""
+    status = ControllerStatus(
+        step=step, t_s=t_s, mode=mode, adaptation_enabled=adaptation_enabled,
+        q_cmd_radps=v[K.ST_Q_CMD], q_model_radps=v[K.ST_Q_M], qdot_model_radps2=v[K.ST_QDOT_M], q_radps=v[K.ST_Q],
+        u_pid_radps2=v[K.ST_U_PID], u_ad_radps2=v[K.ST_U_AD], v_radps2=v[K.ST_V], tracking_error_radps=v[K.ST_E],
+        modelling_error_radps2=v[K.ST_E_M], control_effectiveness_lbf_ft_per_rad=v[K.ST_EFFECTIVENESS],
+        tail_pitch_cmd_rad=v[K.ST_IT_CMD], tail_roll_cmd_rad=v[K.ST_ROLL_CMD],
+        sideslip_error_rad=v[K.ST_SIDESLIP_ERROR],
+        tail_pitch_saturated=v[K.ST_SATURATED] != 0.0, tail_pitch_rate_limited=v[K.ST_RATE_LIMITED] != 0.0,
+        tail_roll_saturated=v[K.ST_ROLL_SATURATED] != 0.0, inverse_guard_active=v[K.ST_GUARD] != 0.0,
+        adaptive_bias_limited=v[K.ST_ABC_LIMITED] != 0.0)
+    return ControllerCommand(v[K.ST_IT_CMD], v[K.ST_ROLL_CMD], status)

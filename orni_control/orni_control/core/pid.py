@@ -38,12 +38,18 @@ For the first two the derivative then passes a first-order low-pass filter with 
 ``derivative_cutoff_hz`` (0 = unfiltered), discretised exactly (ZOH):
 y[k] = b y[k-1] + (1 - b) x[k], b = exp(-2 pi f_c dt).  With the one-step delay the
 filtered loop is stable while b > (Kd - 1)/(Kd + 1), i.e. f_c < ~68 Hz at dt = 5 ms.
+
+The steps are the kernels ``_kernels.pi_step`` and ``_kernels.pd_step`` (one source with the compiled
+MRAC step); these classes hold the gains and their state (a view of the MRAC's state array when
+they are its parts).
 """
 from __future__ import annotations
 
 import math
 
-DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")
+from orni_control.core._kernels import StateSlots, kernels_for
+
+DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")   # index = _kernels.SRC_*
 
 
 def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
@@ -51,44 +57,75 @@ def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
     return 2.0 * zeta * omega_n_radps, omega_n_radps * omega_n_radps
 
 
-class PIController:
+class PIController(StateSlots):
     """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2."""
 
-    def __init__(self, kp_per_s: float, ki_per_s2: float, dt_s: float):
+    N_STATE = 2      # integral (rad), freeze (0/1)
+
+    def __init__(self, kp_per_s: float, ki_per_s2: float, dt_s: float, *, backend: "str | None" = None):
         self.kp = float(kp_per_s)
         self.ki = float(ki_per_s2)
         self.dt_s = float(dt_s)
-        self.integral_rad = 0.0
-        self.freeze = False  # set by the facade for integrator anti-windup (off by default)
+        self._K = kernels_for(backend)
+        self._init_state()
+
+    @property
+    def integral_rad(self) -> float:
+        return float(self._s[0])
+
+    @integral_rad.setter
+    def integral_rad(self, value: float) -> None:
+        self._s[0] = float(value)
+
+    @property
+    def freeze(self) -> bool:
+        """Integrator frozen (set by the facade for anti-windup; off by default)."""
+        return bool(self._s[1] != 0.0)
+
+    @freeze.setter
+    def freeze(self, value: bool) -> None:
+        self._s[1] = 1.0 if value else 0.0
 
     def reset(self) -> None:
-        self.integral_rad = 0.0
+        self._s[0] = 0.0
 
     def update(self, e_radps: float, edot_hint_radps2: float = 0.0, v_ff_radps2: float = 0.0) -> float:
         """Return u_pid (rad/s^2).  The extra arguments are ignored (same call shape as PD)."""
-        if not self.freeze:
-            self.integral_rad = self.integral_rad + e_radps * self.dt_s
-        return self.kp * e_radps + self.ki * self.integral_rad
+        u, integ = self._K.pi_step(self.kp, self.ki, self.dt_s, self._s[0], self._s[1], float(e_radps))
+        self._s[0] = integ
+        return float(u)
 
 
-class PDController:
+class PDController(StateSlots):
     """u = Kp e + Kd de/dt, de/dt formed per ``derivative_source`` (see module docstring)."""
 
+    N_STATE = 4      # e_prev, has e_prev, filtered derivative, has it
+
     def __init__(self, kp_per_s: float, kd: float, dt_s: float,
-                 derivative_source: str = "measured_accel", derivative_cutoff_hz: float = 0.0):
+                 derivative_source: str = "measured_accel", derivative_cutoff_hz: float = 0.0, *,
+                 backend: "str | None" = None):
         if derivative_source not in DERIVATIVE_SOURCES:
             raise ValueError(f"derivative_source must be one of {DERIVATIVE_SOURCES}, got {derivative_source!r}")
         self.kp = float(kp_per_s)
         self.kd = float(kd)
         self.dt_s = float(dt_s)
         self.source = derivative_source
+        self.source_code = float(DERIVATIVE_SOURCES.index(derivative_source))
         self.cutoff_hz = float(derivative_cutoff_hz)
         self.b = math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt_s) if self.cutoff_hz > 0.0 else 0.0
-        self.reset()
+        self._K = kernels_for(backend)
+        self._init_state()
+
+    @property
+    def e_prev(self) -> "float | None":
+        return float(self._s[0]) if self._s[1] != 0.0 else None
+
+    @property
+    def edot_filt_radps2(self) -> "float | None":
+        return float(self._s[2]) if self._s[3] != 0.0 else None
 
     def reset(self) -> None:
-        self.e_prev = None
-        self.edot_filt_radps2 = None
+        self._s[:] = 0.0
 
     def update(self, e_radps: float, qdot_m_radps2: float = 0.0, qdot_meas_radps2: float = 0.0) -> float:
         """Return u_pid (rad/s^2).
@@ -96,19 +133,8 @@ class PDController:
         e_radps: tracking error q_m - q (rad/s); qdot_m_radps2: reference-model derivative;
         qdot_meas_radps2: measured body pitch acceleration (rad/s^2, FRD, nose-up +).
         """
-        if self.source == "implicit":
-            self.edot_filt_radps2 = 0.0
-            return self.kp * e_radps / (1.0 + self.kd)
-        if self.source == "measured_accel":
-            x = qdot_m_radps2 - qdot_meas_radps2
-        elif self.source == "measurement":
-            x = -qdot_meas_radps2
-        else:  # difference
-            x = 0.0 if self.e_prev is None else (e_radps - self.e_prev) / self.dt_s
-            self.e_prev = e_radps
-        if self.edot_filt_radps2 is None:
-            y = x
-        else:
-            y = self.b * self.edot_filt_radps2 + (1.0 - self.b) * x
-        self.edot_filt_radps2 = y
-        return self.kp * e_radps + self.kd * y
+        s = self._s
+        u, s[0], s[1], s[2], s[3] = self._K.pd_step(self.kp, self.kd, self.dt_s, self.source_code, self.b, s[0], s[1],
+                                                    s[2], s[3], float(e_radps), float(qdot_m_radps2),
+                                                    float(qdot_meas_radps2))
+        return float(u)

@@ -15,6 +15,9 @@ Every pilot has ``command(t_s) -> q_cmd_radps``.
 * :class:`Zero` -- always 0 (trim hold).
 
 Times are compared as ``t >= start`` so each edge lands on a well-defined control step.
+
+``command`` is the kernel ``_kernels.pilot_command`` on the pilot's parameters (:meth:`kernel_args`:
+the ``PP_*`` vector and the CSV table), the same function the lane loop runs compiled.
 """
 from __future__ import annotations
 
@@ -22,55 +25,78 @@ import csv
 import math
 from pathlib import Path
 
+import numpy as np
+
 from orni_sim.base.errors import ConfigError
 
+from orni_control.core import _kernels as K
 
-class Zero:
+
+class _Pilot:
+    """A pilot's command is the kernel ``pilot_command`` on its parameter vector (``PP_*``) and table."""
+
     kind = "none"
+    _code = K.PILOT_NONE
+
+    def _pack(self, **slots) -> None:
+        pp = np.zeros(K.N_PP)
+        pp[K.PP_KIND] = self._code
+        for k, v in slots.items():
+            pp[getattr(K, "PP_" + k.upper())] = v
+        self._pp = pp
+        self._tab = K.NO_TABLE
+        self._K = K.default_kernels()
+
+    def kernel_args(self) -> tuple:
+        """(pp, tab): the arguments of ``_kernels.pilot_command`` (the lane loop packs these)."""
+        return self._pp, self._tab
 
     def command(self, t_s: float) -> float:
-        return 0.0
+        return float(self._K.pilot_command(self._pp, self._tab, float(t_s)))
+
+
+class Zero(_Pilot):
+    kind = "none"
+    _code = K.PILOT_NONE
+
+    def __init__(self):
+        self._pack()
 
     def window_s(self) -> tuple[float, float]:
         return (0.0, 0.0)
 
 
-class Doublet:
+class Doublet(_Pilot):
     kind = "doublet"
+    _code = K.PILOT_DOUBLET
 
     def __init__(self, amplitude_radps: float = 0.1, start_s: float = 20.0, half_duration_s: float = 1.5):
         self.amplitude_radps = float(amplitude_radps)
         self.start_s = float(start_s)
         self.half_duration_s = float(half_duration_s)
-
-    def command(self, t_s: float) -> float:
-        t1 = self.start_s + self.half_duration_s
-        t2 = t1 + self.half_duration_s
-        if t_s < self.start_s or t_s >= t2:
-            return 0.0
-        return self.amplitude_radps if t_s < t1 else -self.amplitude_radps
+        self._pack(amplitude=self.amplitude_radps, start=self.start_s, half=self.half_duration_s)
 
     def window_s(self) -> tuple[float, float]:
         """(start, end) of the command activity (s)."""
         return (self.start_s, self.start_s + 2.0 * self.half_duration_s)
 
 
-class Step:
+class Step(_Pilot):
     kind = "step"
+    _code = K.PILOT_STEP
 
     def __init__(self, amplitude_radps: float, start_s: float):
         self.amplitude_radps = float(amplitude_radps)
         self.start_s = float(start_s)
-
-    def command(self, t_s: float) -> float:
-        return self.amplitude_radps if t_s >= self.start_s else 0.0
+        self._pack(amplitude=self.amplitude_radps, start=self.start_s)
 
     def window_s(self) -> tuple[float, float]:
         return (self.start_s, math.inf)
 
 
-class Ramp:
+class Ramp(_Pilot):
     kind = "ramp"
+    _code = K.PILOT_RAMP
 
     def __init__(self, slope_radps2: float, start_s: float, end_s: float):
         if not end_s > start_s:
@@ -78,18 +104,15 @@ class Ramp:
         self.slope_radps2 = float(slope_radps2)
         self.start_s = float(start_s)
         self.end_s = float(end_s)
-
-    def command(self, t_s: float) -> float:
-        if t_s < self.start_s:
-            return 0.0
-        return self.slope_radps2 * (min(t_s, self.end_s) - self.start_s)
+        self._pack(slope=self.slope_radps2, start=self.start_s, end=self.end_s)
 
     def window_s(self) -> tuple[float, float]:
         return (self.start_s, math.inf)
 
 
-class TimeSeries:
+class TimeSeries(_Pilot):
     kind = "csv"
+    _code = K.PILOT_CSV
 
     def __init__(self, t_s, q_cmd_radps, interpolation: str = "linear", source: str = "time series"):
         if interpolation not in ("linear", "hold"):
@@ -102,6 +125,8 @@ class TimeSeries:
             if not self.t[i] > self.t[i - 1]:
                 raise ConfigError(f"{source}: row {i + 2}: 't_s' must be strictly increasing")
         self.interpolation = interpolation
+        self._pack(hold=1.0 if interpolation == "hold" else 0.0, n=float(len(self.t)))
+        self._tab = np.array([self.t, self.q], dtype=np.float64)
 
     @classmethod
     def from_csv(cls, path: "str | Path", interpolation: str = "linear") -> "TimeSeries":
@@ -133,25 +158,6 @@ class TimeSeries:
                     raise ConfigError(f"{p}: line {n}: '{col}': must be finite, got {cell.strip()!r}")
                 (ts if col == "t_s" else qs).append(x)
         return cls(ts, qs, interpolation, source=str(p))
-
-    def command(self, t_s: float) -> float:
-        t, q = self.t, self.q
-        if t_s <= t[0]:
-            return q[0]
-        if t_s >= t[-1]:
-            return q[-1]
-        # binary search for t[i] <= t_s < t[i+1]
-        lo, hi = 0, len(t) - 1
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if t[mid] <= t_s:
-                lo = mid
-            else:
-                hi = mid
-        if self.interpolation == "hold":
-            return q[lo]
-        w = (t_s - t[lo]) / (t[hi] - t[lo])
-        return q[lo] + w * (q[hi] - q[lo])
 
     def window_s(self) -> tuple[float, float]:
         return (self.t[0], self.t[-1])

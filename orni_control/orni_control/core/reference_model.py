@@ -9,11 +9,14 @@ Discretised EXACTLY for a command held constant over each control step (zero-ord
 so the sampled step response equals the continuous one, 1 - exp(-t w_m), at every
 sample.  The derivative dq_m/dt = w_m (q_cmd[k] - q_m[k]) at the sample instant is fed
 forward (never obtained by differencing a noisy signal).  Pure arithmetic on floats:
-bit-reproducible.
+bit-reproducible.  The step is the kernel ``_kernels.reference_step`` (one source with the
+compiled MRAC step).
 """
 from __future__ import annotations
 
 import math
+
+from orni_control.core._kernels import StateSlots, kernels_for
 
 #: rise-time factor of a first-order lag (10 % -> 90 %): t_r = 2.2 / w_m  (eq 78)
 RISE_TIME_FACTOR = 2.2
@@ -26,14 +29,16 @@ def omega_from_rise_time(rise_time_s: float) -> float:
     return RISE_TIME_FACTOR / rise_time_s
 
 
-class ReferenceModel:
+class ReferenceModel(StateSlots):
     """First-order model follower on the pitch rate (rad/s), exact ZOH discretisation.
 
     ``update(q_cmd_radps)`` returns ``(q_m_radps, qdot_m_radps2)`` at the current sample
     and then advances the state by one control step ``dt_s``.
     """
 
-    def __init__(self, omega_radps: float, dt_s: float, q0_radps: float = 0.0):
+    N_STATE = 1
+
+    def __init__(self, omega_radps: float, dt_s: float, q0_radps: float = 0.0, *, backend: "str | None" = None):
         if not omega_radps > 0.0:
             raise ValueError(f"omega_radps must be > 0, got {omega_radps!r}")
         if not dt_s > 0.0:
@@ -41,7 +46,17 @@ class ReferenceModel:
         self.omega_radps = float(omega_radps)
         self.dt_s = float(dt_s)
         self.a = math.exp(-self.omega_radps * self.dt_s)
+        self._K = kernels_for(backend)
+        self._init_state()
         self.q_m_radps = float(q0_radps)
+
+    @property
+    def q_m_radps(self) -> float:
+        return float(self._s[0])
+
+    @q_m_radps.setter
+    def q_m_radps(self, value: float) -> None:
+        self._s[0] = float(value)
 
     @property
     def time_constant_s(self) -> float:
@@ -54,6 +69,6 @@ class ReferenceModel:
     def update(self, q_cmd_radps: float) -> tuple[float, float]:
         """Return (q_m, dq_m/dt) at this sample (rad/s, rad/s^2), then step the state."""
         q_m = self.q_m_radps
-        qdot_m = self.omega_radps * (q_cmd_radps - q_m)
-        self.q_m_radps = self.a * q_m + (1.0 - self.a) * q_cmd_radps
-        return q_m, qdot_m
+        qdot_m, q_next = self._K.reference_step(self.omega_radps, self.a, q_m, float(q_cmd_radps))
+        self._s[0] = q_next
+        return q_m, float(qdot_m)

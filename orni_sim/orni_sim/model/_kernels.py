@@ -931,6 +931,25 @@ def step_eval(P, x, dt, nsteps, params, locate_stall, out):
     return xs
 
 
+# ================================================================= attitude and the actuator rule
+@kernel
+def quat_to_euler(w, x, y, z):
+    """Quaternion (w, x, y, z) -> ZYX Euler angles (phi, theta, psi) (rad); ``kinematics.quat_to_euler``."""
+    phi = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    s = 2 * (w * y - z * x)
+    theta = math.asin(max(-1.0, min(1.0, s)))
+    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return phi, theta, psi
+
+
+@kernel
+def command_within_limits(it_rad, roll_rad, pitch_min_rad, pitch_max_rad, roll_limit_rad):
+    """The actuator rule (``tail.command_within_limits``): a command ON a limit is accepted, one beyond
+    it (or NaN / inf) is rejected.  Angles in rad."""
+    return (math.isfinite(it_rad) and math.isfinite(roll_rad)
+            and pitch_min_rad <= it_rad <= pitch_max_rad and abs(roll_rad) <= roll_limit_rad)
+
+
 # ================================================================= parameter vector (plain Python)
 def pack_wing(wing, air, P=None) -> np.ndarray:
     """Fill the wing slots of P (layout ``I_*`` / ``A_*``) from ``WingParams`` and ``AirParams``.

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+from orni_sim.model import _kernels
+
 
 def quat_to_dcm(q):
     """3x3 nested tuple R(q) (body -> world)."""
@@ -27,13 +29,10 @@ def quat_from_euler(phi, theta, psi):
 
 
 def quat_to_euler(q):
-    """Quaternion -> (phi, theta, psi) ZYX Euler angles (rad)."""
+    """Quaternion -> (phi, theta, psi) ZYX Euler angles (rad): the kernel ``_kernels.quat_to_euler``
+    (its plain-Python form, the same code; the lane loop runs it compiled)."""
     w, x, y, z = q
-    phi = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    s = 2 * (w * y - z * x)
-    theta = math.asin(max(-1.0, min(1.0, s)))
-    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return phi, theta, psi
+    return _kernels.python_module().quat_to_euler(w, x, y, z)
 
 
 def quat_mul(a, b):

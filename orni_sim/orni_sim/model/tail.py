@@ -73,10 +73,11 @@ def tail_loads(vel_body_fts, alpha_rad, beta_rad, it_rad, roll_rad, params: Tail
 
 def command_within_limits(it_rad: float, roll_rad: float, pitch_min_rad: float, pitch_max_rad: float,
                           roll_limit_rad: float) -> bool:
-    """The actuator rule, shared by ``Plant.step`` and the plant node: a command ON a limit is
-    accepted, one beyond it (or NaN / inf) is rejected.  Angles in rad."""
-    return (math.isfinite(it_rad) and math.isfinite(roll_rad)
-            and pitch_min_rad <= it_rad <= pitch_max_rad and abs(roll_rad) <= roll_limit_rad)
+    """The actuator rule, shared by ``Plant.step``, the plant node and the lane loop: a command ON a limit
+    is accepted, one beyond it (or NaN / inf) is rejected.  Angles in rad.  The kernel
+    ``_kernels.command_within_limits`` (its plain-Python form, the same code)."""
+    return bool(_kernels.python_module().command_within_limits(it_rad, roll_rad, pitch_min_rad, pitch_max_rad,
+                                                                roll_limit_rad))
 
 
 def tail_pitch_moment(airspeed_fts, alpha_rad, beta_rad, it_rad, params: TailParams,

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from orni_sim import _episode_kernels as _ek
 from orni_sim.model.kinematics import quat_mul
 
 FT_TO_M = 0.3048
@@ -191,7 +192,8 @@ ros_to_controller_input = ros_to_model
 
 
 def _rt(v, k, k_back):
-    return ((v[0] * k) * k_back, (v[1] * k) * k_back, (v[2] * k) * k_back)
+    rt = _ek.plain.ros_round_trip
+    return (rt(v[0], k, k_back), rt(v[1], k, k_back), rt(v[2], k, k_back))
 
 
 def controller_view(out) -> dict:
@@ -206,7 +208,7 @@ def controller_view(out) -> dict:
         "omega_body_radps": tuple(float(c) for c in out.omega_body_radps),
         "omega_dot_body_radps2": tuple(float(c) for c in out.omega_dot_body_radps2),
         "euler_rad": tuple(float(c) for c in out.euler_rad),
-        "airspeed_fts": (float(out.airspeed_fts) * FT_TO_M) * M_TO_FT,
+        "airspeed_fts": _ek.plain.ros_round_trip(float(out.airspeed_fts), FT_TO_M, M_TO_FT),
         "alpha_rad": float(out.alpha_rad), "beta_rad": float(out.beta_rad),
         "flap_angle_rad": float(out.flap_angle_rad), "flap_rate_radps": float(out.flap_rate_radps),
         "flap_phase_rad": float(out.flap_phase_rad), "flap_freq_hz": float(out.flap_freq_hz),
