@@ -28,6 +28,12 @@ import numpy as np
 
 DEFAULT_FLAP_HZ = 3.24
 
+#: every series :func:`compute_metrics` reads when the doublet window is given (``orni.lanes``'
+#: metrics-only mode records just these; tests/test_lanes.py checks the metrics are the same)
+METRIC_SERIES = ("t_s", "q_radps", "q_model_radps", "alpha_rad", "airspeed_fts", "u_fts", "tail_pitch_cmd_rad",
+                 "adaptive_bias_radps2", "theta_rad", "tail_pitch_saturated", "tail_pitch_rate_limited",
+                 "inverse_guard_active")
+
 
 def _arr(series, *names):
     for n in names:

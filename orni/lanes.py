@@ -1,0 +1,226 @@
+"""The lane engine: N closed-loop runs ("lanes") per call of ONE compiled loop (issue 14 part 4).
+
+    from orni.lanes import run_lanes
+    results = run_lanes([resolve_run("default"), resolve_run("pd_nominal")])     # list[RunResult]
+    results = run_lanes(specs, lanes_per_call=64, metrics_only=True)             # metrics, no series
+
+Each lane is a :class:`orni.runspec.RunSpec`: lanes may differ in any value of it (aircraft mass,
+inertia, cg, tail limits, trim mode ...; controller mode, gains, adaptation, every option; failures;
+pilot; duration; initial condition; physics step and substeps).  The per-step loop is
+``orni._lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
+divergence check, all compiled, every equation the one implementation in its kernel module); this
+module packs the lanes, calls it, and computes ``orni.metrics.compute_metrics`` per lane in Python.
+``orni sim`` / ``orni.episode.run_scenario`` / ``Episode.run`` and every campaign run are one lane
+of it, so there is one loop; a lane is bit-identical to the SIL graph in lockstep (the controller
+sees every value through its ROS field and back, as the mrac node does; tests/test_lanes.py).
+
+Grouping: every per-lane value is a row of the call's arrays (the flight-model vectors zero-padded
+to the widest lane, CSV pilot tables and failure lists padded, the series of all lanes in one
+NaN-filled buffer at per-lane offsets), so lanes of any step size, substeps, duration or wing
+sections share a call; ``specs`` are only cut into calls of ``lanes_per_call`` lanes (which bounds the
+memory: a 30-s lane keeps 6001 x 41 float64 = 1.9 MiB of series, 0.56 MiB with ``metrics_only``).
+
+``metrics_only``: the kernel records only the series ``compute_metrics`` reads
+(:data:`orni.metrics.METRIC_SERIES`), the metrics are the same values, ``series`` is ``{}``.
+``backend``: ``numba`` (compiled) or ``python`` (the same kernel code as plain Python, about 30x
+slower); default ``$ORNI_BACKEND`` or numba (``orni_sim.model.backend``).
+
+Per-lane ``wall_time_s``: its own packing and metrics time plus its share (by steps flown) of the
+call's compiled time.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.model.aircraft import resolve_aircraft
+from orni_sim.model.backend import resolve_backend
+from orni_sim.scenario import DIVERGENCE_LIMITS, divergence_limit_values, divergence_message, initial_state_of
+
+from orni import _lane_kernels as LK
+from orni.metrics import METRIC_SERIES, compute_metrics
+from orni.results import SERIES_UNITS, RunResult
+
+SERIES_KEYS = tuple(SERIES_UNITS)
+assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
+
+DEFAULT_LANES_PER_CALL = 64
+
+
+class _Lane:
+    """One lane packed for the kernel, and what its RunResult needs."""
+
+    __slots__ = ("spec", "lf", "P", "Pc", "cp", "cs", "x0", "pp", "tab", "fail", "n_rows", "window", "meta",
+                 "aircraft", "control_dt_s", "prep_s")
+
+
+def _aircraft_of(spec, cache: dict, aircraft=None):
+    if spec.plant.aircraft_overrides != spec.controller.aircraft_overrides or \
+            spec.plant.aircraft_source != spec.controller.aircraft_source:
+        raise ValueError("run spec: the plant and the controller name different aircraft")
+    if aircraft is not None:
+        return aircraft
+    key = (spec.plant.aircraft_source, spec.plant.aircraft_overrides)
+    ac = cache.get(key)
+    if ac is None:
+        ac = cache[key] = resolve_aircraft(spec.plant.aircraft_source, dict(spec.plant.aircraft_overrides))
+    return ac
+
+
+def pack_lane(spec, aircraft=None, cache: "dict | None" = None, divergence_limits: "dict | None" = None) -> _Lane:
+    """A RunSpec as the lane kernel takes it: the plant at its initial state (trim or explicit, as the
+    plant node starts it), the controller as the mrac node builds it, the pilot as the pilot node does."""
+    t0 = time.perf_counter()
+    cache = {} if cache is None else cache
+    ac = _aircraft_of(spec, cache, aircraft)
+    n = spec.plant.n_steps
+    if n is None:
+        raise ConfigError(f"{spec.name}: 'duration_s': a batch run needs a duration > 0")
+    plant = spec.plant.build_plant(ac)
+    out0 = plant.reset(initial_state_of(plant, spec.plant.initial_condition))
+    ctrl = spec.controller.build(ac)
+    cp, cs, Pc = ctrl.kernel_arrays()
+    pilot = spec.pilot.build()
+    pp, tab = pilot.kernel_args()
+    tp = ac.tail
+    lim = divergence_limit_values(DIVERGENCE_LIMITS if divergence_limits is None else divergence_limits)
+    lf = np.zeros(LK.N_LF)
+    lf[LK.LF_DT], lf[LK.LF_SUBSTEPS], lf[LK.LF_CDT] = plant.dt, plant.substeps, plant.control_dt_s
+    lf[LK.LF_OMEGA] = LK.TWO_PI * plant.flap_freq_hz            # exactly Plant._params
+    lf[LK.LF_FLAP_HZ] = plant.flap_freq_hz
+    lf[LK.LF_NSTEPS] = n
+    lf[LK.LF_T0], lf[LK.LF_IT0], lf[LK.LF_ROLL0] = out0.t_s, out0.tail_pitch_rad, out0.tail_roll_rad
+    lf[LK.LF_PITCH_MIN], lf[LK.LF_PITCH_MAX], lf[LK.LF_ROLL_LIMIT] = tp.pitch_min_rad, tp.pitch_max_rad, tp.roll_limit_rad
+    fails = sorted(spec.plant.failures, key=lambda f: f.t_s)      # FailureSchedule's order
+    lf[LK.LF_NFAIL] = len(fails)
+    lf[LK.LF_STOP_ON_DIVERGENCE] = 1.0
+    lf[LK.LF_LOCATE_STALL] = 1.0 if plant.dyn.locate_stall else 0.0
+    lf[LK.LF_DIV_ALPHA:LK.LF_DIV_VMAX + 1] = lim
+    lane = _Lane()
+    lane.spec = spec
+    lane.lf = lf
+    lane.P = plant.dyn.P
+    lane.Pc = Pc
+    lane.cp, lane.cs = cp, cs
+    lane.x0 = plant.state_vector
+    lane.pp, lane.tab = pp, tab
+    nan = math.nan
+    lane.fail = np.array([[f.t_s, nan if f.cm_alpha_scale is None else f.cm_alpha_scale,
+                           nan if f.tail_effectiveness is None else f.tail_effectiveness] for f in fails],
+                         dtype=np.float64).reshape(len(fails), 3)
+    lane.n_rows = n + 1
+    lane.window = pilot.window_s()
+    lane.meta = {"controller": ctrl.config.as_dict(), "pilot_window_s": list(lane.window)}
+    lane.aircraft = ac
+    lane.control_dt_s = plant.control_dt_s
+    lane.prep_s = time.perf_counter() - t0
+    return lane
+
+
+def _stack(arrs, width=None) -> np.ndarray:
+    """Rows of equal length (1-D arrays zero-padded to the widest)."""
+    w = max(len(a) for a in arrs) if width is None else width
+    out = np.zeros((len(arrs), w))
+    for i, a in enumerate(arrs):
+        out[i, :len(a)] = a
+    return out
+
+
+def _column_map(keys) -> np.ndarray:
+    col = np.full(LK.N_SERIES, -1, dtype=np.int64)
+    for c, k in enumerate(keys):
+        col[SERIES_KEYS.index(k)] = c
+    return col
+
+
+def _call(lanes: list, keys: tuple, backend: str) -> tuple:
+    """One compiled call over ``lanes``: (rows, row0, res, kernel wall time)."""
+    n = len(lanes)
+    ntab = max(ln.tab.shape[1] for ln in lanes)
+    tab = np.zeros((n, 2, ntab))
+    for i, ln in enumerate(lanes):
+        tab[i, :, :ln.tab.shape[1]] = ln.tab
+    nf = max(1, max(len(ln.fail) for ln in lanes))
+    fail = np.full((n, nf, 3), math.nan)
+    for i, ln in enumerate(lanes):
+        fail[i, :len(ln.fail)] = ln.fail
+    row0 = np.zeros(n, dtype=np.int64)
+    total = 0
+    for i, ln in enumerate(lanes):
+        row0[i] = total
+        total += ln.n_rows
+    rows = np.full((total, len(keys)), math.nan)
+    res = np.zeros((n, LK.N_LR))
+    cs = _stack([ln.cs for ln in lanes])
+    args = (_stack([ln.lf for ln in lanes]), _stack([ln.P for ln in lanes]), _stack([ln.Pc for ln in lanes]),
+            _stack([ln.cp for ln in lanes]), cs, _stack([ln.x0 for ln in lanes]), _stack([ln.pp for ln in lanes]),
+            tab, fail, _column_map(keys), rows, row0, res)
+    K = LK.kernels(backend)
+    t0 = time.perf_counter()
+    K.run_lanes(*args)
+    return rows, row0, res, time.perf_counter() - t0
+
+
+def _reason(lane: _Lane, res: np.ndarray, backend: str) -> str:
+    end = int(res[LK.LR_END])
+    if end == LK.END_DIVERGENCE:
+        return divergence_message(int(res[LK.LR_DIV_CODE]))
+    if end == LK.END_BAD_COMMAND:
+        # the plant's own refusal of that command (Plant.step), word for word
+        plant = lane.spec.plant.build_plant(lane.aircraft)
+        try:
+            plant.step(float(res[LK.LR_BAD_IT]), float(res[LK.LR_BAD_ROLL]))
+        except OrniError as exc:
+            return f"plant: {exc}"
+        return "plant: tail command refused"
+    if end == LK.END_PLANT_ERROR:
+        return f"plant: error in the flight-model step ({backend} kernels)"
+    return ""
+
+
+def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_only: bool = False,
+              backend: "str | None" = None, aircraft=None) -> list:
+    """Run every RunSpec of ``specs`` as a lane; returns their RunResults in the same order.
+
+    ``lanes_per_call``: lanes per compiled call (>= 1); ``metrics_only``: keep no series (see the module
+    docstring); ``backend``: numba | python; ``aircraft``: one already built Aircraft for every lane
+    (a campaign variant's), else each spec's own (built once per distinct aircraft).
+    """
+    specs = list(specs)
+    if isinstance(lanes_per_call, bool) or not isinstance(lanes_per_call, int) or lanes_per_call < 1:
+        raise ConfigError(f"lanes_per_call: must be an integer >= 1, got {lanes_per_call!r}")
+    b = resolve_backend(backend)
+    keys = tuple(METRIC_SERIES) if metrics_only else SERIES_KEYS
+    cache: dict = {}
+    out = []
+    for c0 in range(0, len(specs), lanes_per_call):
+        lanes = [pack_lane(s, aircraft, cache) for s in specs[c0:c0 + lanes_per_call]]
+        rows, row0, res, kwall = _call(lanes, keys, b)
+        flown = max(1.0, float(res[:, LK.LR_ROWS].sum()))
+        for i, ln in enumerate(lanes):
+            t0 = time.perf_counter()
+            r = res[i]
+            nr = ln.n_rows
+            block = rows[row0[i]:row0[i] + nr]
+            series = {k: block[:, j].copy() for j, k in enumerate(keys)}
+            end = int(r[LK.LR_END])
+            diverged = end != LK.END_SCENARIO
+            div_t = float(r[LK.LR_DIV_T]) if diverged else None
+            metrics = compute_metrics(series, doublet_window_s=ln.window, diverged=diverged, divergence_time_s=div_t)
+            meta = dict(ln.meta)
+            meta["commands_rejected"] = int(r[LK.LR_REJECTED])
+            wall = ln.prep_s + kwall * float(r[LK.LR_ROWS]) / flown + (time.perf_counter() - t0)
+            out.append(RunResult(scenario=dict(ln.spec.scenario), series={} if metrics_only else series,
+                                 metrics=metrics, diverged=diverged, divergence_time_s=div_t,
+                                 divergence_reason=_reason(ln, r, b), wall_time_s=wall,
+                                 sim_time_s=float(r[LK.LR_T_LAST] - ln.lf[LK.LF_T0]), control_dt_s=ln.control_dt_s,
+                                 meta=meta))
+    return out
+
+
+def run_lane(spec, *, backend: "str | None" = None, aircraft=None, metrics_only: bool = False) -> RunResult:
+    """One RunSpec as one lane (``orni sim``, ``orni.episode.run_scenario``, each campaign run)."""
+    return run_lanes([spec], lanes_per_call=1, metrics_only=metrics_only, backend=backend, aircraft=aircraft)[0]
