@@ -224,3 +224,64 @@ def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_on
 def run_lane(spec, *, backend: "str | None" = None, aircraft=None, metrics_only: bool = False) -> RunResult:
     """One RunSpec as one lane (``orni sim``, ``orni.episode.run_scenario``, each campaign run)."""
     return run_lanes([spec], lanes_per_call=1, metrics_only=metrics_only, backend=backend, aircraft=aircraft)[0]
+
+
+def warm_up() -> dict:
+    """Compile (cold cache) or load (warm cache) the controller, pilot and lane kernels, with the argument
+    types every caller passes (the classes of orni_control.core, the mrac / pilot nodes, the lane loop);
+    returns timings in s.  ``python -m orni.lanes`` (the bootstrap runs it once after the flight model's
+    ``python -m orni_sim.model.backend``)."""
+    from orni_sim.model.backend import warm_up as physics_warm_up
+    from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
+    from orni_control.core.lateral import LateralPI
+    from orni_control.core.pid import PDController, PIController
+    from orni_control.core.pilot import TimeSeries
+    from orni_control.core.reference_model import ReferenceModel
+    from orni.runspec import resolve_run
+
+    times = {}
+    t0 = time.perf_counter()
+    if resolve_backend("numba") != "numba":
+        return {"backend": "python", "total_s": 0.0}
+    times["physics_s"] = physics_warm_up()["total_s"]
+    t = time.perf_counter()
+    ReferenceModel(8.0, 0.005).update(0.1)
+    PIController(1.0, 1.0, 0.005).update(0.1)
+    PDController(1.0, 1.0, 0.005, "difference", 5.0).update(0.1, 0.0, 0.0)
+    AdaptiveBiasCorrector(0.02, 0.005).adapt(0.1, 1)
+    LateralPI(1.0, 1.0, 0.005, 0.5).update(0.01, 0.0)
+    TimeSeries([0.0, 1.0], [0.0, 1.0]).command(0.5)
+    spec = resolve_run("default")
+    ac = spec.plant.aircraft()
+    from orni_control.core.mrac import controller_input_from_model
+    from orni_sim.ros import frames
+
+    ctrl = spec.controller.build(ac)
+    out = spec.plant.build_plant(ac).reset()
+    inp = controller_input_from_model(frames.controller_view(out))
+    ctrl.update(inp, spec.pilot.build().command(0.0))
+    ctrl.inverse.pitch_inertia_terms(0.1, 0.0, 0.0, 0.0, 0.0)
+    ctrl.inverse.solve(inp, 0.0, 0.1)
+    times["controller_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    import dataclasses
+
+    short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
+                                pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
+    run_lanes([short], aircraft=ac)
+    times["lanes_s"] = time.perf_counter() - t
+    times["total_s"] = time.perf_counter() - t0
+    return {"backend": "numba", **times}
+
+
+def main(argv=None) -> int:
+    """``python -m orni.lanes``: compile / load the controller, pilot and lane kernels; print the timings."""
+    import sys
+
+    d = warm_up()
+    print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()))
+    return 0 if d["backend"] == "numba" else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -15,7 +15,7 @@ unchanged (stamps live in ``.venv/.orni/stamps``):
    ``.venv/lib/<pkg>/<exe>`` for every console script, so that
    ``ros2 run <pkg> <exe>`` finds them as ros2run does.
 6. Install the ``ros2`` shim (tools/ros2) as ``.venv/bin/ros2``.
-7. Compile the numba flight-model kernels into their cache.
+7. Compile the numba flight-model, controller and lane kernels into their cache.
 8. When ``node`` and ``npm`` are on PATH: ``npm ci`` in ``tests/foxglove``
    (Foxglove's MCAP / ROS 2 readers, pinned by its ``package-lock.json``) for
    tests/test_foxglove_readers.py; without them, one line says so.
@@ -482,7 +482,11 @@ def check(venv: Path) -> int:
 
 def kernels_key(venv: Path) -> str:
     model = ROOT / "orni_sim" / "orni_sim" / "model"
-    return hash_files(sorted(model.glob("*.py")), extra=lock_key(venv))
+    files = sorted(model.glob("*.py")) + [ROOT / "orni_sim" / "orni_sim" / "_episode_kernels.py",
+                                           ROOT / "orni_sim" / "orni_sim" / "base" / "kernelkit.py",
+                                           ROOT / "orni" / "_lane_kernels.py"]
+    files += sorted((ROOT / "orni_control" / "orni_control" / "core").glob("*.py"))
+    return hash_files([f for f in files if f.is_file()], extra=lock_key(venv))
 
 
 def step_kernels(venv: Path, stamps: Stamps) -> bool:
@@ -491,10 +495,12 @@ def step_kernels(venv: Path, stamps: Stamps) -> bool:
     key = kernels_key(venv)
     if stamps.ok("kernels", key):
         return False
-    log("compiling the flight-model kernels (numba cache, once)")
+    log("compiling the flight-model, controller and lane kernels (numba cache, once)")
     t0 = time.monotonic()
     run_logged([venv_python(venv), "-m", "orni_sim.model.backend"], venv / ".orni" / "kernels.log",
                clean_env(venv), "numba kernel warm-up", cwd=ROOT)
+    run_logged([venv_python(venv), "-m", "orni.lanes"], venv / ".orni" / "kernels-lanes.log",
+               clean_env(venv), "numba controller / lane kernel warm-up", cwd=ROOT)
     stamps.set("kernels", key)
     log(f"  compiled in {time.monotonic() - t0:.1f} s")
     return True
