@@ -22,10 +22,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-for p in (REPO, REPO / "orni_sim", REPO / "orni_control"):
+for p in (REPO, REPO / "orni_sim", REPO / "orni_control", REPO / "tests"):
     sys.path.insert(0, str(p))
 
-from orni.recording.testing import isolated_env, wait_for  # noqa: E402
+from proc_util import PUBTOOL, isolated_env, wait_for  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 
@@ -56,7 +56,7 @@ def bench_recorder(tmp: Path, env, seconds: float) -> dict:
                 env, ready)
     steps = int(round(seconds * 200))
     c0, w0 = cpu_s(rec.pid), time.monotonic()
-    pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(steps), "--rate", "200",
+    pub = subprocess.run([sys.executable, str(PUBTOOL), "--steps", str(steps), "--rate", "200",
                           "--linger-s", "0.5"], env=env, capture_output=True, text=True)
     c1, w1 = cpu_s(rec.pid), time.monotonic()
     stop(rec)
@@ -78,7 +78,7 @@ def _replay_json(p) -> dict:
 
 def bench_replay(tmp: Path, env) -> dict:
     from orni.recording.mcap_reader import read_recording
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     src = tmp / "syn30.mcap"
     t = time.perf_counter()
@@ -116,7 +116,7 @@ def bench_rerun(tmp: Path, env, src: Path, seconds: float) -> dict:
                "--ready-file", str(ready)], env, ready)
     steps = int(round(seconds * 200))
     c0, w0 = cpu_s(v.pid), time.monotonic()
-    subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(steps), "--rate", "200",
+    subprocess.run([sys.executable, str(PUBTOOL), "--steps", str(steps), "--rate", "200",
                     "--wait-topics", "/orni/state", "/orni/controller_status", "--linger-s", "0.5"],
                    env=env, capture_output=True, text=True)
     c1, w1 = cpu_s(v.pid), time.monotonic()
@@ -133,7 +133,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="orni-bench-rec-") as d:
         tmp = Path(d)
         env = isolated_env(tmp)
-        from orni.recording.testing import apply_env
+        from proc_util import apply_env
         apply_env(env)
         out = {"recorder": bench_recorder(tmp, env, a.seconds)}
         out["replay"], src = bench_replay(tmp, env)

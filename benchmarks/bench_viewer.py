@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for _p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control"):
+for _p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control", ROOT / "tests"):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
@@ -130,7 +130,7 @@ def main(argv=None) -> int:
     import yaml
 
     from orni.launch import claim_domain_id
-    from orni.recording.testing import disable_rerun_analytics
+    from proc_util import disable_rerun_analytics
     from orni.scenario import resolve_scenario_path
     from orni_sim.ros.env import ensure_ros_env
 

@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_viewer_memory.py --duration-s 150 --rate 200 [--sample-s 10]
 
 Starts ``python -m orni.nodes.viewer_node --save <tmp>/v.rrd --no-connect`` and
-``python -m orni.recording.pubtool --rate R --steps R*duration`` (State + ControllerStatus + ...),
+``python tests/pubtool.py --rate R --steps R*duration`` (State + ControllerStatus + ...),
 samples the viewer's VmRSS from /proc/<pid>/status every ``--sample-s`` wall seconds, and prints
 each sample, the least-squares RSS slope (MiB/min) over the samples after the first
 ``--warmup-s`` seconds, the .rrd size, and whether ``rerun rrd verify`` accepts the file.
@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+PUBTOOL = ROOT / "tests" / "pubtool.py"     # the stand-in plant (synthetic steps)
 
 
 def rss_mib(pid: int) -> "float | None":
@@ -73,7 +74,7 @@ def main(argv=None) -> int:
             return 2
         time.sleep(0.1)
     steps = int(round(a.rate * a.duration_s))
-    pub = subprocess.Popen([py, "-m", "orni.recording.pubtool", "--steps", str(steps), "--rate", str(a.rate),
+    pub = subprocess.Popen([py, str(PUBTOOL), "--steps", str(steps), "--rate", str(a.rate),
                             "--wait-topics", "/orni/state", "/orni/controller_status", "--linger-s", "2"],
                            env=env, cwd=str(ROOT), stdout=subprocess.PIPE, text=True)
     samples = []

@@ -57,13 +57,13 @@ def test_pi_gains_follow_from_zeta_and_wn_table15():
     assert kp == pytest.approx(10.38, rel=2e-3)
     assert ki == pytest.approx(33.25, rel=2e-3)
     cfg = load_controller_config("pi")
-    assert (cfg.pi_kp_per_s, cfg.pi_ki_per_s2) == (kp, ki)
-    assert cfg.learning_rate == 0.02
+    assert (cfg.pi.kp_per_s, cfg.pi.ki_per_s2) == (kp, ki)
+    assert cfg.adaptive_bias.learning_rate == 0.02
 
 
 def test_pd_gains_table16():
     cfg = load_controller_config("pd")
-    assert (cfg.pd_kp_per_s, cfg.pd_kd, cfg.learning_rate) == (10.0, 1.27, 0.02)
+    assert (cfg.pd.kp_per_s, cfg.pd.kd, cfg.adaptive_bias.learning_rate) == (10.0, 1.27, 0.02)
 
 
 def _integrator_loop(ctrl, d_radps2, n, measured_accel=True):
@@ -159,7 +159,7 @@ def test_abc_removes_constant_modelling_error_closed_loop():
 
 def test_abc_extras_off_by_default_and_each_works():
     cfg = load_controller_config("pi")
-    assert (cfg.abc_dead_zone_radps2, cfg.abc_sigma_per_s, cfg.abc_limit_radps2, cfg.abc_anti_windup) == (0.0, 0.0, 0.0, False)
+    assert (cfg.adaptive_bias.dead_zone_radps2, cfg.adaptive_bias.sigma_per_s, cfg.adaptive_bias.projection_limit_radps2, cfg.adaptive_bias.anti_windup) == (0.0, 0.0, 0.0, False)
     # dead-zone: |e_m| below d adapts nothing, above it only the excess
     a = AdaptiveBiasCorrector(1.0, 0.1, dead_zone_radps2=0.5)
     a.adapt(0.4)

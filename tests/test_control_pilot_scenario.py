@@ -108,7 +108,7 @@ def test_scenario_validation_names_the_key(patch, needle):
 
 def test_controller_config_overrides_and_errors():
     c = load_controller_config("pd", {"pd": {"kd": 2.0}})
-    assert c.pd_kd == 2.0 and c.pd_kp_per_s == 10.0
+    assert c.pd.kd == 2.0 and c.pd.kp_per_s == 10.0
     with pytest.raises(ConfigError, match="'pd.kdd': unknown key"):
         load_controller_config("pd", {"pd": {"kdd": 2.0}})
     with pytest.raises(ConfigError, match="'pd.derivative_source'"):

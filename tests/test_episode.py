@@ -96,7 +96,7 @@ def test_realtime_tick():
 def test_failure_schedule_onsets_and_requests():
     p = Plant(AC)
     p.reset()
-    s = FailureSchedule([Failure(12.0, None, 0.5), Failure(0.0, 0.5, None)])
+    s = FailureSchedule([Failure(t_s=12.0, tail_effectiveness=0.5), Failure(t_s=0.0, cm_alpha_scale=0.5)])
     assert [f.t_s for f in s.apply_due(p, 0.0)] == [0.0] and p.failures == {"cm_alpha_scale": 0.5, "tail_effectiveness": 1.0}
     assert s.apply_due(p, 11.995) == [] and p.failures["tail_effectiveness"] == 1.0
     # t_k accumulates k * dt: 2400 steps of 5 ms reach 12 s only to within rounding
@@ -112,7 +112,7 @@ def test_failure_schedule_onsets_and_requests():
 
 # ------------------------------------------------------------------ the plant episode
 def test_episode_end_of_scenario_and_a_failure_at_t_gt_0():
-    ep = PlantEpisode(Plant(AC), failures=[Failure(0.1, None, 0.5)], n_steps=40)
+    ep = PlantEpisode(Plant(AC), failures=[Failure(t_s=0.1, tail_effectiveness=0.5)], n_steps=40)
     seen = []
     while True:
         out = ep.begin_step()

@@ -627,7 +627,7 @@ def test_corrupted_config_file_one_line(tmp_path, venv_prefix, ros_env, config_c
 # 7. a non-MCAP file and a truncated MCAP given to replay and report
 # =============================================================================================
 def test_bad_recordings_replay_and_report(tmp_path, venv_prefix, ros_env):
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     good = tmp_path / "good.mcap"
     write_synthetic_recording(good, 400)

@@ -6,13 +6,13 @@ import sys
 
 import pytest
 
-from orni.recording.testing import isolated_env
+from proc_util import isolated_env
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     from orni.recording import ORNI_TOPICS
-    from orni.recording.synthetic import step_messages, write_synthetic_recording
+    from synthetic_msgs import step_messages, write_synthetic_recording
     from orni.recording.mcap_writer import RecordingWriter
     from rclpy.serialization import serialize_message
 

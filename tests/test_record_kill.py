@@ -10,7 +10,7 @@ import pytest
 
 from orni.recording import ORNI_TOPICS
 from orni.recording.mcap_writer import DEFAULT_CHUNK_PERIOD_S, DEFAULT_CHUNK_SIZE_BYTES
-from orni.recording.testing import flatten_ros_msg, isolated_env, wait_for
+from proc_util import PUBTOOL, flatten_ros_msg, isolated_env, wait_for
 
 STEPS = 1000  # 5 s of sim time at 200 Hz
 
@@ -23,7 +23,7 @@ def _run_recorder(tmp_path, sig):
                             "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(ready.exists, 30), "recorder did not start"
-        pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(STEPS),
+        pub = subprocess.run([sys.executable, str(PUBTOOL), "--steps", str(STEPS),
                               "--rate", "400", "--linger-s", "1.0"], env=env, capture_output=True, text=True,
                              timeout=120)
         assert pub.returncode == 0, pub.stderr
@@ -51,7 +51,7 @@ def test_sigterm_leaves_valid_complete_file(tmp_path):
 
 def test_sigkill_then_recover_loses_at_most_one_chunk(tmp_path):
     from orni.recording.mcap_reader import read_recording
-    from orni.recording.synthetic import step_messages
+    from synthetic_msgs import step_messages
     from rclpy.serialization import serialize_message
 
     out, env, rc = _run_recorder(tmp_path, signal.SIGKILL)

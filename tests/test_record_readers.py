@@ -13,14 +13,14 @@ import yaml
 
 from orni.recording import ORNI_TOPICS
 from orni.recording.mcap_writer import schema_text, type_hash
-from orni.recording.testing import flatten_ros_msg, isolated_env, wait_for
+from proc_util import PUBTOOL, flatten_ros_msg, isolated_env, wait_for
 
 STEPS = 600
 
 
 def _published(steps):
     """topic -> list of flattened published messages, in order."""
-    from orni.recording.synthetic import step_messages
+    from synthetic_msgs import step_messages
 
     out = {t: [] for t in ORNI_TOPICS}
     for k in range(steps):
@@ -37,7 +37,7 @@ def _record(tmp_path, steps, rate=200.0, stop=signal.SIGINT):
                             "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(ready.exists, 30), "recorder did not start"
-        pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(steps),
+        pub = subprocess.run([sys.executable, str(PUBTOOL), "--steps", str(steps),
                               "--rate", str(rate), "--linger-s", "1.0"], env=env, capture_output=True,
                              text=True, timeout=120)
         assert pub.returncode == 0, pub.stderr
@@ -164,7 +164,7 @@ def test_rosbag2_profile_records(recorded):
 def test_embedded_scenario_and_parameters(tmp_path):
     """A recording describes itself: scenario and parameter files end up in the 'orni' record."""
     from orni.recording.mcap_reader import orni_metadata, read_recording
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     scen = tmp_path / "scen.yaml"
     scen.write_text("name: doublet\nduration_s: 30.0\n")
@@ -186,7 +186,7 @@ def test_writer_is_deterministic(tmp_path):
     from rclpy.serialization import serialize_message
 
     from orni.recording.mcap_writer import RecordingWriter
-    from orni.recording.synthetic import step_messages
+    from synthetic_msgs import step_messages
 
     data = [(t, serialize_message(m), k * 5_000_000) for k in range(400) for t, m in step_messages(k).items()]
     outs = []

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from orni.recording import ORNI_TOPICS
-from orni.recording.testing import isolated_env, wait_for
+from proc_util import isolated_env, wait_for
 
 DT = 0.02          # 50 Hz synthetic steps keep the test short
 STEPS = 1301       # 0 .. 26 s: the doublet (20-23 s) and its settling window (to 25 s)
@@ -18,7 +18,7 @@ STEPS = 1301       # 0 .. 26 s: the doublet (20-23 s) and its settling window (t
 
 @pytest.fixture(scope="module")
 def original(tmp_path_factory):
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     d = tmp_path_factory.mktemp("replay")
     p = d / "orig.mcap"

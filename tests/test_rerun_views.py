@@ -9,14 +9,14 @@ import sys
 import numpy as np
 import pytest
 
-from orni.recording.testing import isolated_env, rerun_exe, wait_for
+from proc_util import PUBTOOL, isolated_env, rerun_exe, wait_for
 
 STEPS = 1200  # 6 s
 
 
 @pytest.fixture(scope="module")
 def synth(tmp_path_factory):
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     d = tmp_path_factory.mktemp("rr")
     mcap = d / "syn.mcap"
@@ -92,7 +92,7 @@ def _feed_live_viewer(rrd, ready, n, env, *viewer_args) -> str:
                           *viewer_args, "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
     try:
         assert wait_for(ready.exists, 30)
-        pub = subprocess.run([sys.executable, "-m", "orni.recording.pubtool", "--steps", str(n), "--rate", "400",
+        pub = subprocess.run([sys.executable, str(PUBTOOL), "--steps", str(n), "--rate", "400",
                               "--wait-topics", "/orni/state", "/orni/controller_status", "--linger-s", "1.0"],
                              env=env, capture_output=True, text=True, timeout=120)
         assert pub.returncode == 0, pub.stderr
@@ -106,7 +106,7 @@ def _feed_live_viewer(rrd, ready, n, env, *viewer_args) -> str:
 def test_live_viewer_node_saves_rrd(tmp_path):
     """The viewer node, fed over ROS, writes an .rrd whose values equal the published state."""
     from orni.recording.rerun_views import read_rrd_scalars
-    from orni.recording.synthetic import step_messages
+    from synthetic_msgs import step_messages
 
     env = isolated_env(tmp_path)
     rrd = tmp_path / "live.rrd"
@@ -128,7 +128,7 @@ def test_live_viewer_footer_modes(tmp_path):
     """--rrd-footer finalize (default) gives a verified file with a footer; 'none' leaves it out
     (verify rejects it) and finalize_rrd() -- `rerun rrd merge` -- repairs it, values intact.
     The viewer also reports its scheduling class (SCHED_IDLE by default)."""
-    from orni.nodes.viewer_node import finalize_rrd
+    from orni.recording.rrd_sink import finalize_rrd
     from orni.recording.rerun_views import read_rrd_scalars
 
     env = isolated_env(tmp_path)

@@ -21,14 +21,14 @@ ensure_ros_env()
 def test_override_order_file_scenario_run(tmp_path):
     """Kp: config file < scenario overrides < run overrides; rates: aircraft < scenario < explicit."""
     base = R.resolve_run("pi_nominal")
-    assert base.controller.config().pi_kp_per_s == pytest.approx(10.386, abs=1e-3)   # 2 zeta w_n, the file
+    assert base.controller.config().pi.kp_per_s == pytest.approx(10.386, abs=1e-3)   # 2 zeta w_n, the file
     sc = tmp_path / "sc.yaml"
     sc.write_text("controller: {mode: pi, adaptation: false, overrides: {pi: {kp_per_s: 8.0}}}\n"
                   "rates: {physics_dt_s: 0.0025, substeps: 2}\nduration_s: 1.0\n")
     s = R.resolve_run(str(sc))
-    assert s.controller.config().pi_kp_per_s == 8.0 and s.plant.physics_dt_s == 0.0025 and s.plant.substeps == 2
+    assert s.controller.config().pi.kp_per_s == 8.0 and s.plant.physics_dt_s == 0.0025 and s.plant.substeps == 2
     s = R.resolve_run(str(sc), controller_overrides={"pi": {"kp_per_s": 6.0}}, physics_dt_s=0.005, substeps=1)
-    assert s.controller.config().pi_kp_per_s == 6.0 and s.control_dt_s == 0.005 and s.n_steps == 200
+    assert s.controller.config().pi.kp_per_s == 6.0 and s.control_dt_s == 0.005 and s.n_steps == 200
     assert s.pilot.control_dt_s == s.controller.control_dt_s == s.plant.control_dt_s
     with pytest.raises(ConfigError, match="pi.kp_per_s"):
         R.resolve_run(str(sc), controller_overrides={"pi": {"kp_per_s": -1.0}})
@@ -55,7 +55,7 @@ def test_the_spec_file_round_trips_and_loading_parses_nothing_else(tmp_path, mon
     assert ControllerSpec.from_dict(d["controller"]) == spec.controller
     assert PilotSpec.from_dict(d["pilot"]) == spec.pilot
     assert back.plant.aircraft().tail.pitch_rate_max_radps == 25.0
-    assert back.controller.config().learning_rate == 0.03
+    assert back.controller.config().adaptive_bias.learning_rate == 0.03
 
 
 def test_nodes_and_batch_build_the_same_loop(tmp_path):

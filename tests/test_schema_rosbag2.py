@@ -162,7 +162,7 @@ def test_recorded_file_holds_rosbag2_schema_bytes(tmp_path, ros_env):
     """The schemas inside a file the writer produced, byte for byte (Clock included)."""
     from mcap.reader import make_reader
 
-    from orni.recording.synthetic import write_synthetic_recording
+    from synthetic_msgs import write_synthetic_recording
 
     out = tmp_path / "s.mcap"
     write_synthetic_recording(out, 5)

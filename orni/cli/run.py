@@ -145,7 +145,7 @@ def _resolve(sc, run_p: dict):
         if "duration_s" in plant:
             changes["duration_s"] = float(plant["duration_s"])
         if "cm_alpha_scale" in plant or "tail_effectiveness" in plant:
-            f0 = Failure(0.0, plant.get("cm_alpha_scale"), plant.get("tail_effectiveness"))
+            f0 = Failure(t_s=0.0, cm_alpha_scale=plant.get("cm_alpha_scale"), tail_effectiveness=plant.get("tail_effectiveness"))
             changes["failures"] = tuple([f for f in sc.failures if f.t_s <= 0] + [f0] +
                                         [f for f in sc.failures if f.t_s > 0])
         if pilot:

@@ -18,20 +18,28 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import importlib
 import os
 import sys
-import time
 from pathlib import Path
 
-from orni_sim.ros.env import ensure_ros_env
+import yaml
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+
 from orni_sim.base.errors import OrniError
+from orni_sim.ros.runner import run_node
+
+from orni.recording import ORNI_TOPICS
+from orni.recording.mcap_writer import (RecordingWriter, cdr_stamp_ns, first_field_is_stamp, normalize_type,
+                                        qos_from_rclpy, schema_text)
 
 PROG = "recorder"
 
 
 def _import_msg_class(type_name: str):
-    import importlib
-
     pkg, ns, name = type_name.split("/")
     try:
         return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
@@ -40,8 +48,6 @@ def _import_msg_class(type_name: str):
 
 
 def _build_metadata(scenario_file: str, params_files: list, argv: list) -> dict:
-    import yaml
-
     meta = {"recorded_by": "orni recorder", "command_line": " ".join(argv)}
     if scenario_file:
         p = Path(scenario_file)
@@ -64,112 +70,110 @@ def _build_metadata(scenario_file: str, params_files: list, argv: list) -> dict:
     return meta
 
 
-def make_recorder_node(opts):
-    """Create the rclpy node (call after rclpy.init)."""
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+class RecorderNode(Node):
+    """Subscribes raw to every orni topic (and any new /orni/... one) and writes the bytes to MCAP."""
 
-    from orni.recording import ORNI_TOPICS
-    from orni.recording.mcap_writer import (RecordingWriter, cdr_stamp_ns, first_field_is_stamp,
-                                            normalize_type, qos_from_rclpy)
+    def __init__(self, opts):
+        super().__init__("orni_recorder")
+        d = self.declare_parameter
+        self.output = Path(d("output", opts.output).value)
+        extra = list(d("topics", list(opts.topics) or [""]).value)
+        self.discover = bool(d("discover", opts.discover).value)
+        chunk = int(d("chunk_size_bytes", opts.chunk_size_bytes).value)
+        period = float(d("chunk_period_s", opts.chunk_period_s).value)
+        comp = str(d("compression", opts.compression).value)
+        scen = str(d("scenario_file", opts.scenario or "").value)
+        pfiles = [p for p in d("params_files", list(opts.params) or [""]).value if p]
+        self.depth = int(d("queue_depth", opts.queue_depth).value)
+        meta = _build_metadata(scen, pfiles, sys.argv)
+        self.writer = RecordingWriter(self.output, chunk_size_bytes=chunk, chunk_period_s=period,
+                                      compression=comp, metadata=meta)
+        self.subs = {}
+        self.stamped = {}
+        self.sub_reliable = {}
+        self.last_clock_ns = 0
+        self.wanted = dict(ORNI_TOPICS)
+        for t in extra:
+            if t:
+                self.wanted.setdefault(t, "")
+        for topic, typ in self.wanted.items():
+            if typ:
+                self._subscribe(topic, typ)
+        self.timer = self.create_timer(0.5, self._discover)
+        self._discover()
+        self.get_logger().info(f"recording to {self.output}")
 
-    class RecorderNode(Node):
-        def __init__(self):
-            super().__init__("orni_recorder")
-            d = self.declare_parameter
-            self.output = Path(d("output", opts.output).value)
-            extra = list(d("topics", list(opts.topics) or [""]).value)
-            self.discover = bool(d("discover", opts.discover).value)
-            chunk = int(d("chunk_size_bytes", opts.chunk_size_bytes).value)
-            period = float(d("chunk_period_s", opts.chunk_period_s).value)
-            comp = str(d("compression", opts.compression).value)
-            scen = str(d("scenario_file", opts.scenario or "").value)
-            pfiles = [p for p in d("params_files", list(opts.params) or [""]).value if p]
-            self.depth = int(d("queue_depth", opts.queue_depth).value)
-            meta = _build_metadata(scen, pfiles, sys.argv)
-            self.writer = RecordingWriter(self.output, chunk_size_bytes=chunk, chunk_period_s=period,
-                                          compression=comp, metadata=meta)
-            self.subs = {}
-            self.stamped = {}
-            self.sub_reliable = {}
-            self.last_clock_ns = 0
-            self.wanted = dict(ORNI_TOPICS)
-            for t in extra:
-                if t:
-                    self.wanted.setdefault(t, "")
-            for topic, typ in self.wanted.items():
-                if typ:
-                    self._subscribe(topic, typ)
-            self.timer = self.create_timer(0.5, self._discover)
-            self._discover()
-            self.get_logger().info(f"recording to {self.output}")
+    def _qos_for(self, topic):
+        infos = self.get_publishers_info_by_topic(topic)
+        offered = [qos_from_rclpy(i.qos_profile) for i in infos]
+        reliable = all(o.reliability == "reliable" for o in offered) if offered else True
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
+                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
+        return qos, offered, reliable
 
-        def _qos_for(self, topic):
-            infos = self.get_publishers_info_by_topic(topic)
-            offered = [qos_from_rclpy(i.qos_profile) for i in infos]
-            reliable = all(o.reliability == "reliable" for o in offered) if offered else True
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.VOLATILE)
-            return qos, offered, reliable
+    def _subscribe(self, topic, typ):
+        typ = normalize_type(typ)
+        cls = _import_msg_class(typ)
+        if cls is None:
+            self.get_logger().warning(f"{topic}: type {typ} not importable; not recorded")
+            return
+        qos, offered, reliable = self._qos_for(topic)
+        try:
+            # the channel itself is registered at the first message, when the offering
+            # publishers are known (their QoS goes into offered_qos_profiles)
+            from orni.recording.mcap_writer import schema_text
+            schema_text(typ)
+            self.stamped[topic] = first_field_is_stamp(typ)
+        except OrniError as err:
+            self.get_logger().warning(f"{topic}: {err}; not recorded")
+            return
+        if topic in self.subs:
+            self.destroy_subscription(self.subs[topic])
+        self.subs[topic] = self.create_subscription(cls, topic, self._make_cb(topic), qos, raw=True)
+        self.sub_reliable[topic] = reliable
+        self.wanted[topic] = typ
 
-        def _subscribe(self, topic, typ):
-            typ = normalize_type(typ)
-            cls = _import_msg_class(typ)
-            if cls is None:
-                self.get_logger().warning(f"{topic}: type {typ} not importable; not recorded")
-                return
-            qos, offered, reliable = self._qos_for(topic)
-            try:
-                # the channel itself is registered at the first message, when the offering
-                # publishers are known (their QoS goes into offered_qos_profiles)
-                from orni.recording.mcap_writer import schema_text
-                schema_text(typ)
-                self.stamped[topic] = first_field_is_stamp(typ)
-            except OrniError as err:
-                self.get_logger().warning(f"{topic}: {err}; not recorded")
-                return
+    def _make_cb(self, topic):
+        w = self.writer
+        stamped = self.stamped[topic]
+        is_clock = topic == "/clock"
+
+        def cb(data):
+            if not w.has_topic(topic):
+                offered = self._qos_for(topic)[1]
+                w.add_topic(topic, self.wanted[topic], offered or None)
+            if stamped:
+                t = cdr_stamp_ns(data)
+                if is_clock:
+                    self.last_clock_ns = t
+            else:
+                t = self.last_clock_ns
+            w.write(topic, data, t)
+        return cb
+
+    def _discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if not types:
+                continue
             if topic in self.subs:
-                self.destroy_subscription(self.subs[topic])
-            self.subs[topic] = self.create_subscription(cls, topic, self._make_cb(topic), qos, raw=True)
-            self.sub_reliable[topic] = reliable
-            self.wanted[topic] = typ
+                # a best-effort publisher appeared on a topic we subscribed reliably: follow it
+                if self.sub_reliable.get(topic) and any(
+                        o.reliability != "reliable" for o in self._qos_for(topic)[1]):
+                    self._subscribe(topic, self.wanted[topic])
+                continue
+            if topic in self.wanted or (self.discover and topic.startswith("/orni/")):
+                self._subscribe(topic, types[0])
 
-        def _make_cb(self, topic):
-            w = self.writer
-            stamped = self.stamped[topic]
-            is_clock = topic == "/clock"
+    def close(self):
+        self.writer.close()
 
-            def cb(data):
-                if not w.has_topic(topic):
-                    offered = self._qos_for(topic)[1]
-                    w.add_topic(topic, self.wanted[topic], offered or None)
-                if stamped:
-                    t = cdr_stamp_ns(data)
-                    if is_clock:
-                        self.last_clock_ns = t
-                else:
-                    t = self.last_clock_ns
-                w.write(topic, data, t)
-            return cb
-
-        def _discover(self):
-            for topic, types in self.get_topic_names_and_types():
-                if not types:
-                    continue
-                if topic in self.subs:
-                    # a best-effort publisher appeared on a topic we subscribed reliably: follow it
-                    if self.sub_reliable.get(topic) and any(
-                            o.reliability != "reliable" for o in self._qos_for(topic)[1]):
-                        self._subscribe(topic, self.wanted[topic])
-                    continue
-                if topic in self.wanted or (self.discover and topic.startswith("/orni/")):
-                    self._subscribe(topic, types[0])
-
-        def close(self):
-            self.writer.close()
-
-    return RecorderNode()
+    def on_shutdown(self) -> None:
+        """SIGINT / SIGTERM / a normal end: finish the file (every message taken so far)."""
+        self.close()
+        st = self.writer.stats
+        print(f"{PROG}: wrote {st.messages} messages in {st.chunks} chunks to {self.output} "
+              f"({', '.join(f'{k} {v}' for k, v in st.per_topic.items())})", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -190,42 +194,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: "list[str] | None" = None) -> int:
-    try:
-        ensure_ros_env()             # the DDS configuration (orni_sim.ros.network), before rclpy.init
-    except OrniError as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
-        return err.exit_code
-    from orni_sim.ros.network import log_line
-
-    print(log_line(PROG), file=sys.stderr, flush=True)
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.utilities import remove_ros_args
-
     full = sys.argv if argv is None else [PROG] + list(argv)
     opts = build_parser().parse_args(remove_ros_args(full)[1:])
-    rclpy.init(args=full)
-    node = None
-    try:
-        node = make_recorder_node(opts)
+
+    def make():
+        node = RecorderNode(opts)
         if opts.ready_file:
             Path(opts.ready_file).write_text(str(os.getpid()))
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except OrniError as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
-        return err.exit_code
-    finally:
-        if node is not None:
-            node.close()
-            st = node.writer.stats
-            print(f"{PROG}: wrote {st.messages} messages in {st.chunks} chunks to {node.output} "
-                  f"({', '.join(f'{k} {v}' for k, v in st.per_topic.items())})", file=sys.stderr)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+        return node
+
+    return run_node(PROG, make, full, cli_options=True)
 
 
 if __name__ == "__main__":

@@ -35,10 +35,12 @@ import numpy as np
 
 from orni_sim.base.configio import Validator
 from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.base.schema import as_mapping
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.model.plant import Plant, PlantOutput
 from orni_sim.model.tail import command_within_limits
-from orni_sim.scenario import DIVERGENCE_LIMITS, EXPLICIT_IC_KEYS, Failure, Scenario, diverged_reason, initial_state_of
+from orni_sim.scenario import (DIVERGENCE_LIMITS, EXPLICIT_IC_KEYS, Failure, Scenario, diverged_reason,
+                               failure_from_mapping, initial_state_of)
 
 EXIT_OK = 0
 EXIT_FAILSAFE = 3
@@ -119,8 +121,7 @@ class PlantSpec:
         return {"scenario": self.scenario, "aircraft_source": self.aircraft_source,
                 "aircraft_overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.aircraft_overrides},
                 "physics_dt_s": self.physics_dt_s, "substeps": self.substeps, "duration_s": self.duration_s,
-                "failures": [{"t_s": f.t_s, "cm_alpha_scale": f.cm_alpha_scale,
-                              "tail_effectiveness": f.tail_effectiveness} for f in self.failures],
+                "failures": [as_mapping(f) for f in self.failures],
                 "initial_condition": dict(self.initial_condition)}
 
     @classmethod
@@ -128,9 +129,7 @@ class PlantSpec:
         v = Validator({"plant": d}, source=source)
         fl = []
         for i, f in enumerate(v.raw("plant.failures", [])):
-            if not isinstance(f, dict) or "t_s" not in f:
-                raise ConfigError(f"{source}: 'plant.failures[{i}]': must be a mapping with t_s")
-            fl.append(Failure(float(f["t_s"]), f.get("cm_alpha_scale"), f.get("tail_effectiveness")))
+            fl.append(failure_from_mapping(f, f"plant.failures[{i}]", source))
         ic = v.mapping("plant.initial_condition")
         bad = set(ic) - {"type", *EXPLICIT_IC_KEYS}
         if bad or ic.get("type") not in ("trim", "explicit"):
@@ -197,7 +196,7 @@ class FailureSchedule:
             cma, te = self.requested
             self.requested = None
             plant.set_failures(cm_alpha_scale=cma, tail_effectiveness=te)
-            done.append(Failure(t_s, cma, te))
+            done.append(Failure(t_s=t_s, cm_alpha_scale=cma, tail_effectiveness=te))
         return done
 
 

@@ -50,6 +50,9 @@ from typing import Any
 from orni_sim.base.configio import Validator, deep_merge, load_yaml  # noqa: F401 (deep_merge re-exported)
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_dir, config_file
+from orni_sim.base.schema import as_mapping, load_from, param
+from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
+from orni_sim.model.state import PlantState
 
 PILOT_TYPES = ("doublet", "step", "ramp", "csv", "none")
 #: explicit initial-condition keys (thesis units, FRD body / NED world); unspecified ones come from trim
@@ -57,11 +60,66 @@ EXPLICIT_IC_KEYS = ("u_fts", "v_fts", "w_fts", "p_radps", "q_radps", "r_radps",
                     "phi_rad", "theta_rad", "psi_rad", "tail_pitch_rad", "flap_phase_rad")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Failure:
-    t_s: float
-    cm_alpha_scale: "float | None" = None
-    tail_effectiveness: "float | None" = None
+    """One ``failures:`` entry: from ``t_s`` on, the plant's Cm_alpha and/or tail effectiveness are
+    scaled (None = left as it is)."""
+    t_s: float = param(unit="s", min=0.0, doc="onset (sim time)")
+    cm_alpha_scale: "float | None" = param(None, unit="-", min=-10.0, max=10.0,
+                                           doc="multiplier on the wing+body dCm/dalpha (1 = nominal)")
+    tail_effectiveness: "float | None" = param(None, unit="-", min=0.0, max=10.0,
+                                               doc="multiplier on the tail's pitch moment (1 = nominal)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DoubletPilot:
+    """``pilot: {type: doublet}``: +A for half_duration_s from start_s, then -A, then 0 (rad/s, FRD nose-up +)."""
+    amplitude_radps: float = param(0.1, unit="rad/s", min=-5.0, max=5.0, doc="doublet amplitude A")
+    start_s: float = param(20.0, unit="s", min=0.0, doc="start of the first half")
+    half_duration_s: float = param(1.5, unit="s", min=0.0, exclusive_min=True, doc="length of each half")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepPilot:
+    """``pilot: {type: step}``: q_cmd = A from start_s on."""
+    amplitude_radps: float = param(unit="rad/s", min=-5.0, max=5.0, doc="step size A")
+    start_s: float = param(unit="s", min=0.0, doc="step time")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RampPilot:
+    """``pilot: {type: ramp}``: q_cmd rises at slope_radps2 from start_s to end_s, then holds."""
+    slope_radps2: float = param(unit="rad/s^2", min=-5.0, max=5.0, doc="ramp slope")
+    start_s: float = param(unit="s", min=0.0, doc="ramp start")
+    end_s: float = param(unit="s", min=0.0, doc="ramp end (> start_s)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CsvPilot:
+    """``pilot: {type: csv}``: q_cmd(t) from a two-column CSV file (t_s, q_cmd_radps)."""
+    file: str = param(doc="path, relative to the scenario file")
+    interpolation: str = param("linear", choices=("linear", "hold"), doc="between the file's samples")
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoPilot:
+    """``pilot: {type: none}``: q_cmd = 0."""
+
+
+def failure_from_mapping(item: Any, key: str, source: str) -> Failure:
+    """One ``failures[i]`` entry through the schema loader (ConfigError: one line naming the key)."""
+    if not isinstance(item, dict):
+        raise ConfigError(f"{source}: '{key}': must be a mapping, got {type(item).__name__}")
+    fv = Validator(item, source=source, key_prefix=key + ".")
+    fail = load_from(fv, Failure, "")
+    fv.no_unknown_keys()
+    if fail.cm_alpha_scale is None and fail.tail_effectiveness is None:
+        raise ConfigError(f"{source}: '{key}': needs cm_alpha_scale and/or tail_effectiveness")
+    return fail
+
+
+#: pilot type -> its declarative section
+PILOT_CONFIGS = {"doublet": DoubletPilot, "step": StepPilot, "ramp": RampPilot, "csv": CsvPilot, "none": NoPilot}
 
 
 @dataclass(frozen=True)
@@ -91,8 +149,7 @@ class Scenario:
             "case": self.case, "mode": self.mode, "adaptation": self.adaptation,
             "feedback": self.feedback, "controller_config": self.controller_config,
             "controller_overrides": copy.deepcopy(self.controller_overrides),
-            "failures": [{"t_s": f.t_s, "cm_alpha_scale": f.cm_alpha_scale,
-                          "tail_effectiveness": f.tail_effectiveness} for f in self.failures],
+            "failures": [as_mapping(f) for f in self.failures],
             "duration_s": self.duration_s, "initial_condition": dict(self.initial_condition),
             "physics_dt_s": self.physics_dt_s, "substeps": self.substeps,
             "pilot": dict(self.pilot), "thesis": dict(self.thesis),
@@ -158,16 +215,8 @@ def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") 
         key = f"failures[{i}]"
         if not isinstance(item, dict):
             raise ConfigError(f"{source}: '{key}': must be a mapping, got {type(item).__name__}")
-        fv = Validator({key: item}, source=source)
-        fv._mark(key)
-        # the key contains no dots, so Validator's dotted lookup works with the bracketed name
-        t = fv.number(f"{key}.t_s", min=0.0)
-        cma = fv.number(f"{key}.cm_alpha_scale", min=-10.0, max=10.0) if "cm_alpha_scale" in item else None
-        te = fv.number(f"{key}.tail_effectiveness", min=0.0, max=10.0) if "tail_effectiveness" in item else None
-        fv.no_unknown_keys()
-        if cma is None and te is None:
-            raise ConfigError(f"{source}: '{key}': needs cm_alpha_scale and/or tail_effectiveness")
-        failures.append(Failure(t, cma, te))
+        fail = failure_from_mapping(item, key, source)
+        failures.append(fail)
     failures.sort(key=lambda f: f.t_s)
 
     duration = v.number("duration_s", 30.0, min=0.0, exclusive_min=True, max=3600.0)
@@ -185,27 +234,12 @@ def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") 
     sub = v.integer("rates.substeps", None, min=1, max=1000) if v.has("rates.substeps") else None
 
     ptype = v.choice("pilot.type", list(PILOT_TYPES), "doublet")
-    pilot: dict[str, Any] = {"type": ptype}
-    if ptype == "doublet":
-        pilot["amplitude_radps"] = v.number("pilot.amplitude_radps", 0.1, min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", 20.0, min=0.0)
-        pilot["half_duration_s"] = v.number("pilot.half_duration_s", 1.5, min=0.0, exclusive_min=True)
-    elif ptype == "step":
-        pilot["amplitude_radps"] = v.number("pilot.amplitude_radps", min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", min=0.0)
-    elif ptype == "ramp":
-        pilot["slope_radps2"] = v.number("pilot.slope_radps2", min=-5.0, max=5.0)
-        pilot["start_s"] = v.number("pilot.start_s", min=0.0)
-        pilot["end_s"] = v.number("pilot.end_s", min=0.0)
-        if not pilot["end_s"] > pilot["start_s"]:
-            raise ConfigError(f"{source}: 'pilot.end_s': must be > pilot.start_s")
-    elif ptype == "csv":
-        f = v.string("pilot.file")
-        fp = Path(f)
-        if not fp.is_absolute():
-            fp = Path(source).resolve().parent / fp
-        pilot["file"] = str(fp)
-        pilot["interpolation"] = v.choice("pilot.interpolation", ["linear", "hold"], "linear")
+    pilot: dict[str, Any] = {"type": ptype, **as_mapping(load_from(v, PILOT_CONFIGS[ptype], "pilot"))}
+    if ptype == "ramp" and not pilot["end_s"] > pilot["start_s"]:
+        raise ConfigError(f"{source}: 'pilot.end_s': must be > pilot.start_s")
+    if ptype == "csv":
+        fp = Path(pilot["file"])
+        pilot["file"] = str(fp if fp.is_absolute() else Path(source).resolve().parent / fp)
     v.no_unknown_keys()
     sc = Scenario(name=nm, source=source, description=description, mode=mode, adaptation=adaptation,
                   feedback=feedback, controller_config=ctrl_cfg, controller_overrides=overrides,
@@ -240,16 +274,12 @@ def initial_state(plant, sc):
 
 def initial_state_of(plant, ic: dict):
     """The plant's initial state for a resolved initial condition (None = the periodic trim)."""
-    from orni_sim.model.kinematics import quat_from_euler
-    from orni_sim.model.plant import PlantState
-
     if ic.get("type", "trim") == "trim":
         return None
     tr = plant.trim.state
     vel = list(tr.vel_body_fts)
     om = list(tr.omega_body_radps)
     q = getattr(tr, "quat_ned_frd", None)
-    from orni_sim.model.kinematics import quat_to_euler
     eul = list(quat_to_euler(q)) if q is not None else list(tr.euler_rad)
     for i, k in enumerate(("u_fts", "v_fts", "w_fts")):
         if k in ic:

@@ -23,6 +23,26 @@ Optional robustness extras, ALL OFF by default so that the thesis runs reproduce
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from orni_sim.base.schema import param
+
+ERROR_SIGNALS = ("desired", "pseudo_control")
+UPDATES = ("continuous", "discrete")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ABCConfig:
+    """``adaptive_bias:`` section (sec 5.5, eq 82-83)."""
+    enabled: bool = param(True, doc="ABC on/off (a scenario's controller.adaptation decides it)")
+    learning_rate: float = param(0.02, unit="1/s", min=0.0, max=1e3, doc="eta (Table 15)")
+    dead_zone_radps2: float = param(0.0, unit="rad/s^2", min=0.0, doc="dead-zone on e_m (0 = off)")
+    sigma_per_s: float = param(0.0, unit="1/s", min=0.0, doc="sigma-modification leak (0 = off)")
+    projection_limit_radps2: float = param(0.0, unit="rad/s^2", min=0.0, doc="|u_ad| bound (0 = off)")
+    anti_windup: bool = param(False, doc="freeze adaptation pushing further into a tail saturation")
+    error_signal: str = param("desired", choices=ERROR_SIGNALS, doc="e_m reading (mrac.py; docs/model.md sec 9)")
+    update: str = param("continuous", choices=UPDATES, doc="eq 82 as a continuous integral or a per-step sum")
+
 
 class AdaptiveBiasCorrector:
     """Continuous-integral ABC with optional dead-zone, sigma-mod, projection, anti-windup."""

@@ -51,22 +51,26 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
+from orni_sim.base.schema import param
+
 from orni_sim.model import tail as tail_model
 from orni_sim.model.fastdyn import FastDynamics
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class InverseConfig:
-    #: angle / rate limits (rad, rad/s); None = the aircraft's actuator limits (tail.actuator in
-    #: config/slowhawk.yaml, the one place they are set); a rate of 0 = no rate limit
+    """``inverse:`` section.  The angle / rate limits are not read from it: None = the aircraft's
+    actuator limits (tail.actuator in config/slowhawk.yaml, the one place they are set); tests pass
+    others; a rate of 0 = no rate limit."""
     tail_pitch_min_rad: "float | None" = None
     tail_pitch_max_rad: "float | None" = None
     tail_pitch_rate_max_radps: "float | None" = None
-    effectiveness_floor_lbf_ft_per_rad: float = 0.05
-    newton_iterations: int = 2                    # kept for config compatibility (the model is affine)
-    include_inertia_coupling: bool = True         # use M_other (dI/dt q, (Ixx-Izz) p r)
-    inertia_model: str = "auto"                   # rigid | multibody | auto (rigid when wing cg offsets are 0)
-    predict_half_step: bool = False               # evaluate at the mid-step state, extrapolated linearly
+    effectiveness_floor_lbf_ft_per_rad: float = param(0.05, unit="lbf ft/rad", min=0.0, exclusive_min=True,
+                                                      doc="|dM/di_t| below which the inverse divides by the floor")
+    include_inertia_coupling: bool = param(True, doc="use M_other (dI/dt q, (Ixx - Izz) p r)")
+    inertia_model: str = param("auto", choices=("auto", "rigid", "multibody"),
+                               doc="rigid (closed form) | multibody (kernel) | auto (rigid when wing cg offsets are 0)")
+    predict_half_step: bool = param(False, doc="evaluate at the mid-step state, extrapolated linearly")
 
     def as_dict(self) -> dict:
         return asdict(self)

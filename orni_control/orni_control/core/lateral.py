@@ -9,6 +9,19 @@ config/control_*.yaml, where the tuning procedure and the measured response are 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from orni_sim.base.schema import param
+
+
+@dataclass(frozen=True, kw_only=True)
+class LateralConfig:
+    """``lateral:`` section (sec 5.7.3; gains tuned here, recorded in config/control_*.yaml)."""
+    enabled: bool = param(True, doc="tail-roll sideslip hold on/off")
+    kp: float = param(0.0, unit="rad/rad", min=-1e3, max=1e3, doc="tail roll per rad of sideslip error")
+    ki_per_s: float = param(0.0, unit="1/s", min=-1e3, max=1e3, doc="integral gain on the sideslip error")
+    yaw_rate_gain_s: float = param(0.0, unit="s", min=-1e3, max=1e3, doc="tail roll per rad/s of yaw rate r")
+
 
 class LateralPI:
     def __init__(self, kp: float, ki_per_s: float, dt_s: float, roll_limit_rad: float,

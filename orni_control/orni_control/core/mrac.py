@@ -40,75 +40,58 @@ the batch runner and the SIL mrac node feed the controller identical numbers.
 """
 from __future__ import annotations
 
-import copy
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from orni_sim.base.configio import Validator, load_yaml
+from orni_sim.base.configio import deep_merge, load_yaml
 from orni_sim.base.errors import ConfigError
+from orni_sim.base.resources import config_file
+from orni_sim.base.schema import as_mapping, load, param, section
 
-from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
+from orni_control.core.adaptive_bias import ABCConfig, AdaptiveBiasCorrector
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
-from orni_control.core.lateral import LateralPI
-from orni_control.core.pid import DERIVATIVE_SOURCES, PDController, PIController, pi_gains
-from orni_control.core.reference_model import ReferenceModel, omega_from_rise_time
+from orni_control.core.lateral import LateralConfig, LateralPI
+from orni_control.core.pid import PDConfig, PDController, PIConfig, PIController
+from orni_control.core.reference_model import ReferenceModel, ReferenceModelConfig
 
 MODES = ("pi", "pd")
 
 
 # ---------------------------------------------------------------------------------------------
 # configuration
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ControllerConfig:
-    """Resolved controller configuration (thesis units).  See config/control_pi.yaml."""
-    mode: str
-    source: str
-    rise_time_s: float
-    omega_m_radps: float
-    # PI (Table 15)
-    pi_kp_per_s: float
-    pi_ki_per_s2: float
-    pi_anti_windup: bool
-    # PD (Table 16)
-    pd_kp_per_s: float
-    pd_kd: float
-    pd_derivative_source: str
-    pd_derivative_cutoff_hz: float
-    # ABC
-    adaptation: bool
-    learning_rate: float
-    abc_dead_zone_radps2: float
-    abc_sigma_per_s: float
-    abc_limit_radps2: float
-    abc_anti_windup: bool
-    abc_error_signal: str
-    abc_update: str
-    # pseudo-control structure
-    feedback: bool
-    # dynamic inverse
-    inverse: InverseConfig
-    # lateral
-    lateral_enabled: bool
-    lateral_kp: float
-    lateral_ki_per_s: float
-    lateral_kr_s: float = 0.0
+    """config/control_<mode>.yaml, resolved (thesis units).  One field per file key, each with its
+    unit and range (``orni_sim.base.schema``); ``describe(ControllerConfig)`` lists them."""
+    mode: str = param(choices=MODES, doc="pi (Table 15) | pd (Table 16)")
+    reference_model: ReferenceModelConfig = section(ReferenceModelConfig, doc="sec 5.2")
+    pi: PIConfig = section(PIConfig, required=False, doc="sec 5.3, Table 15 (required when mode is pi)")
+    pd: PDConfig = section(PDConfig, required=False, doc="sec 5.6, Table 16 (required when mode is pd)")
+    adaptive_bias: ABCConfig = section(ABCConfig, doc="sec 5.5")
+    feedback: bool = param(True, doc="false = inverse only, no PI/PD (the thesis's open loop, sec 12.3)")
+    inverse: InverseConfig = section(InverseConfig, doc="sec 5.4")
+    lateral: LateralConfig = section(LateralConfig, doc="sec 5.7.3")
+    notes: str = param("", doc="free text")
+    source: str = ""               # where it came from (not a file key)
+
+    @property
+    def omega_m_radps(self) -> float:
+        return self.reference_model.omega_m_radps
+
+    @property
+    def adaptation(self) -> bool:
+        return self.adaptive_bias.enabled
 
     @property
     def kp(self) -> float:
-        return self.pi_kp_per_s if self.mode == "pi" else self.pd_kp_per_s
+        return self.pi.kp_per_s if self.mode == "pi" else self.pd.kp_per_s
 
     def as_dict(self) -> dict:
-        d = {}
-        for f in fields(self):
-            val = getattr(self, f.name)
-            d[f.name] = val.as_dict() if hasattr(val, "as_dict") else val
-        return d
+        return as_mapping(self)
 
 
 def controller_config_path(mode_or_path: "str | Path") -> Path:
-    from orni_sim.base.resources import config_file
-
     s = str(mode_or_path)
     if s in MODES:
         return config_file(f"control_{s}.yaml")
@@ -142,78 +125,24 @@ def load_controller_config(mode_or_path: "str | Path" = "pi", overrides: "dict |
     ``adaptation`` / ``feedback`` (when not None) override the file's values (the scenario
     decides them).  ConfigError (one line, naming the key) on any bad value.
     """
-    path = controller_config_path(mode_or_path)
-    raw = load_yaml(path)
-    src = str(path)
-    # a config FILE names every section (a truncated file would otherwise run on defaults; issue 7)
-    mode_key = raw.get("mode") if raw.get("mode") in MODES else None
-    for sec in ("reference_model", *((mode_key,) if mode_key else ()), "adaptive_bias", "inverse", "lateral"):
-        if not isinstance(raw.get(sec), dict):
-            what = "missing required section" if sec not in raw else f"must be a mapping, got {raw[sec]!r}"
-            raise ConfigError(f"{src}: '{sec}': {what} (truncated file?)")
+    raw, src = load_controller_mapping(mode_or_path)
     if overrides:
-        from orni_sim.base.configio import deep_merge
         raw = deep_merge(raw, overrides)
-        src = f"{path} (+ scenario overrides)"
+        src = f"{src} (+ scenario overrides)"
     return config_from_mapping(raw, src, adaptation=adaptation, feedback=feedback)
 
 
 def config_from_mapping(raw: dict, source: str = "controller config", *,
                         adaptation: "bool | None" = None, feedback: "bool | None" = None) -> ControllerConfig:
-    v = Validator(raw, source=source)
-    mode = v.choice("mode", list(MODES))
-    tr = v.number("reference_model.rise_time_s", min=0.0, exclusive_min=True, max=10.0)
-    wm = omega_from_rise_time(tr)
-
-    kp0, ki0 = pi_gains(0.9, 5.77)          # Table 15's design (the files set these keys)
-    pi_kp = v.number("pi.kp_per_s", kp0, min=0.0, max=1e4)
-    pi_ki = v.number("pi.ki_per_s2", ki0, min=0.0, max=1e5)
-    pi_aw = v.boolean("pi.anti_windup", False)
-
-    pd_kp = v.number("pd.kp_per_s", 10.0, min=0.0, max=1e4)
-    pd_kd = v.number("pd.kd", 1.27, min=0.0, max=1e3)
-    pd_src = v.choice("pd.derivative_source", list(DERIVATIVE_SOURCES), "measured_accel")
-    pd_fc = v.number("pd.derivative_cutoff_hz", 0.0, min=0.0, max=1e4)
-    if mode == "pi":
-        v.mapping("pi")
-    else:
-        v.mapping("pd")
-
-    adapt = v.boolean("adaptive_bias.enabled", True)
-    eta = v.number("adaptive_bias.learning_rate", 0.02, min=0.0, max=1e3)
-    dz = v.number("adaptive_bias.dead_zone_radps2", 0.0, min=0.0)
-    sigma = v.number("adaptive_bias.sigma_per_s", 0.0, min=0.0)
-    lim = v.number("adaptive_bias.projection_limit_radps2", 0.0, min=0.0)
-    aw = v.boolean("adaptive_bias.anti_windup", False)
-    abc_upd = v.choice("adaptive_bias.update", ["continuous", "discrete"], "continuous")
-    esig = v.choice("adaptive_bias.error_signal", ["desired", "pseudo_control"], "desired")
-    fb = v.boolean("feedback", True)
-
-    inv = InverseConfig(      # angle / rate limits: the aircraft's tail.actuator (one place)
-        effectiveness_floor_lbf_ft_per_rad=v.number("inverse.effectiveness_floor_lbf_ft_per_rad", 0.05,
-                                                    min=0.0, exclusive_min=True),
-        newton_iterations=v.integer("inverse.newton_iterations", 2, min=1, max=20),
-        include_inertia_coupling=v.boolean("inverse.include_inertia_coupling", True),
-        inertia_model=v.choice("inverse.inertia_model", ["auto", "rigid", "multibody"], "auto"),
-        predict_half_step=v.boolean("inverse.predict_half_step", False),
-    )
-
-    lat_en = v.boolean("lateral.enabled", True)
-    lat_kp = v.number("lateral.kp", 0.0, min=-1e3, max=1e3)
-    lat_ki = v.number("lateral.ki_per_s", 0.0, min=-1e3, max=1e3)
-    lat_kr = v.number("lateral.yaw_rate_gain_s", 0.0, min=-1e3, max=1e3)
-    v.no_unknown_keys(allow=("notes",))
+    """The one loader (``orni_sim.base.schema.load``); the mode's own gain section must be named."""
+    cfg = load(ControllerConfig, raw, source)
+    if not isinstance(raw.get(cfg.mode), dict):
+        raise ConfigError(f"{source}: '{cfg.mode}': missing required section for mode {cfg.mode}")
     if adaptation is not None:
-        adapt = bool(adaptation)
+        cfg = replace(cfg, adaptive_bias=replace(cfg.adaptive_bias, enabled=bool(adaptation)))
     if feedback is not None:
-        fb = bool(feedback)
-    return ControllerConfig(
-        mode=mode, source=source, rise_time_s=tr, omega_m_radps=wm,
-        pi_kp_per_s=pi_kp, pi_ki_per_s2=pi_ki, pi_anti_windup=pi_aw,
-        pd_kp_per_s=pd_kp, pd_kd=pd_kd, pd_derivative_source=pd_src, pd_derivative_cutoff_hz=pd_fc,
-        adaptation=adapt, learning_rate=eta, abc_dead_zone_radps2=dz, abc_sigma_per_s=sigma,
-        abc_limit_radps2=lim, abc_anti_windup=aw, abc_error_signal=esig, abc_update=abc_upd, feedback=fb, inverse=inv,
-        lateral_enabled=lat_en, lateral_kp=lat_kp, lateral_ki_per_s=lat_ki, lateral_kr_s=lat_kr)
+        cfg = replace(cfg, feedback=bool(feedback))
+    return replace(cfg, source=source)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -322,18 +251,20 @@ class MRAC:
         c = config
         self.ref = ReferenceModel(c.omega_m_radps, self.dt_s)
         if c.mode == "pi":
-            self.pid = PIController(c.pi_kp_per_s, c.pi_ki_per_s2, self.dt_s)
+            self.pid = PIController(c.pi.kp_per_s, c.pi.ki_per_s2, self.dt_s)
         else:
-            self.pid = PDController(c.pd_kp_per_s, c.pd_kd, self.dt_s, c.pd_derivative_source,
-                                    c.pd_derivative_cutoff_hz)
-        self.abc = AdaptiveBiasCorrector(c.learning_rate, self.dt_s, c.adaptation,
-                                         dead_zone_radps2=c.abc_dead_zone_radps2, sigma_per_s=c.abc_sigma_per_s,
-                                         limit_radps2=c.abc_limit_radps2, anti_windup=c.abc_anti_windup,
-                                         update=c.abc_update)
+            self.pid = PDController(c.pd.kp_per_s, c.pd.kd, self.dt_s, c.pd.derivative_source,
+                                    c.pd.derivative_cutoff_hz)
+        a = c.adaptive_bias
+        self.abc = AdaptiveBiasCorrector(a.learning_rate, self.dt_s, a.enabled,
+                                         dead_zone_radps2=a.dead_zone_radps2, sigma_per_s=a.sigma_per_s,
+                                         limit_radps2=a.projection_limit_radps2, anti_windup=a.anti_windup,
+                                         update=a.update)
         self.inverse = DynamicInverse(aircraft, c.inverse, self.dt_s)
-        self.lateral = LateralPI(c.lateral_kp, c.lateral_ki_per_s, self.dt_s, aircraft.tail.roll_limit_rad,
-                                 enabled=c.lateral_enabled, kr_s=c.lateral_kr_s)
-        self._desired_error = c.abc_error_signal == "desired"
+        lat = c.lateral
+        self.lateral = LateralPI(lat.kp, lat.ki_per_s, self.dt_s, aircraft.tail.roll_limit_rad,
+                                 enabled=lat.enabled, kr_s=lat.yaw_rate_gain_s)
+        self._desired_error = a.error_signal == "desired"
         self.reset()
 
     def reset(self) -> None:
@@ -378,7 +309,7 @@ class MRAC:
             self.sat_sign_uad = sat_dir if sol.effectiveness_lbf_ft_per_rad > 0.0 else -sat_dir
         else:
             self.sat_sign_uad = 0
-        if c.mode == "pi" and c.pi_anti_windup:
+        if c.mode == "pi" and c.pi.anti_windup:
             # designed low-authority behaviour: no integration while the tail is on a limit or its
             # effectiveness is below the floor (the integrator would wind up on a demand it cannot meet)
             self.pid.freeze = sat_dir != 0 or sol.guard_active

@@ -42,6 +42,9 @@ filtered loop is stable while b > (Kd - 1)/(Kd + 1), i.e. f_c < ~68 Hz at dt = 5
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+from orni_sim.base.schema import param
 
 DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")
 
@@ -49,6 +52,26 @@ DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")
 def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
     """(Kp [1/s], Ki [1/s^2]) from damping ratio zeta and natural frequency w_n (rad/s)."""
     return 2.0 * zeta * omega_n_radps, omega_n_radps * omega_n_radps
+
+
+_KP0, _KI0 = 2.0 * 0.9 * 5.77, 5.77 * 5.77      # Table 15's design (zeta 0.9, w_n 5.77 rad/s)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PIConfig:
+    """``pi:`` section: the ONE place the PI gains are set (a run overrides them by these keys)."""
+    kp_per_s: float = param(_KP0, unit="1/s", min=0.0, max=1e4, doc="proportional gain Kp = 2 zeta w_n (Table 15)")
+    ki_per_s2: float = param(_KI0, unit="1/s^2", min=0.0, max=1e5, doc="integral gain Ki = w_n^2 (Table 15)")
+    anti_windup: bool = param(False, doc="freeze the integrator while the tail is on a limit or its authority is low")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PDConfig:
+    """``pd:`` section (Table 16)."""
+    kp_per_s: float = param(10.0, unit="1/s", min=0.0, max=1e4, doc="proportional gain Kp (Table 16)")
+    kd: float = param(1.27, unit="-", min=0.0, max=1e3, doc="derivative gain Kd (Table 16; e in rad/s, de/dt in rad/s^2)")
+    derivative_source: str = param("measured_accel", choices=DERIVATIVE_SOURCES, doc="how de/dt is formed (see pid.py)")
+    derivative_cutoff_hz: float = param(0.0, unit="Hz", min=0.0, max=1e4, doc="low-pass cutoff on de/dt (0 = none)")
 
 
 class PIController:

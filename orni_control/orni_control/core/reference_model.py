@@ -14,6 +14,9 @@ bit-reproducible.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+from orni_sim.base.schema import param
 
 #: rise-time factor of a first-order lag (10 % -> 90 %): t_r = 2.2 / w_m  (eq 78)
 RISE_TIME_FACTOR = 2.2
@@ -24,6 +27,17 @@ def omega_from_rise_time(rise_time_s: float) -> float:
     if not rise_time_s > 0.0:
         raise ValueError(f"rise_time_s must be > 0, got {rise_time_s!r}")
     return RISE_TIME_FACTOR / rise_time_s
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceModelConfig:
+    """``reference_model:`` section of config/control_*.yaml."""
+    rise_time_s: float = param(unit="s", min=0.0, exclusive_min=True, max=10.0,
+                               doc="10-90 % rise time t_r of the first-order model (sec 5.2); w_m = 2.2 / t_r")
+
+    @property
+    def omega_m_radps(self) -> float:
+        return omega_from_rise_time(self.rise_time_s)
 
 
 class ReferenceModel:

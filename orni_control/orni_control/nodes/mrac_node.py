@@ -74,7 +74,7 @@ class MracNode(Node):
         self.get_logger().info(f"resolved parameters: {format_params(p)}; controller {spec.source}")
         self.lockstep = p["timing"] == "lockstep"
         self.qos = T.qos_reliable()
-        self.state_reader = WireReader(State, {"header.frame_id": "world"})
+        self.state_reader = WireReader(State, {"header.frame_id": T.STATE_FRAME_ID})
         self.state_values = StateValues(self.state_reader.names)
         self.sub_state = None if self.lockstep else self._subscribe_state()
         self.sub_pilot = self.create_subscription(PilotCommand, T.TOPIC_PILOT_CMD, self._on_pilot, self.qos)

@@ -51,14 +51,15 @@ def load_yaml(path: "str | Path") -> dict:
 class Validator:
     """Typed, range-checked access to a nested mapping by dotted key."""
 
-    def __init__(self, data: dict, source: str = "config"):
+    def __init__(self, data: dict, source: str = "config", key_prefix: str = ""):
         self.data = data
         self.source = source
+        self.key_prefix = key_prefix          # prepended to keys in messages (a mapping inside a list)
         self.read: set[str] = set()
 
     # -- plumbing ------------------------------------------------------------
     def _err(self, key: str, msg: str) -> ConfigError:
-        return ConfigError(f"{self.source}: '{key}': {msg}")
+        return ConfigError(f"{self.source}: '{self.key_prefix}{key}': {msg}")
 
     def has(self, key: str) -> bool:
         return self._get(key, _MISSING) is not _MISSING

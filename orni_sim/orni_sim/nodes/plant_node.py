@@ -73,7 +73,7 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(State, T.TOPIC_STATE, qos)
         self.pub_clock = self.create_publisher(Clock, T.TOPIC_CLOCK, qos)
         # serialized messages (orni_sim.ros.cdr, self-checked against rclpy; message objects otherwise)
-        self.state_wire = WirePublisher(self.pub_state, State, {"header.frame_id": "world"})
+        self.state_wire = WirePublisher(self.pub_state, State, {"header.frame_id": T.STATE_FRAME_ID})
         self.state_values = StateValues(self.state_wire.names)
         self.clock_wire = WirePublisher(self.pub_clock, Clock)
         self.cmd_reader = WireReader(TailCommand)

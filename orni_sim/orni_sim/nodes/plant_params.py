@@ -140,7 +140,7 @@ def plant_run(p: dict) -> PlantRun:
         spec = PlantSpec.from_scenario(sc, p["aircraft_config"], None, p["physics_dt_s"], p["substeps"])
         fl = list(spec.failures)
         if p["cm_alpha_scale"] is not None or p["tail_effectiveness"] is not None:
-            fl = ([f for f in fl if f.t_s <= 0.0] + [Failure(0.0, p["cm_alpha_scale"], p["tail_effectiveness"])]
+            fl = ([f for f in fl if f.t_s <= 0.0] + [Failure(t_s=0.0, cm_alpha_scale=p["cm_alpha_scale"], tail_effectiveness=p["tail_effectiveness"])]
                   + [f for f in fl if f.t_s > 0.0])
         dur = spec.duration_s if p["duration_s"] is None else p["duration_s"]
         spec = PlantSpec(spec.scenario, spec.aircraft_source, spec.aircraft_overrides, spec.physics_dt_s,

@@ -19,11 +19,16 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 #: primitive ROS type -> (struct code, size in bytes)
 _PRIM = {"double": ("d", 8), "float": ("f", 4), "boolean": ("?", 1), "octet": ("B", 1), "uint8": ("B", 1),
          "int8": ("b", 1), "char": ("B", 1), "uint16": ("H", 2), "int16": ("h", 2), "uint32": ("I", 4),
          "int32": ("i", 4), "uint64": ("Q", 8), "int64": ("q", 8)}
 CDR_LE_HEADER = b"\x00\x01\x00\x00"     # encapsulation: plain CDR, little endian, no options
+#: struct code -> numpy little-endian dtype (the batch reader, FixedCodec.columns)
+_NP = {"d": "<f8", "f": "<f4", "?": "u1", "B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4",
+       "Q": "<u8", "q": "<i8"}
 
 
 def leaves(msg_type, prefix: str = "") -> "list[tuple[str, str]]":
@@ -63,6 +68,7 @@ class FixedCodec:
         fmt, nvals, pos = "<", 0, 0
         self.string_len_offsets = []  # (offset of the length word in the message, expected length)
         self.padding = []             # byte offsets of alignment padding (any value on the wire)
+        self.offsets = {}             # numeric leaf -> byte offset in the message (header included)
         h = len(CDR_LE_HEADER)
         for name, typ in self.leaves:
             if typ == "string":
@@ -78,6 +84,7 @@ class FixedCodec:
                 code, size = _PRIM[typ]
                 pad = (-pos) % size
                 self.padding += range(h + pos, h + pos + pad)
+                self.offsets[name] = h + pos + pad
                 fmt += f"{pad}x{code}"
                 nvals += 1
                 pos += pad + size
@@ -91,6 +98,7 @@ class FixedCodec:
             off += st.size + len(const)
             first += n
         assert off == self.size and first == len(self.names)
+        self.leaf_type = {n: t for n, t in self.leaves if t != "string"}
         self._single = self._segs[0][0] if len(self._segs) == 1 else None
         self.ok = True
 
@@ -124,6 +132,29 @@ class FixedCodec:
         for st, off, _a, _b, _const in self._segs:
             out += st.unpack_from(data, off)
         return out
+
+    def columns(self, raw: "list[bytes]", names: "list[str]") -> "tuple[dict, list[int]]":
+        """A batch of serialized messages -> ({name: float64 column}, indices of the messages with
+        another layout).  The messages with this layout are read as one strided numpy view per
+        field (the same values :meth:`decode` gives, as float64); the columns hold NaN at the other
+        indices, which the caller decodes with ``deserialize_message``."""
+        n = len(raw)
+        ok = [self.matches(d) for d in raw]
+        good = [i for i in range(n) if ok[i]]
+        other = [i for i in range(n) if not ok[i]]
+        out = {k: np.full(n, np.nan) for k in names}
+        if good:
+            joined = b"".join(raw[i] for i in good)
+            m = len(good)
+            idx = np.asarray(good)
+            for k in names:
+                code, _size = _PRIM[self.leaf_type[k]]
+                view = np.ndarray((m,), dtype=_NP[code], buffer=joined, offset=self.offsets[k], strides=(self.size,))
+                if m == n:
+                    out[k] = view.astype(np.float64)
+                else:
+                    out[k][idx] = view
+        return out, other
 
     def values_of(self, msg) -> list:
         """The numeric values of a message object, in :attr:`names` order."""

@@ -177,8 +177,11 @@ def node_main(prog: str, module: str, cls: str, argv: "list[str] | None" = None)
     return run_node(prog, getattr(mod, cls), argv)
 
 
-def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
+def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None, *,
+             cli_options: bool = False) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status.
+    ``cli_options``: the node parsed its own command-line options (the recorder and the viewer), so
+    arguments outside ``--ros-args`` are not an error here."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
     # takes ~0.1 s) means a quiet exit 0, not a traceback or a -15.
     signal.signal(signal.SIGINT, _quiet_exit)
@@ -227,7 +230,7 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
         # the executor exists before the node logs anything, so a signal that
         # arrives right after start-up never interrupts its construction
         executor = make_executor()
-        extra = remove_ros_args(args=args)[1:]
+        extra = [] if cli_options else remove_ros_args(args=args)[1:]
         if extra:
             raise OrniError(f"unexpected argument {extra[0]!r} (node parameters go after "
                             f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")

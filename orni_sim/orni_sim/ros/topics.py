@@ -12,6 +12,8 @@ TOPIC_PILOT_CMD = "/orni/pilot_cmd"
 TOPIC_STATUS = "/orni/controller_status"
 TOPIC_CLOCK = "/clock"
 SRV_SET_FAILURE = "/orni/plant/set_failure"
+#: header.frame_id of orni_msgs/State (the world frame its position and orientation are given in)
+STATE_FRAME_ID = "world"
 
 #: history depth of every orni publisher / subscription: one message per control step is in
 #: flight in lockstep, but the recorder and viewer may lag behind by many steps; a reliable

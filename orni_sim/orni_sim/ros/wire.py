@@ -304,6 +304,55 @@ class WireReader:
         return v
 
 
+class BatchReader:
+    """Serialized messages of one type (a ``raw=True`` subscription's bytes), kept as they come and
+    decoded per batch into float64 columns: the viewer's path.  The same codec as :class:`WireReader`
+    (``FixedCodec``; a whole batch is one strided numpy view per field); messages with another layout
+    (a longer frame_id, say) and a codec that failed its self-check go through ``deserialize_message``.
+    ``drain()`` -> {field: column, ..., "t_s": header stamp in s} or None when empty."""
+
+    def __init__(self, msg_type, fields, strings: "dict | None" = None):
+        from orni_sim.ros.cdr import FixedCodec
+
+        self.msg_type = msg_type
+        self.fields = list(fields)
+        self.codec = FixedCodec(msg_type, strings)
+        missing = [f for f in self.fields if f not in self.codec.index]
+        if missing:
+            raise KeyError(f"{msg_type.__name__} has no numeric field {missing[0]!r}")
+        self.fast = self.codec.self_check()
+        self._names = self.fields + ["header.stamp.sec", "header.stamp.nanosec"]
+        self.raw: list = []
+        self.slow_reads = 0
+
+    def add(self, data: bytes) -> None:
+        self.raw.append(data)
+
+    def __len__(self) -> int:
+        return len(self.raw)
+
+    def drain(self) -> "dict | None":
+        raw, self.raw = self.raw, []
+        if not raw:
+            return None
+        import numpy as np
+
+        if self.fast:
+            cols, other = self.codec.columns(raw, self._names)
+        else:
+            cols, other = {k: np.full(len(raw), np.nan) for k in self._names}, list(range(len(raw)))
+        if other:
+            from rclpy.serialization import deserialize_message
+
+            self.slow_reads += len(other)
+            for i in other:
+                vals = self.codec.values_of(deserialize_message(raw[i], self.msg_type))
+                for k in self._names:
+                    cols[k][i] = vals[self.codec.index[k]]
+        cols["t_s"] = cols.pop("header.stamp.sec") + cols.pop("header.stamp.nanosec") * 1e-9
+        return cols
+
+
 class WirePublisher:
     """Publish a message given its numeric values (``names`` order): packed bytes when the layout
     passed its self-check, else a message object built field by field (same message on the wire).

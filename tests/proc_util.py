@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def isolated_env(tmp: "str | Path", domain_id: "int | None" = None) -> dict:
@@ -89,3 +89,7 @@ def wait_for(pred, timeout_s: float, period_s: float = 0.05) -> bool:
 
 def python() -> str:
     return sys.executable
+
+
+#: the stand-in plant that publishes synthetic steps (tests/pubtool.py), run as a script
+PUBTOOL = Path(__file__).resolve().parent / "pubtool.py"

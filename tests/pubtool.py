@@ -1,6 +1,6 @@
 """Publish synthetic orni steps onto the ROS graph (a stand-in plant for recorder tests/benchmarks).
 
-    python -m orni.recording.pubtool --steps 600 --rate 200 [--wait-subs 1] [--done-file F]
+    python tests/pubtool.py --steps 600 --rate 200 [--wait-subs 1] [--done-file F]
 
 Waits until every publisher has ``--wait-subs`` subscribers, publishes ``--steps`` control steps
 (State, TailCommand, ControllerStatus, PilotCommand, /clock) at ``--rate`` Hz (0 = as fast as
@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from orni.recording.synthetic import step_messages
+    from synthetic_msgs import step_messages
 
     rclpy.init()
     node = Node("orni_pubtool")
