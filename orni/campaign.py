@@ -46,16 +46,16 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orni_sim.base.configio import deep_merge
-from orni_sim.base.errors import ConfigError
-from orni_sim.model.aircraft import Aircraft, load_aircraft
-from orni_sim.model.plant import Plant
-from orni_sim.model.trim import TRIM_MODES
-
 from orni.episode import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
+from orni_control.core.mrac import controller_config_path
+from orni_sim.base.configio import deep_merge, load_yaml
+from orni_sim.base.errors import ConfigError
+from orni_sim.model.aircraft import Aircraft, load_aircraft
+from orni_sim.model.plant import Plant
+from orni_sim.model.trim import TRIM_MODES
 
 MODES = ("pi", "pd")
 CASES = ("nominal", "cma_half", "cma_zero", "cma_neg_half", "cma_neg_one", "tail_half")
@@ -202,9 +202,6 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
 
 
 def _cfg(mode: str, key: str):
-    from orni_sim.base.configio import load_yaml
-    from orni_control.core.mrac import controller_config_path
-
     node = load_yaml(controller_config_path(mode))
     for part in key.split("."):
         node = node.get(part) if isinstance(node, dict) else None

@@ -117,3 +117,95 @@ def test_oracles_stay_in_the_tests():
            for ln, mod in _imports(f) if mod.split(".")[0] in {"oracles", "tests", "appendix_a_plain", "multibody"}
            or mod == "orni_sim.model.multibody"]
     assert bad == [], "\n".join(bad)
+
+
+# ------------------------------------------------------------------------------------------------
+# The whole project: layers in the folders, one way, no circles, project imports at module top
+PACKAGES = {"orni_sim": ROOT / "orni_sim" / "orni_sim", "orni_control": ROOT / "orni_control" / "orni_control",
+            "orni": ROOT / "orni"}
+#: bottom (0) to top: a module may import its own unit and the units below it, never above
+LAYERS = {"orni_sim.base": 0, "orni_sim.model": 1, "orni_sim.scenario": 2, "orni_sim.ros": 2, "orni_sim.episode": 3,
+          "orni_sim.nodes": 4, "orni_control.core": 5, "orni_control.nodes": 6, "orni": 7}
+_PROJECT = {"orni", "orni_sim", "orni_control"}
+
+
+def _unit(mod: str) -> str:
+    parts = mod.split(".")
+    if parts[0] == "orni":
+        return "orni"
+    return ".".join(parts[:2]) if len(parts) > 1 else parts[0]
+
+
+def _modules():
+    for pkg, root in PACKAGES.items():
+        for f in sorted(root.rglob("*.py")):
+            rel = f.relative_to(root).with_suffix("").parts
+            name = ".".join((pkg,) + rel).removesuffix(".__init__")
+            yield name, f
+
+
+def test_every_unit_has_a_layer():
+    units = {_unit(n) for n, f in _modules() if n.count(".") >= 1 or n == "orni"}
+    units -= {"orni_sim.__init__", "orni_control.__init__"}
+    assert units - {"orni_sim", "orni_control"} <= set(LAYERS), units - set(LAYERS)
+    assert {"orni_sim.base", "orni_sim.ros", "orni_sim.model", "orni_control.core"} <= units
+
+
+def test_imports_point_down_the_layers():
+    bad = []
+    for name, f in _modules():
+        me = _unit(name)
+        if me not in LAYERS:                     # the package __init__ files
+            continue
+        for ln, mod in _imports(f):
+            if mod.split(".")[0] not in _PROJECT:
+                continue
+            other = _unit(mod)
+            if other in LAYERS and other != me and LAYERS[other] >= LAYERS[me]:
+                bad.append(f"{f.relative_to(ROOT)}:{ln}: {me} (layer {LAYERS[me]}) imports {mod} (layer {LAYERS[other]})")
+    assert bad == [], "imports that do not point down:\n" + "\n".join(bad)
+
+
+def test_no_import_circles_in_the_project():
+    names = dict(_modules())
+    graph = {}
+    for name, f in names.items():
+        deps = set()
+        for _ln, mod in _imports(f):
+            # `from a.b import c` may name the module a.b.c
+            for cand in (mod, mod.rsplit(".", 1)[0]):
+                if cand in names and cand != name:
+                    deps.add(cand)
+                    break
+        graph[name] = deps
+    assert len(graph) > 60
+    state = {}
+
+    def visit(n, path):
+        state[n] = "open"
+        for d in sorted(graph[n]):
+            if d.startswith(n + ".") or n.startswith(d + "."):   # a package and its own modules
+                continue
+            assert state.get(d) != "open", "import circle: " + " -> ".join(path + [d])
+            if d not in state:
+                visit(d, path + [d])
+        state[n] = "done"
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n, [n])
+
+
+def test_project_imports_at_module_top_everywhere():
+    """No project import inside a function or class body (the import graph is visible at the top)."""
+    bad = []
+    for _name, f in _modules():
+        tree = ast.parse(f.read_text(encoding="utf-8"), filename=str(f))
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                for n in ast.walk(node):
+                    mod = n.module if isinstance(n, ast.ImportFrom) else (
+                        n.names[0].name if isinstance(n, ast.Import) else None)
+                    if mod and mod.split(".")[0] in _PROJECT | {"orni_msgs"}:
+                        bad.append(f"{f.relative_to(ROOT)}:{n.lineno}: {mod}")
+    assert bad == [], "project imports below module top:\n" + "\n".join(bad)

@@ -4,6 +4,9 @@ from __future__ import annotations
 import math
 
 from orni.cli._modelargs import dump_json, finite, print_table
+from orni_sim.base.errors import OrniError
+from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.wing_mst import WingMST
 
 HELP = "wing aerodynamics over one flapping cycle: mean/min/max lift, thrust, pitching moment"
 
@@ -19,10 +22,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from orni_sim.base.errors import OrniError
-    from orni_sim.model.aircraft import load_aircraft
-    from orni_sim.model.wing_mst import WingMST
-
     if not 8 <= args.points <= 100000:
         raise OrniError(f"--points: must be in 8..100000, got {args.points}")
     if abs(args.alpha_deg) > 45:

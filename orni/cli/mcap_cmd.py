@@ -10,6 +10,10 @@ from __future__ import annotations
 import json
 import sys
 
+from orni.recording.mcap_reader import check_mcap_file
+from orni.recording.mcap_writer import RecordingError
+from orni.recording.recover import recover
+
 HELP = "inspect (info) or repair (recover) an MCAP recording"
 
 
@@ -27,9 +31,6 @@ def add_arguments(p) -> None:
 
 def _info(path: str) -> dict:
     from mcap.reader import make_reader
-
-    from orni.recording.mcap_reader import check_mcap_file
-    from orni.recording.mcap_writer import RecordingError
 
     p = check_mcap_file(path)
     try:
@@ -73,7 +74,6 @@ def run(args) -> int:
             for name, keys in info["metadata"].items():
                 print(f"  metadata {name}: {', '.join(keys)}")
         return 0
-    from orni.recording.recover import recover
 
     res = recover(args.file, args.output)
     if args.json:

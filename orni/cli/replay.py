@@ -11,6 +11,11 @@ from __future__ import annotations
 import json
 import sys
 
+from orni.recording.mcap_writer import RecordingError
+from orni.recording.replay import replay
+from orni.recording.rerun_views import recording_to_rrd
+from orni_sim.ros.network import log_line
+
 HELP = "republish a recording onto ROS topics with /clock, or convert it to a rerun .rrd"
 
 
@@ -25,13 +30,9 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from orni.recording.mcap_writer import RecordingError
-
     if args.rate < 0:
         raise RecordingError(f"--rate {args.rate}: must be >= 0")
     if args.to_rerun:
-        from orni.recording.rerun_views import recording_to_rrd
-
         res = recording_to_rrd(args.file, args.to_rerun)
         if args.json:
             print(json.dumps(res))
@@ -42,10 +43,6 @@ def run(args) -> int:
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
-
-    from orni.recording.replay import replay
-
-    from orni_sim.ros.network import log_line
 
     rclpy.init()
     node = rclpy.create_node("orni_replay")

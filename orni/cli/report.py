@@ -18,6 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
+from orni.metrics import compute_metrics
+from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, orni_metadata, read_recording, to_series
+from orni.recording.mcap_writer import RecordingError
+from orni.report import plot_run
+from orni.scenario import make_pilot, parse_scenario
+
 HELP = "thesis-style PNG figures and metrics from an MCAP recording"
 
 
@@ -30,20 +36,14 @@ def add_arguments(p) -> None:
 
 def doublet_window(rec, series) -> "tuple[tuple[float, float], str]":
     """(window, where it came from)."""
-    from orni.recording.mcap_reader import orni_metadata
-
     meta = orni_metadata(rec)
     scen = meta.get("scenario")
     if isinstance(scen, dict):
         try:
-            from orni.scenario import make_pilot, parse_scenario
-
             sc = parse_scenario(scen, source=f"{rec.path}: embedded scenario")
             return tuple(float(x) for x in make_pilot(sc.pilot, sc.source).window_s()), "embedded scenario"
         except Exception:  # noqa: BLE001 -- maybe Scenario.to_dict() form; else the recorded command
             try:
-                from orni.scenario import make_pilot
-
                 if isinstance(scen.get("pilot"), dict):
                     pilot = make_pilot(scen["pilot"], source=f"{rec.path}: embedded scenario")
                     return tuple(float(x) for x in pilot.window_s()), "embedded scenario"
@@ -62,10 +62,6 @@ def doublet_window(rec, series) -> "tuple[tuple[float, float], str]":
 
 
 def report(path, output_dir=None, plot=True) -> dict:
-    from orni.metrics import compute_metrics
-    from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, read_recording, to_series
-    from orni.recording.mcap_writer import RecordingError
-
     rec = read_recording(path, require=[STATE_TOPIC])
     if rec.counts.get(STATUS_TOPIC, 0) == 0:
         raise RecordingError(f"{rec.path}: required topic {STATUS_TOPIC} missing or empty "
@@ -83,8 +79,6 @@ def report(path, output_dir=None, plot=True) -> dict:
                "t_end_s": float(series["t_s"][-1]), "doublet_window_s": list(win), "doublet_window_from": src,
                "metrics": metrics}
     if plot:
-        from orni.report import plot_run
-
         png = plot_run(series, out_dir / f"{stem}.png", title=f"{stem} (from MCAP)")
         summary["png"] = str(png)
     mpath = out_dir / f"{stem}_metrics.json"

@@ -1,11 +1,15 @@
 """``orni sim SCENARIO [-o OUT] [--json]``: run one scenario closed loop without ROS."""
 from __future__ import annotations
 
-from orni.metrics import format_metric
-
 import argparse
 import json
 import sys
+
+from orni.episode import run_scenario
+from orni.metrics import format_metric
+from orni.report import plot_run
+from orni.scenario import load_scenario
+from orni_sim.base.errors import ConfigError
 
 HELP = "run a scenario closed loop without ROS (plant + MRAC + pilot); write a result file"
 
@@ -19,12 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from orni.episode import run_scenario
-    from orni.scenario import load_scenario
-
     from pathlib import Path
-
-    from orni_sim.base.errors import ConfigError
 
     sc = load_scenario(args.scenario)
     out = args.output or f"{sc.name}.npz"
@@ -33,8 +32,6 @@ def run(args: argparse.Namespace) -> int:
     res = run_scenario(sc)
     path = res.save(out)
     if args.png:
-        from orni.report import plot_run
-
         plot_run(res.series, args.png, title=sc.description)
     summary = {"scenario": sc.name, "result_file": str(path), "sim_time_s": res.sim_time_s,
                "wall_time_s": round(res.wall_time_s, 3), "real_time_factor": round(res.real_time_factor, 2),

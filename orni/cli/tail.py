@@ -4,6 +4,9 @@ from __future__ import annotations
 import math
 
 from orni.cli._modelargs import dump_json, finite, print_table
+from orni_sim.base.errors import OrniError
+from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
 
 HELP = "tail forces and moments (body FRD, lbf and lbf ft about the cg) at a tail angle of attack"
 
@@ -22,10 +25,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from orni_sim.base.errors import OrniError
-    from orni_sim.model.aircraft import load_aircraft
-    from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
-
     if abs(args.alpha_t_deg) > 90 or abs(args.beta_deg) > 90:
         raise OrniError("--alpha-t-deg/--beta-deg: must be within +-90 deg")
     ac = load_aircraft(args.config)

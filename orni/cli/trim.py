@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 from orni.cli._modelargs import dump_json, print_table
+from orni_sim.model.aircraft import load_aircraft
+from orni_sim.model.tail import tail_loads
+from orni_sim.model.trim import periodic_trim
 
 HELP = "trim: tail angle and state of the periodic (limit-cycle) trim near 15.65 ft/s"
 
@@ -15,10 +18,6 @@ def add_arguments(p):
 
 def run(args) -> int:
     import math
-
-    from orni_sim.model.aircraft import load_aircraft
-    from orni_sim.model.tail import tail_loads
-    from orni_sim.model.trim import periodic_trim
 
     ac = load_aircraft(args.config)
     tr = periodic_trim(ac, mode=args.mode)

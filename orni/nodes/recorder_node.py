@@ -24,17 +24,21 @@ import sys
 from pathlib import Path
 
 import yaml
-
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
+from orni.recording import ORNI_TOPICS
+from orni.recording.mcap_writer import (
+    RecordingWriter,
+    cdr_stamp_ns,
+    first_field_is_stamp,
+    normalize_type,
+    qos_from_rclpy,
+    schema_text,
+)
 from orni_sim.base.errors import OrniError
 from orni_sim.ros.runner import run_node
-
-from orni.recording import ORNI_TOPICS
-from orni.recording.mcap_writer import (RecordingWriter, cdr_stamp_ns, first_field_is_stamp, normalize_type,
-                                        qos_from_rclpy, schema_text)
 
 PROG = "recorder"
 
@@ -122,7 +126,6 @@ class RecorderNode(Node):
         try:
             # the channel itself is registered at the first message, when the offering
             # publishers are known (their QoS goes into offered_qos_profiles)
-            from orni.recording.mcap_writer import schema_text
             schema_text(typ)
             self.stamped[topic] = first_field_is_stamp(typ)
         except OrniError as err:

@@ -14,21 +14,24 @@ import sys
 
 import numpy as np
 
+from orni.episode import run_scenario
+from orni.recording import ORNI_TOPICS
+from orni.recording.mcap_writer import RecordingWriter
+from orni.scenario import resolve_scenario_path
+from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
+from orni_sim.base.errors import OrniError
+from orni_sim.model.kinematics import quat_from_euler
+from orni_sim.ros import frames
+from orni_sim.ros.env import ensure_ros_env
+
 
 def _stamp(h, t_ns):
     h.stamp.sec, h.stamp.nanosec = divmod(int(t_ns), 1_000_000_000)
 
 
 def write_batch_recording(series: dict, path, metadata: "dict | None" = None, control_dt_s: "float | None" = None):
-    from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
-
-    from orni_sim.ros import frames
-    from orni_sim.model.kinematics import quat_from_euler
-
-    from orni.recording import ORNI_TOPICS
-    from orni.recording.mcap_writer import RecordingWriter
 
     t = np.asarray(series["t_s"], dtype=float)
     n = int(np.count_nonzero(np.isfinite(t)))
@@ -108,20 +111,13 @@ def write_batch_recording(series: dict, path, metadata: "dict | None" = None, co
 def main(argv=None) -> int:
     import yaml
 
-    from orni_sim.ros.env import ensure_ros_env
-    from orni_sim.base.errors import OrniError
-
     ensure_ros_env()
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
         print("usage: python -m orni.recording.from_batch SCENARIO OUT.mcap", file=sys.stderr)
         return 2
     try:
-        from orni.episode import run_scenario
-
         from pathlib import Path
-
-        from orni.scenario import resolve_scenario_path
 
         src = resolve_scenario_path(argv[0])
         res = run_scenario(argv[0])

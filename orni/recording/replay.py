@@ -11,6 +11,7 @@ import importlib
 import time
 from dataclasses import dataclass, field
 
+from orni.recording.mcap_reader import check_mcap_file
 from orni.recording.mcap_writer import RecordingError
 
 
@@ -67,7 +68,7 @@ def _publish_with_backpressure(pub, data: bytes, should_stop) -> bool:
     """Publish; when the writer refuses (history full of unacknowledged samples), wait and retry:
     an unthrottled replay then slows to what its slowest reliable subscriber takes.  False after
     PUBLISH_RETRIES refusals (the message is counted as dropped)."""
-    import rclpy._rclpy_pybind11 as _c   # RCLError: "cannot publish data"
+    import rclpy._rclpy_pybind11 as _c  # RCLError: "cannot publish data"
 
     for _ in range(PUBLISH_RETRIES):
         try:
@@ -87,8 +88,6 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
     import rclpy
     from mcap.reader import make_reader
     from rosgraph_msgs.msg import Clock
-
-    from orni.recording.mcap_reader import check_mcap_file
 
     p = check_mcap_file(path)
     stats = ReplayStats()

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, read_recording
+from orni_sim.base.resources import config_file
 from orni_sim.ros.frames import FT_TO_M as FT_M
 from orni_sim.ros.frames import state_series, status_series
 
@@ -72,8 +74,6 @@ def geometry() -> dict:
          "hinge_y_m": 0.1 * FT_M, "tail_x_m": -0.45, "tail_chord_m": 0.656168 * FT_M, "tail_span_m": 0.4306 / 0.656168 * FT_M}
     try:
         import yaml
-
-        from orni_sim.base.resources import config_file
 
         cfg = yaml.safe_load(config_file("slowhawk.yaml").read_text())
         w = cfg.get("wing", {})
@@ -349,8 +349,6 @@ class PathLogger:
 def recording_to_rrd(mcap_path: "str | Path", rrd_path: "str | Path", application_id: str = "orni") -> dict:
     """Offline conversion: read ``mcap_path`` and write the views to ``rrd_path``; returns counts."""
     import rerun as rr
-
-    from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, read_recording
 
     rec = read_recording(mcap_path, topics=[STATE_TOPIC, STATUS_TOPIC], require=[STATE_TOPIC])
     stream = rr.RecordingStream(application_id, recording_id=f"orni-{Path(mcap_path).stem}")

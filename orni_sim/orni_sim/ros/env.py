@@ -10,6 +10,8 @@ import os
 import sys
 from pathlib import Path
 
+from orni_sim.ros.network import apply_dds_policy
+
 
 def ensure_ros_env(environ: "os._Environ[str] | dict[str, str] | None" = None) -> "dict[str, str] | os._Environ[str]":
     """Set ROS defaults in ``environ`` (default: ``os.environ``).
@@ -19,8 +21,6 @@ def ensure_ros_env(environ: "os._Environ[str] | dict[str, str] | None" = None) -
     * ``AMENT_PREFIX_PATH`` gains this interpreter's prefix when the prefix holds an
       ament index (the PyPI wheels do not set it).
     """
-    from orni_sim.ros.network import apply_dds_policy
-
     env = os.environ if environ is None else environ
     apply_dds_policy(env)
     prefix = Path(sys.prefix)

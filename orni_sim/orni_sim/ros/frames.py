@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from orni_sim.model.kinematics import quat_mul
+from orni_sim.model.plant import PlantOutput
 
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / FT_TO_M
@@ -162,8 +163,6 @@ def plant_output_to_ros(out) -> dict:
 
 def ros_to_model(d: dict):
     """Inverse of :func:`plant_output_to_ros`: a State-like dict (SI, FLU/ENU) -> PlantOutput (thesis units)."""
-    from orni_sim.model.plant import PlantOutput
-
     fp, mp = wrench_flu_to_frd(d["wrench_port_wing_flu"])
     fs, ms = wrench_flu_to_frd(d["wrench_starboard_wing_flu"])
     ft, mt = wrench_flu_to_frd(d["wrench_tail_flu"])

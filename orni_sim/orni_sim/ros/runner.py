@@ -31,8 +31,9 @@ import sys
 from typing import Any, Callable, Iterable
 
 from orni_sim.base.configio import Validator
-from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.ros.network import log_line
 
 #: parameter names every rclpy node accepts without declaring them itself
 _BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
@@ -191,13 +192,12 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     except OrniError as err:
         print(f"{prog}: error: {err}", file=sys.stderr)
         return err.exit_code
-    from orni_sim.ros.network import log_line
 
     print(log_line(prog), file=sys.stderr, flush=True)
     args = list(sys.argv if argv is None else argv)
     try:
         import rclpy
-        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+        from rclpy.executors import ExternalShutdownException
         from rclpy.utilities import remove_ros_args
     except ImportError:
         if _STOP_REQUESTED:  # the SystemExit surfaced as a failed C-extension import

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from orni_sim.ros.cdr import FixedCodec
+
 _VEC3 = ("position_enu_m", "euler_ned_frd_rad", "velocity_body_flu_mps", "velocity_world_enu_mps",
          "angular_velocity_body_flu_radps", "angular_acceleration_body_flu_radps2")
 _WRENCH = ("wrench_port_wing_flu", "wrench_starboard_wing_flu", "wrench_tail_flu")
@@ -285,8 +287,6 @@ class WireReader:
     ``rclpy.serialization.deserialize_message`` -- the same values either way."""
 
     def __init__(self, msg_type, strings: "dict | None" = None):
-        from orni_sim.ros.cdr import FixedCodec
-
         self.msg_type = msg_type
         self.codec = FixedCodec(msg_type, strings)
         self.fast = self.codec.self_check()
@@ -312,8 +312,6 @@ class BatchReader:
     ``drain()`` -> {field: column, ..., "t_s": header stamp in s} or None when empty."""
 
     def __init__(self, msg_type, fields, strings: "dict | None" = None):
-        from orni_sim.ros.cdr import FixedCodec
-
         self.msg_type = msg_type
         self.fields = list(fields)
         self.codec = FixedCodec(msg_type, strings)
@@ -359,8 +357,6 @@ class WirePublisher:
     ``strings``: the constant string fields (``header.frame_id``, ...)."""
 
     def __init__(self, publisher, msg_type, strings: "dict | None" = None):
-        from orni_sim.ros.cdr import FixedCodec
-
         self.pub = publisher
         self.msg_type = msg_type
         self.codec = FixedCodec(msg_type, strings)
