@@ -20,7 +20,7 @@ mrac:
     timing: lockstep
     # mode: pi                   # override the scenario's controller.mode
     # adaptation: true           # override controller.adaptation
-    # pi_kp_per_s: 10.386        # gain overrides (see mrac_node.py)
+    # pi.kp_per_s: 10.386        # a gain, by the controller file's own key (see mrac_params.py)
     pilot_timeout_s: 0.5
 pilot:
   ros__parameters:
