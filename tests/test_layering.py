@@ -209,3 +209,25 @@ def test_project_imports_at_module_top_everywhere():
                     if mod and mod.split(".")[0] in _PROJECT | {"orni_msgs"}:
                         bad.append(f"{f.relative_to(ROOT)}:{n.lineno}: {mod}")
     assert bad == [], "project imports below module top:\n" + "\n".join(bad)
+
+
+NODE_MODULES = [ROOT / "orni_sim" / "orni_sim" / "nodes" / "plant_node.py",
+                ROOT / "orni_control" / "orni_control" / "nodes" / "mrac_node.py",
+                ROOT / "orni_control" / "orni_control" / "nodes" / "pilot_node.py",
+                ROOT / "orni" / "nodes" / "recorder_node.py", ROOT / "orni" / "nodes" / "viewer_node.py"]
+
+
+@pytest.mark.parametrize("path", NODE_MODULES, ids=lambda p: p.name)
+def test_nodes_are_thin(path):
+    """A node module: under 300 lines, a module-level Node class (no factory), no function over 120 lines."""
+    src = path.read_text(encoding="utf-8")
+    tree = ast.parse(src)
+    assert len(src.splitlines()) < 300
+    classes = [n for n in tree.body if isinstance(n, ast.ClassDef) and any(
+        getattr(b, "id", getattr(b, "attr", "")) == "Node" for b in n.bases)]
+    assert len(classes) == 1, "one module-level rclpy Node class"
+    longest = max(n.end_lineno - n.lineno + 1 for n in ast.walk(tree) if isinstance(n, ast.FunctionDef))
+    assert longest <= 120
+    nested = [n.name for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
+              for n in ast.walk(f) if isinstance(n, ast.ClassDef)]
+    assert nested == [], f"classes built inside functions: {nested}"
