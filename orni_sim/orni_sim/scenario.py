@@ -72,6 +72,13 @@ class Failure:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Rates:
+    """``rates:`` section; unset = the aircraft file's ``simulation:`` values."""
+    physics_dt_s: "float | None" = param(None, unit="s", min=1e-5, max=0.05, doc="RK4 physics step")
+    substeps: "int | None" = param(None, min=1, max=1000, doc="physics steps per control step")
+
+
+@dataclass(frozen=True, kw_only=True)
 class DoubletPilot:
     """``pilot: {type: doublet}``: +A for half_duration_s from start_s, then -A, then 0 (rad/s, FRD nose-up +)."""
     amplitude_radps: float = param(0.1, unit="rad/s", min=-5.0, max=5.0, doc="doublet amplitude A")
@@ -230,8 +237,10 @@ def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") 
         if len(ic) == 1:
             raise ConfigError(f"{source}: 'initial_condition': type explicit needs at least one of {', '.join(EXPLICIT_IC_KEYS)}")
 
-    dt = v.number("rates.physics_dt_s", None, min=1e-5, max=0.05) if v.has("rates.physics_dt_s") else None
-    sub = v.integer("rates.substeps", None, min=1, max=1000) if v.has("rates.substeps") else None
+    if v.has("rates"):
+        v.mapping("rates")
+    rates = load_from(v, Rates, "rates")
+    dt, sub = rates.physics_dt_s, rates.substeps
 
     ptype = v.choice("pilot.type", list(PILOT_TYPES), "doublet")
     pilot: dict[str, Any] = {"type": ptype, **as_mapping(load_from(v, PILOT_CONFIGS[ptype], "pilot"))}

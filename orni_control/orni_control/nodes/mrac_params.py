@@ -24,13 +24,13 @@ min_status_subscribers      0           lockstep: /orni/controller_status subscr
 """
 from __future__ import annotations
 
-from orni_sim.base.configio import load_yaml
-from orni_sim.base.errors import ConfigError
-from orni_sim.episode import PlantSpec
-from orni_sim.scenario import load_scenario
-
 from orni_control.core.mrac import MODES
 from orni_control.core.specs import ControllerSpec
+from orni_sim.base.configio import load_yaml
+from orni_sim.base.errors import ConfigError
+from orni_sim.base.schema import bounds
+from orni_sim.episode import PlantSpec
+from orni_sim.scenario import Rates, load_scenario
 
 #: gain parameters: the controller config's own dotted keys
 GAIN_KEYS = ("pi.kp_per_s", "pi.ki_per_s2", "pd.kp_per_s", "pd.kd", "adaptive_bias.learning_rate")
@@ -59,19 +59,16 @@ PARAMETERS = [
 
 def resolve(v) -> dict:
     """Validated parameter values (raises ConfigError naming the bad parameter)."""
-    def opt(name, fn):
-        return fn() if v.raw(name, None) is not None else None
-
     out = {
         "run_spec": v.string("run_spec"),
         "scenario": v.string("scenario"),
-        "mode": opt("mode", lambda: v.choice("mode", MODES)),
-        "adaptation": opt("adaptation", lambda: v.boolean("adaptation")),
-        "controller_config": opt("controller_config", lambda: v.string("controller_config")),
+        "mode": v.optional("mode", v.choice, MODES),
+        "adaptation": v.optional("adaptation", v.boolean),
+        "controller_config": v.optional("controller_config", v.string),
         "aircraft_config": v.string("aircraft_config"),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
-        "physics_dt_s": opt("physics_dt_s", lambda: v.number("physics_dt_s", min=1e-5, max=0.05)),
-        "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
+        "physics_dt_s": v.optional("physics_dt_s", v.number, **bounds(Rates, "physics_dt_s")),
+        "substeps": v.optional("substeps", v.integer, **bounds(Rates, "substeps")),
         "pilot_timeout_s": v.number("pilot_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "status_file": v.string("status_file"),
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),

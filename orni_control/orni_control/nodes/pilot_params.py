@@ -27,12 +27,12 @@ min_cmd_subscribers 1           lockstep: /orni/pilot_cmd subscriptions (mrac + 
 """
 from __future__ import annotations
 
+from orni_control.core.specs import PilotSpec
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
+from orni_sim.base.schema import as_mapping, bounds
 from orni_sim.episode import PlantSpec
-from orni_sim.scenario import load_scenario
-
-from orni_control.core.specs import PilotSpec
+from orni_sim.scenario import DoubletPilot, RampPilot, load_scenario
 
 COMMANDS = ("doublet", "step", "ramp", "csv", "none")
 
@@ -60,29 +60,27 @@ PARAMETERS = [
 #: parameter -> key of the scenario's pilot section
 _SPEC_KEYS = {"amplitude_radps": "amplitude_radps", "start_s": "start_s", "half_duration_s": "half_duration_s",
               "slope_radps2": "slope_radps2", "end_s": "end_s", "csv_file": "file"}
-_DEFAULTS = {"amplitude_radps": 0.1, "start_s": 20.0, "half_duration_s": 1.5, "slope_radps2": 0.1}
+#: defaults when the parameters alone define the command: the doublet's own (orni_sim.scenario.DoubletPilot)
+_DEFAULTS = {**as_mapping(DoubletPilot()), "slope_radps2": 0.1}
 _NEEDS = {"doublet": ("amplitude_radps", "start_s", "half_duration_s"), "step": ("amplitude_radps", "start_s"),
           "ramp": ("slope_radps2", "start_s", "end_s"), "csv": ("csv_file",), "none": ()}
 
 
 def resolve(v) -> dict:
     """Validated parameters and the resolved pilot spec (raises ConfigError naming the bad parameter)."""
-    def opt(name, fn):
-        return fn() if v.raw(name, None) is not None else None
-
     out = {
         "run_spec": v.string("run_spec"),
         "scenario": v.string("scenario"),
-        "command": opt("command", lambda: v.choice("command", COMMANDS)),
-        "amplitude_radps": opt("amplitude_radps", lambda: v.number("amplitude_radps", min=-5.0, max=5.0)),
-        "start_s": opt("start_s", lambda: v.number("start_s", min=0.0)),
-        "half_duration_s": opt("half_duration_s", lambda: v.number("half_duration_s", min=0.0, exclusive_min=True)),
-        "slope_radps2": opt("slope_radps2", lambda: v.number("slope_radps2", min=-5.0, max=5.0)),
-        "end_s": opt("end_s", lambda: v.number("end_s", min=0.0)),
-        "csv_file": opt("csv_file", lambda: v.string("csv_file")),
+        "command": v.optional("command", v.choice, COMMANDS),
+        "amplitude_radps": v.optional("amplitude_radps", v.number, **bounds(DoubletPilot, "amplitude_radps")),
+        "start_s": v.optional("start_s", v.number, **bounds(DoubletPilot, "start_s")),
+        "half_duration_s": v.optional("half_duration_s", v.number, **bounds(DoubletPilot, "half_duration_s")),
+        "slope_radps2": v.optional("slope_radps2", v.number, **bounds(RampPilot, "slope_radps2")),
+        "end_s": v.optional("end_s", v.number, **bounds(RampPilot, "end_s")),
+        "csv_file": v.optional("csv_file", v.string),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
         "rate_hz": v.number("rate_hz", min=0.0, exclusive_min=True, max=10000.0),
-        "control_dt_s": opt("control_dt_s", lambda: v.number("control_dt_s", min=1e-5, max=1.0)),
+        "control_dt_s": v.optional("control_dt_s", v.number, min=1e-5, max=1.0),
         "lookahead": v.boolean("lookahead"),
         "lookahead_steps": v.integer("lookahead_steps", min=1, max=5000),
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),

@@ -148,6 +148,11 @@ class Validator:
             raise self._err(key, f"must be a mapping, got {type(val).__name__}")
         return val
 
+    def optional(self, key: str, read, *args, **kw):
+        """``read(key, *args, **kw)`` (one of the accessors above) when ``key`` is set and not None,
+        else None: the node parameters whose unset value means "from the scenario"."""
+        return read(key, *args, **kw) if self.raw(key, None) is not None else None
+
     # -- completeness ----------------------------------------------------------
     def no_unknown_keys(self, under: str = "", allow: Iterable[str] = ()) -> None:
         """Raise ConfigError naming the first key (depth-first) that was never read."""

@@ -85,15 +85,18 @@ def load_from(v: Validator, cls: type, prefix: str) -> Any:
     return _build(cls, v, prefix + "." if prefix and not prefix.endswith(".") else prefix)
 
 
-def _build(cls: type, v: Validator, prefix: str) -> Any:
+def _entries(cls: type, prefix: str):
+    """(field, its metadata, its dotted file key, its type) of every field read from a file."""
     hints = _hints(cls)
-    kw = {}
     for f in fields(cls):
         md = _meta(f)
-        if md is None or not f.init:
-            continue
-        key = prefix + _key(f)
-        tp = hints[f.name]
+        if md is not None and f.init:
+            yield f, md, prefix + _key(f), hints[f.name]
+
+
+def _build(cls: type, v: Validator, prefix: str) -> Any:
+    kw = {}
+    for f, md, key, tp in _entries(cls, prefix):
         if md["kind"] == "section":
             if v.has(key):
                 v.mapping(key)
@@ -145,13 +148,7 @@ def describe(cls: type, prefix: str = "") -> list[dict]:
     """One row per file key: ``key``, ``type``, ``unit``, ``range``, ``default``, ``doc`` (for docs and
     the parameter tables)."""
     rows = []
-    hints = _hints(cls)
-    for f in fields(cls):
-        md = _meta(f)
-        if md is None or not f.init:
-            continue
-        key = prefix + _key(f)
-        tp = hints[f.name]
+    for f, md, key, tp in _entries(cls, prefix):
         if md["kind"] == "section":
             rows.extend(describe(tp, key + "."))
             continue
@@ -166,6 +163,15 @@ def describe(cls: type, prefix: str = "") -> list[dict]:
         rows.append({"key": key, "type": name, "unit": md["unit"], "range": rng,
                      "default": None if f.default is MISSING else f.default, "doc": md["doc"]})
     return rows
+
+
+def bounds(cls: type, name: str) -> dict:
+    """The range of field ``name`` of ``cls`` as Validator keywords (``min``, ``max``, ...): a node
+    parameter that sets the same value checks it with the same range."""
+    md = _meta(next(f for f in fields(cls) if f.name == name))
+    out = {k: md[k] for k in ("min", "max") if md[k] is not None}
+    out.update({k: True for k in ("exclusive_min", "exclusive_max") if md[k]})
+    return out
 
 
 def is_config(obj: Any) -> bool:

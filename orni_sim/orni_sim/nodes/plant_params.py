@@ -39,9 +39,10 @@ from dataclasses import dataclass
 
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
+from orni_sim.base.schema import bounds
 from orni_sim.episode import FailsafePolicy, PlantSpec, TailLimits
 from orni_sim.model.aircraft import resolve_aircraft
-from orni_sim.scenario import Failure, load_scenario
+from orni_sim.scenario import Failure, Rates, load_scenario
 
 _UNSET = None
 #: the parameters that define the run; with ``run_spec`` they come from the spec instead
@@ -79,27 +80,24 @@ PARAMETERS = [
 
 def resolve(v) -> dict:
     """Validated parameter values (raises ConfigError naming the bad parameter)."""
-    def opt(name, fn):
-        return fn() if v.raw(name, None) is not None else None
-
     out = {
         "run_spec": v.string("run_spec"),
         "scenario": v.string("scenario"),
         "aircraft_config": v.string("aircraft_config"),
         "timing": v.choice("timing", ["lockstep", "realtime"]),
-        "physics_dt_s": opt("physics_dt_s", lambda: v.number("physics_dt_s", min=1e-5, max=0.05)),
-        "substeps": opt("substeps", lambda: v.integer("substeps", min=1, max=1000)),
-        "duration_s": opt("duration_s", lambda: v.number("duration_s", min=0.0, max=1e6)),
-        "cm_alpha_scale": opt("cm_alpha_scale", lambda: v.number("cm_alpha_scale", min=-10.0, max=10.0)),
-        "tail_effectiveness": opt("tail_effectiveness", lambda: v.number("tail_effectiveness", min=-10.0, max=10.0)),
+        "physics_dt_s": v.optional("physics_dt_s", v.number, **bounds(Rates, "physics_dt_s")),
+        "substeps": v.optional("substeps", v.integer, **bounds(Rates, "substeps")),
+        "duration_s": v.optional("duration_s", v.number, min=0.0, max=1e6),
+        "cm_alpha_scale": v.optional("cm_alpha_scale", v.number, **bounds(Failure, "cm_alpha_scale")),
+        "tail_effectiveness": v.optional("tail_effectiveness", v.number, **bounds(Failure, "tail_effectiveness")),
         "command_timeout_s": v.number("command_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "failsafe_command": v.choice("failsafe_command", ["hold", "trim"]),
         "failsafe_action": v.choice("failsafe_action", ["end", "continue"]),
         "failsafe_end_after_s": v.number("failsafe_end_after_s", min=0.0, max=1e6),
         "failsafe_step_wait_s": v.number("failsafe_step_wait_s", min=0.0, max=60.0),
-        "tail_pitch_min_rad": opt("tail_pitch_min_rad", lambda: v.number("tail_pitch_min_rad", min=-3.2, max=3.2)),
-        "tail_pitch_max_rad": opt("tail_pitch_max_rad", lambda: v.number("tail_pitch_max_rad", min=-3.2, max=3.2)),
-        "tail_roll_limit_rad": opt("tail_roll_limit_rad", lambda: v.number("tail_roll_limit_rad", min=0.0, max=3.2)),
+        "tail_pitch_min_rad": v.optional("tail_pitch_min_rad", v.number, min=-3.2, max=3.2),
+        "tail_pitch_max_rad": v.optional("tail_pitch_max_rad", v.number, min=-3.2, max=3.2),
+        "tail_roll_limit_rad": v.optional("tail_roll_limit_rad", v.number, min=0.0, max=3.2),
         "startup_timeout_s": v.number("startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
         "min_state_subscribers": v.integer("min_state_subscribers", min=0, max=100),
         "min_clock_subscribers": v.integer("min_clock_subscribers", min=0, max=100),
