@@ -78,3 +78,36 @@ def test_plant_output_round_trip():
     vn = quat_rotate(out.quat_ned_frd, out.vel_body_fts)
     assert _close(d["velocity_world_enu_mps"], tuple(c * 0.3048 for c in frames.ned_to_enu(vn)))
     assert _close(frames.plant_output_to_ros(back), d, 1e-12)
+
+
+def test_series_to_wire_is_the_inverse_of_the_reader_schema():
+    """frames.series_to_state_wire / series_to_status_wire (the batch-to-recording writer) and
+    frames.state_series / status_series (the reader) are one schema both ways, and agree with the
+    per-vector converters the plant node uses."""
+    import numpy as np
+
+    from orni.episode import run_scenario
+
+    res = run_scenario("default")
+    S = res.series
+    rows = [0, 1, 100, 2000, 4500]
+    state_cols, status_cols = {}, {}
+    for i in rows:
+        get = lambda k, i=i: float(S[k][i])  # noqa: E731
+        for k, v in frames.series_to_state_wire(get).items():
+            state_cols.setdefault(k, []).append(v)
+        for k, v in frames.series_to_status_wire(get).items():
+            status_cols.setdefault(k, []).append(v)
+        w = frames.series_to_state_wire(get)
+        assert (w["position_enu_m.x"], w["position_enu_m.y"], w["position_enu_m.z"]) == \
+            frames.pos_ned_ft_to_enu_m((get("x_ned_ft"), get("y_ned_ft"), get("z_ned_ft")))
+        assert w["angular_velocity_body_flu_radps.y"] == -get("q_radps") != 0.0
+        assert frames.series_to_status_wire(get)["pitch_rate_cmd_flu_radps"] == frames.pitch_rate_to_flu(get("q_cmd_radps"))
+    state_cols["sim_time_s"] = [float(S["t_s"][i]) for i in rows]
+    status_cols["t_s"] = state_cols["sim_time_s"]
+    back = {**frames.state_series(state_cols), **frames.status_series(status_cols)}
+    for k, v in back.items():
+        if k == "t_s":
+            continue
+        np.testing.assert_allclose(v, S[k][rows], rtol=1e-14, atol=1e-15, err_msg=k)
+    assert frames.pitch_rate_from_flu(frames.pitch_rate_to_flu(0.1)) == 0.1 and frames.pitch_rate_to_flu(0.1) == -0.1

@@ -23,6 +23,7 @@ from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, orni_metadata,
 from orni.recording.mcap_writer import RecordingError
 from orni.report import plot_run
 from orni.scenario import make_pilot, parse_scenario
+from orni_sim.ros import frames
 
 HELP = "thesis-style PNG figures and metrics from an MCAP recording"
 
@@ -53,7 +54,7 @@ def doublet_window(rec, series) -> "tuple[tuple[float, float], str]":
     qc = np.asarray(series.get("q_cmd_radps", np.full(len(t), np.nan)), dtype=float)
     if "/orni/pilot_cmd" in rec.topics and not np.isfinite(qc).any():
         pc = rec.topics["/orni/pilot_cmd"]
-        t, qc = pc["t_s"], -np.asarray(pc["pitch_rate_cmd_flu_radps"], dtype=float)
+        t, qc = pc["t_s"], frames.pitch_rate_from_flu(np.asarray(pc["pitch_rate_cmd_flu_radps"], dtype=float))
     nz = np.flatnonzero(np.isfinite(qc) & (np.abs(qc) > 0))
     if nz.size:
         dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0

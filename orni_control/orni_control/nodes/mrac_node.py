@@ -106,7 +106,7 @@ class MracNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------------
     def _on_pilot(self, msg):
-        q = -msg.pitch_rate_cmd_flu_radps               # FLU +y -> thesis nose-up +
+        q = frames.pitch_rate_from_flu(msg.pitch_rate_cmd_flu_radps)      # FLU +y -> thesis nose-up +
         if not (q == q and abs(q) != float("inf")):
             # NaN / inf would poison the reference model and the integrator for good: hold the last
             self.counts["pilot_rejected"] += 1

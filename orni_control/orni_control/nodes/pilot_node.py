@@ -29,6 +29,7 @@ from rosgraph_msgs.msg import Clock
 
 from orni_msgs.msg import PilotCommand
 
+from orni_sim.ros import frames
 from orni_sim.ros import topics as T
 from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, run_node
 from orni_sim.ros.wire import WirePublisher, stamp_ns
@@ -90,7 +91,7 @@ class PilotNode(Node):
 
     def _publish(self, step, stamp, t_s):
         # thesis nose-up + -> FLU +y: the wire carries -q_cmd
-        self.wire.publish((stamp[0], stamp[1], step, -float(self.pilot.command(t_s))))
+        self.wire.publish((stamp[0], stamp[1], step, frames.pitch_rate_to_flu(float(self.pilot.command(t_s)))))
         self.n += 1
 
     def _send(self, pairs):

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from orni_sim.model.kinematics import quat_mul
+from orni_sim.model.kinematics import quat_from_euler, quat_mul
 from orni_sim.model.plant import PlantOutput
 
 FT_TO_M = 0.3048
@@ -277,6 +277,47 @@ STATUS_FLAGS = ("tail_pitch_saturated", "tail_pitch_rate_limited", "tail_roll_sa
 STATUS_WIRE_FIELDS = tuple([w for w, *_ in STATUS_SCHEMA] + list(STATUS_FLAGS))
 #: the series keys a ControllerStatus carries (orni.results.SERIES_UNITS)
 STATUS_SERIES_KEYS = tuple([k for _, _, k, _, _ in STATUS_SCHEMA if k] + list(STATUS_FLAGS))
+
+
+#: the scale of the way back (wire-to-thesis -> thesis-to-wire), the constants of the functions above
+_BACK = {1.0: 1.0, M_TO_FT: FT_TO_M, NM_TO_LBFFT: LBFFT_TO_NM}
+
+
+def pitch_rate_to_flu(q_radps: float) -> float:
+    """A thesis pitch rate or acceleration (nose-up +, FRD) as it goes on the wire (about FLU +y)."""
+    return FLIP * q_radps
+
+
+def pitch_rate_from_flu(q_flu: float) -> float:
+    """The way back of :func:`pitch_rate_to_flu`: a wire pitch rate (FLU +y) -> thesis sign (nose-up +)."""
+    return FLIP * q_flu
+
+
+def series_to_state_wire(get) -> dict:
+    """One sample of the thesis-unit series (``get(series key)``) -> the orni_msgs/State leaves it
+    determines (flattened names, SI, FLU/ENU), by STATE_SCHEMA: the inverse of :func:`state_series`.
+    The wings' summed moment is split equally; the orientation comes from the Euler angles."""
+    d = {}
+    for wire, key, sign, scale in STATE_SCHEMA:
+        d[wire] = sign * get(key) * _BACK[scale]
+    for key, wires, sign, scale in STATE_SUMS:
+        for w in wires:
+            d[w] = sign * (get(key) / len(wires)) * _BACK[scale]
+    eul = (get("phi_rad"), get("theta_rad"), get("psi_rad"))
+    for c, v in zip("xyzw", quat_ned_frd_to_enu_flu(quat_from_euler(*eul))):
+        d[f"orientation_enu_flu.{c}"] = v
+    return d
+
+
+def series_to_status_wire(get) -> dict:
+    """One sample of the series -> the numeric orni_msgs/ControllerStatus fields (the inverse of
+    :func:`status_series`; ``pitch_rate_flu_radps`` is the state's q)."""
+    d = {}
+    for wire, _attr, key, sign, scale in STATUS_SCHEMA:
+        d[wire] = sign * get(key if key is not None else "q_radps") * scale
+    for f in STATUS_FLAGS:
+        d[f] = bool(get(f))
+    return d
 
 
 def status_to_wire(st) -> dict:
