@@ -19,7 +19,6 @@ with the command that repairs the venv when ROS or orni_msgs is not importable).
 """
 from __future__ import annotations
 
-import fcntl
 import os
 import shutil
 import sys
@@ -33,29 +32,15 @@ for _p in (REPO_ROOT, REPO_ROOT / "orni_sim", REPO_ROOT / "orni_control"):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
-_DOMAIN_LOCK = None  # keeps the flock'd file open for the whole run
-
-
 def _claim_domain_id() -> int:
-    global _DOMAIN_LOCK
+    """ORNI_TEST_DOMAIN_ID, or a free ROS_DOMAIN_ID in 1..101 by the lock files `orni run` uses too
+    (orni.launch.claim_domain_id: the lock stays held for the whole test run)."""
     forced = os.environ.get("ORNI_TEST_DOMAIN_ID")
     if forced:
         return int(forced)
-    lockdir = Path(tempfile.gettempdir())
-    start = os.getpid() % 101
-    for k in range(101):
-        dom = 1 + (start + k) % 101
-        fh = open(lockdir / f"orni-ros-domain-{dom}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        fh.write(f"{os.getpid()}\n")
-        fh.flush()
-        _DOMAIN_LOCK = fh
-        return dom
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..101 (101 concurrent pytest runs?)")
+    from orni.launch import claim_domain_id
+
+    return claim_domain_id(1, 101)
 
 
 def _setup_env() -> Path:
