@@ -35,7 +35,7 @@ import sys
 
 import numpy as np
 
-from orni_sim import _episode_kernels as _ek
+from orni_sim.model import _episode_kernels as _ek
 from orni_sim.base.kernelkit import KernelSet
 from orni_sim.model import _kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend

@@ -30,6 +30,7 @@ call's compiled time.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -37,12 +38,21 @@ import numpy as np
 
 from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.model.aircraft import resolve_aircraft
-from orni_sim.model.backend import resolve_backend
+from orni_sim.model.backend import resolve_backend, warm_up as physics_warm_up
+from orni_sim.ros import frames
 from orni_sim.scenario import DIVERGENCE_LIMITS, divergence_limit_values, divergence_message, initial_state_of
+
+from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
+from orni_control.core.lateral import LateralPI
+from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.pid import PDController, PIController
+from orni_control.core.pilot import TimeSeries
+from orni_control.core.reference_model import ReferenceModel
 
 from orni import _lane_kernels as LK
 from orni.metrics import METRIC_SERIES, compute_metrics
 from orni.results import SERIES_UNITS, RunResult
+from orni.runspec import resolve_run
 
 SERIES_KEYS = tuple(SERIES_UNITS)
 assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
@@ -231,14 +241,6 @@ def warm_up() -> dict:
     types every caller passes (the classes of orni_control.core, the mrac / pilot nodes, the lane loop);
     returns timings in s.  ``python -m orni.lanes`` (the bootstrap runs it once after the flight model's
     ``python -m orni_sim.model.backend``)."""
-    from orni_sim.model.backend import warm_up as physics_warm_up
-    from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
-    from orni_control.core.lateral import LateralPI
-    from orni_control.core.pid import PDController, PIController
-    from orni_control.core.pilot import TimeSeries
-    from orni_control.core.reference_model import ReferenceModel
-    from orni.runspec import resolve_run
-
     times = {}
     t0 = time.perf_counter()
     if resolve_backend("numba") != "numba":
@@ -253,9 +255,6 @@ def warm_up() -> dict:
     TimeSeries([0.0, 1.0], [0.0, 1.0]).command(0.5)
     spec = resolve_run("default")
     ac = spec.plant.aircraft()
-    from orni_control.core.mrac import controller_input_from_model
-    from orni_sim.ros import frames
-
     ctrl = spec.controller.build(ac)
     out = spec.plant.build_plant(ac).reset()
     inp = controller_input_from_model(frames.controller_view(out))
@@ -264,8 +263,6 @@ def warm_up() -> dict:
     ctrl.inverse.solve(inp, 0.0, 0.1)
     times["controller_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    import dataclasses
-
     short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
                                 pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
     run_lanes([short], aircraft=ac)
@@ -276,8 +273,6 @@ def warm_up() -> dict:
 
 def main(argv=None) -> int:
     """``python -m orni.lanes``: compile / load the controller, pilot and lane kernels; print the timings."""
-    import sys
-
     d = warm_up()
     print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()))
     return 0 if d["backend"] == "numba" else 1

@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -26,6 +27,8 @@ ensure_ros_env()
 from orni_sim.base import kernelkit  # noqa: E402
 from orni_sim.base.errors import ConfigError  # noqa: E402
 from orni_sim.episode import CommandGate, StepResult, TailLimits  # noqa: E402
+from orni_sim.model import _episode_kernels as EK  # noqa: E402
+from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
 
@@ -239,8 +242,6 @@ def test_python_fallback_gives_the_compiled_bits(sample, lanes):
 
 
 def _shorten(spec, duration_s):
-    import dataclasses
-
     return dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=duration_s),
                                pilot=dataclasses.replace(spec.pilot, duration_s=duration_s))
 
@@ -292,9 +293,6 @@ def test_bad_lane_input_is_a_one_line_error(sample):
 def test_plain_form_is_the_compiled_kernels_code(mod):
     """The python form is not a transcription: each plain kernel is the compiled kernel's code object,
     and every kernel -- or kernel module, through its alias -- it calls is bound to the plain twin."""
-    from orni_sim import _episode_kernels as EK
-    from orni_sim.model.backend import kernels as physics_kernels
-
     plain_of = {"_sk": physics_kernels("python"), "_ek": EK.plain, "_ck": CK.kernels("python")}
     py, nb = mod.kernels("python"), mod.kernels("numba")
     assert nb is mod and py is not nb and len(mod.kernel.names) >= 4

@@ -482,8 +482,7 @@ def check(venv: Path) -> int:
 
 def kernels_key(venv: Path) -> str:
     model = ROOT / "orni_sim" / "orni_sim" / "model"
-    files = sorted(model.glob("*.py")) + [ROOT / "orni_sim" / "orni_sim" / "_episode_kernels.py",
-                                           ROOT / "orni_sim" / "orni_sim" / "base" / "kernelkit.py",
+    files = sorted(model.glob("*.py")) + [ROOT / "orni_sim" / "orni_sim" / "base" / "kernelkit.py",
                                            ROOT / "orni" / "_lane_kernels.py"]
     files += sorted((ROOT / "orni_control" / "orni_control" / "core").glob("*.py"))
     return hash_files([f for f in files if f.is_file()], extra=lock_key(venv))

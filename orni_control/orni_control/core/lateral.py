@@ -10,7 +10,20 @@ The step is the kernel ``_kernels.lateral_step`` (one source with the compiled M
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from orni_sim.base.schema import param
+
 from orni_control.core._kernels import StateSlots, kernels_for
+
+
+@dataclass(frozen=True, kw_only=True)
+class LateralConfig:
+    """``lateral:`` section (sec 5.7.3; gains tuned here, recorded in config/control_*.yaml)."""
+    enabled: bool = param(True, doc="tail-roll sideslip hold on/off")
+    kp: float = param(0.0, unit="rad/rad", min=-1e3, max=1e3, doc="tail roll per rad of sideslip error")
+    ki_per_s: float = param(0.0, unit="1/s", min=-1e3, max=1e3, doc="integral gain on the sideslip error")
+    yaw_rate_gain_s: float = param(0.0, unit="s", min=-1e3, max=1e3, doc="tail roll per rad/s of yaw rate r")
 
 
 class LateralPI(StateSlots):

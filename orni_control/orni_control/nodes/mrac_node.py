@@ -74,7 +74,7 @@ class MracNode(Node):
         self.get_logger().info(f"resolved parameters: {format_params(p)}; controller {spec.source}")
         self.lockstep = p["timing"] == "lockstep"
         self.qos = T.qos_reliable()
-        self.state_reader = WireReader(State, {"header.frame_id": "world"})
+        self.state_reader = WireReader(State, {"header.frame_id": T.STATE_FRAME_ID})
         self.state_values = StateValues(self.state_reader.names)
         self.sub_state = None if self.lockstep else self._subscribe_state()
         self.sub_pilot = self.create_subscription(PilotCommand, T.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
@@ -106,7 +106,7 @@ class MracNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------------
     def _on_pilot(self, msg):
-        q = -msg.pitch_rate_cmd_flu_radps               # FLU +y -> thesis nose-up +
+        q = frames.pitch_rate_from_flu(msg.pitch_rate_cmd_flu_radps)      # FLU +y -> thesis nose-up +
         if not (q == q and abs(q) != float("inf")):
             # NaN / inf would poison the reference model and the integrator for good: hold the last
             self.counts["pilot_rejected"] += 1

@@ -51,14 +51,15 @@ def load_yaml(path: "str | Path") -> dict:
 class Validator:
     """Typed, range-checked access to a nested mapping by dotted key."""
 
-    def __init__(self, data: dict, source: str = "config"):
+    def __init__(self, data: dict, source: str = "config", key_prefix: str = ""):
         self.data = data
         self.source = source
+        self.key_prefix = key_prefix          # prepended to keys in messages (a mapping inside a list)
         self.read: set[str] = set()
 
     # -- plumbing ------------------------------------------------------------
     def _err(self, key: str, msg: str) -> ConfigError:
-        return ConfigError(f"{self.source}: '{key}': {msg}")
+        return ConfigError(f"{self.source}: '{self.key_prefix}{key}': {msg}")
 
     def has(self, key: str) -> bool:
         return self._get(key, _MISSING) is not _MISSING
@@ -146,6 +147,11 @@ class Validator:
         if not isinstance(val, dict):
             raise self._err(key, f"must be a mapping, got {type(val).__name__}")
         return val
+
+    def optional(self, key: str, read, *args, **kw):
+        """``read(key, *args, **kw)`` (one of the accessors above) when ``key`` is set and not None,
+        else None: the node parameters whose unset value means "from the scenario"."""
+        return read(key, *args, **kw) if self.raw(key, None) is not None else None
 
     # -- completeness ----------------------------------------------------------
     def no_unknown_keys(self, under: str = "", allow: Iterable[str] = ()) -> None:

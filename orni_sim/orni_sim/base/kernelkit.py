@@ -1,6 +1,6 @@
 """The one-source pattern of ``orni_sim.model._kernels`` for the other kernel modules (docs/model.md sec 7).
 
-A kernel module (the episode rules ``orni_sim._episode_kernels``, the controller
+A kernel module (the episode rules ``orni_sim.model._episode_kernels``, the controller
 ``orni_control.core._kernels``, the lane loop ``orni._lane_kernels``) writes every equation once as a
 numba-compilable function and decorates it with its :class:`KernelSet`::
 

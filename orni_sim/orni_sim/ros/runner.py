@@ -31,8 +31,9 @@ import sys
 from typing import Any, Callable, Iterable
 
 from orni_sim.base.configio import Validator
-from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.ros.env import ensure_ros_env
+from orni_sim.ros.network import log_line
 
 #: parameter names every rclpy node accepts without declaring them itself
 _BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
@@ -177,8 +178,11 @@ def node_main(prog: str, module: str, cls: str, argv: "list[str] | None" = None)
     return run_node(prog, getattr(mod, cls), argv)
 
 
-def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status."""
+def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = None, *,
+             cli_options: bool = False) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status.
+    ``cli_options``: the node parsed its own command-line options (the recorder and the viewer), so
+    arguments outside ``--ros-args`` are not an error here."""
     # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
     # takes ~0.1 s) means a quiet exit 0, not a traceback or a -15.
     signal.signal(signal.SIGINT, _quiet_exit)
@@ -188,13 +192,12 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     except OrniError as err:
         print(f"{prog}: error: {err}", file=sys.stderr)
         return err.exit_code
-    from orni_sim.ros.network import log_line
 
     print(log_line(prog), file=sys.stderr, flush=True)
     args = list(sys.argv if argv is None else argv)
     try:
         import rclpy
-        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+        from rclpy.executors import ExternalShutdownException
         from rclpy.utilities import remove_ros_args
     except ImportError:
         if _STOP_REQUESTED:  # the SystemExit surfaced as a failed C-extension import
@@ -227,7 +230,7 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
         # the executor exists before the node logs anything, so a signal that
         # arrives right after start-up never interrupts its construction
         executor = make_executor()
-        extra = remove_ros_args(args=args)[1:]
+        extra = [] if cli_options else remove_ros_args(args=args)[1:]
         if extra:
             raise OrniError(f"unexpected argument {extra[0]!r} (node parameters go after "
                             f"--ros-args: --ros-args -p name:=value, or --params-file FILE)")
