@@ -12,6 +12,8 @@ script      row(s)                      ratio
 bench_model wing evaluation             plain Appendix A transcription / project (numba) time
             open-loop model             sim time / wall time of an open-loop run (RTF)
 bench_campaign  campaign                total simulated time / campaign wall time
+bench_lanes closed-loop lane step       lane step / open-loop model step (same trajectory)
+            lane throughput             scenario-s per wall-s against lanes per call, 1 and 2 processes
 bench_sil   lockstep SIL                per-step wall time / bare rclpy ping-pong round trip,
                                         the floor measured in the SAME run (both executors)
             real time                   jitter p99 / control period; overruns / steps;
@@ -56,6 +58,7 @@ for _p in (ROOT, ROOT / "orni_sim", ROOT / "orni_control"):
 SCRIPTS = {
     "model": ("bench_model.py", ["--seconds", "30", "--no-startup"], ["--seconds", "10", "--no-startup"]),
     "campaign": ("bench_campaign.py", ["--no-png"], ["--no-png"]),
+    "lanes": ("bench_lanes.py", [], ["--quick", "--lanes-per-call", "1,64", "--no-profile"]),
     "sil": ("bench_sil.py", ["--pingpong-n", "3000", "--rt-duration-s", "60"],
             ["--pingpong-n", "1000", "--rt-duration-s", "10", "--skip-record"]),
     "record": ("bench_record.py", ["--seconds", "10"], ["--seconds", "3"]),
@@ -145,6 +148,23 @@ def rows_campaign(j: dict) -> list:
     return [(f"Thesis campaign ({j.get('runs')} runs, {j.get('jobs')} jobs)",
              f"wall {_f(wall, '{:.1f}')} s", f"sim {sim:.0f} s in total",
              f"RTF {sim / wall:.0f}x" if wall else "n/a", f"<= {j.get('target_s', 30):g} s wall")]
+
+
+def rows_lanes(j: dict) -> list:
+    sc = j["step"]
+    rows = [(f"Closed-loop lane step, 30 s {sc['scenario']} (load {sc['load_start']:.2f})",
+             f"{sc['closed_loop_lane_us_per_step']:.2f} us/step",
+             f"open-loop step_eval {sc['open_loop_step_eval_us_per_step']:.2f} us, Plant.step "
+             f"{sc['open_loop_plant_step_us_per_step']:.2f} us (same trajectory)",
+             f"{sc['ratio_closed_to_open_step_eval']:.2f}x / {sc['ratio_closed_to_open_plant_step']:.2f}x",
+             f"<= {sc['target_ratio']:g}x")]
+    for r in j.get("throughput", []):
+        rows.append((f"Lane throughput, {r['jobs']} process(es), {r['lanes_per_call']} lanes/call "
+                     f"(load {r['load_start']:.2f})",
+                     f"{r['scenario_s_per_wall_s']:.0f} scenario-s per wall-s",
+                     f"{r['lanes']} lanes, {r['scenario_s_flown']:.0f} s flown in {r['wall_s']:.1f} s",
+                     "-", f">= {j.get('target_scenario_s_per_wall_s', 1000):g} (2 processes)"))
+    return rows
 
 
 def rows_sil(j: dict) -> list:
@@ -240,7 +260,7 @@ def rows_viewer(j: dict) -> list:
              f"<= {s.get('target_pct', 10):g} %")]
 
 
-ROWS = {"model": rows_model, "campaign": rows_campaign, "sil": rows_sil, "record": rows_record,
+ROWS = {"model": rows_model, "campaign": rows_campaign, "lanes": rows_lanes, "sil": rows_sil, "record": rows_record,
         "viewer": rows_viewer}
 HEADER = ("benchmark", "measured", "reference (same run)", "ratio", "target")
 
