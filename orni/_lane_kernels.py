@@ -26,7 +26,8 @@ Per-lane inputs (rows of 2-D arrays; lanes may differ in every value):
 kernels read only their ``n`` sections), ``Pc`` (the controller's nominal vector), ``cp`` / ``cs``
 (controller parameters / state), ``x`` (the initial 14-state), ``pp`` / ``tab`` (pilot), ``fail``
 (``[t_s, cm_alpha_scale, tail_effectiveness]`` rows sorted by onset, NaN = unchanged).
-Outputs: ``rows[row0[l] + k]`` (the series, pre-filled with NaN), ``res`` (``LR_*``).
+Outputs: ``rows[row0[l] + k]`` for k = 0 .. n_steps (the series; the samples a lane never reached are set
+to NaN), ``res`` (``LR_*``).
 """
 from __future__ import annotations
 
@@ -185,6 +186,7 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
     res[LR_BAD_IT] = np.nan
     res[LR_BAD_ROLL] = np.nan
     k = np.int64(0)
+    written = np.int64(0)
     while True:
         # 1. failures due at t_k (they act from the next physics step)
         while fi < nfail and _ek.failure_due(fail[fi, 0], t):
@@ -198,7 +200,8 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
         _ck.mrac_step(cp, cs, Pc, inp, _ck.pilot_command(pp, tab, t), st)
         # 4. the sample
         _record(rows, row0 + k, col, t, x, lo, euler, it_app, roll_app, st, cma, te)
-        res[LR_ROWS] = k + 1
+        written = k + 1
+        res[LR_ROWS] = written
         res[LR_T_LAST] = t
         if final or k >= nsteps:
             break
@@ -236,6 +239,10 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
                 res[LR_DIV_T] = t
     res[LR_END] = end
     res[LR_REJECTED] = rejected
+    # the samples never reached (a lane that ended early) are NaN, as the former batch loop left them
+    for r in range(written, nsteps + 1):
+        for c in range(rows.shape[1]):
+            rows[row0 + r, c] = np.nan
 
 
 @kernel

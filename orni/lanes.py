@@ -146,8 +146,9 @@ def _column_map(keys) -> np.ndarray:
     return col
 
 
-def _call(lanes: list, keys: tuple, backend: str) -> tuple:
-    """One compiled call over ``lanes``: (rows, row0, res, kernel wall time)."""
+def _call(lanes: list, keys: tuple, backend: str, buffer: "np.ndarray | None" = None) -> tuple:
+    """One compiled call over ``lanes``: (rows, row0, res, kernel wall time).  ``buffer``: a (rows x
+    len(keys)) array to record into when it is large enough (reused across calls: no fresh pages)."""
     n = len(lanes)
     ntab = max(ln.tab.shape[1] for ln in lanes)
     tab = np.zeros((n, 2, ntab))
@@ -162,7 +163,10 @@ def _call(lanes: list, keys: tuple, backend: str) -> tuple:
     for i, ln in enumerate(lanes):
         row0[i] = total
         total += ln.n_rows
-    rows = np.full((total, len(keys)), math.nan)
+    if buffer is not None and buffer.shape[0] >= total and buffer.shape[1] == len(keys):
+        rows = buffer[:total]
+    else:
+        rows = np.empty((total, len(keys)))
     res = np.zeros((n, LK.N_LR))
     cs = _stack([ln.cs for ln in lanes])
     args = (_stack([ln.lf for ln in lanes]), _stack([ln.P for ln in lanes]), _stack([ln.Pc for ln in lanes]),
@@ -206,9 +210,12 @@ def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_on
     keys = tuple(METRIC_SERIES) if metrics_only else SERIES_KEYS
     cache: dict = {}
     out = []
+    buffer = None
     for c0 in range(0, len(specs), lanes_per_call):
         lanes = [pack_lane(s, aircraft, cache) for s in specs[c0:c0 + lanes_per_call]]
-        rows, row0, res, kwall = _call(lanes, keys, b)
+        rows, row0, res, kwall = _call(lanes, keys, b, buffer)
+        if buffer is None or rows.shape[0] > buffer.shape[0]:
+            buffer = rows.base if rows.base is not None else rows
         flown = max(1.0, float(res[:, LK.LR_ROWS].sum()))
         for i, ln in enumerate(lanes):
             t0 = time.perf_counter()
