@@ -147,10 +147,11 @@ def step_cost(scenario: str = "default", repeats: int = 5) -> dict:
     xe = _replay(*args)
     same = bool(xe[11] == s["q_radps"][-1] and xe[7] == s["u_fts"][-1] and xe[2] == s["z_ned_ft"][-1])
     # interleaved (lane, replay, lane, replay, ...): the machine's load moves both alike; best of each
-    t_lane = t_open = math.inf
+    tl, to = [], []
     for _ in range(repeats):
-        t_lane = min(t_lane, L._call([lane], L.SERIES_KEYS, "numba")[3])      # the compiled call alone
-        t_open = min(t_open, _best(lambda: _replay(*args), 1))
+        tl.append(L._call([lane], L.SERIES_KEYS, "numba")[3])      # the compiled call alone
+        to.append(_best(lambda: _replay(*args), 1))
+    t_lane, t_open = min(tl), min(to)
     # Plant.step (the Python API) over the same commands
     plant = spec.plant.build_plant(ac)
 
@@ -178,6 +179,9 @@ def step_cost(scenario: str = "default", repeats: int = 5) -> dict:
             "closed_loop_lane_us_per_step": us(t_lane), "open_loop_step_eval_us_per_step": us(t_open),
             "open_loop_plant_step_us_per_step": us(t_plant), "python_loop_us_per_step": us(t_pyloop),
             "ratio_closed_to_open_step_eval": t_lane / t_open, "ratio_closed_to_open_plant_step": t_lane / t_plant,
+            "closed_loop_lane_us_per_step_median": us(float(np.median(tl))),
+            "open_loop_step_eval_us_per_step_median": us(float(np.median(to))),
+            "ratio_closed_to_open_step_eval_median": float(np.median(tl)) / float(np.median(to)),
             "target_ratio": 1.3, "load_start": l0, "load_end": load()}
 
 
@@ -262,6 +266,37 @@ def pieces(repeats: int = 5, n: int = 20000) -> dict:
         fn()
         out_us[name] = 1e6 * _best(fn, repeats) / n
     return out_us
+
+
+@njit(cache=True)
+def _libm_mix(n, nsin, nsqrt, npow, nasin, natan2, nlog):
+    """The libm calls of n control steps (the per-step counts of ``counts``), on varying arguments."""
+    acc = 0.0
+    x = 0.1
+    for _ in range(n):
+        for i in range(nsin):
+            x = x + 1e-3
+            acc += math.sin(x) + math.cos(x)
+        for i in range(nsqrt):
+            acc += math.sqrt(x + i)
+        for i in range(npow):
+            acc += (x + 5.0 + i) ** 2.58
+        for i in range(nasin):
+            acc += math.asin(0.3 * math.sin(x + i))
+        for i in range(natan2):
+            acc += math.atan2(x, 1.0 + i)
+        for i in range(nlog):
+            acc += math.log10(x + 2.0 + i)
+        x = x - 0.9 * nsin * 1e-3
+    return acc
+
+
+def libm_floor(c: dict, n: int = 2000, repeats: int = 5) -> float:
+    """us per control step of the libm calls alone (``c``: the flops dict of ``counts``)."""
+    args = (int(round(c.get("sin_calls", 0))), int(round(c.get("sqrt_calls", 0))), int(round(c.get("pow_calls", 0))),
+            int(round(c.get("asin_calls", 0))), int(round(c.get("atan2_calls", 0))), int(round(c.get("log10_calls", 0))))
+    _libm_mix(2, *args)
+    return 1e6 * _best(lambda: _libm_mix(n, *args), repeats) / n
 
 
 def counts(scenario: str = "default", steps: int = 600) -> dict:
@@ -404,12 +439,23 @@ def main(argv=None) -> int:
         l0 = load()
         out["pieces_us"] = pieces(repeats=3 if a.quick else 5)
         out["counts_per_step"] = counts(steps=200 if a.quick else 600)
+        c = out["counts_per_step"]
+        pu = out["pieces_us"]
+        out["floor"] = {
+            "libm_us_per_step": libm_floor(c["flops"]),
+            "wing_loads_us_per_step": c["wing_loads"] * pu["wing_loads (one wing, one instant)"],
+            "derivs_and_margins_us_per_step": (c["deriv"] * pu["deriv (loads + accelerations)"]
+                                               + c["stall_margin"] * pu["stall_margin (12 sections)"]),
+            "arith_ops_per_step": c["flops"]["arith_ops"], "libm_calls_per_step": c["flops"]["libm_calls"]}
         out["profile_load"] = [l0, load()]
         log(f"[load {l0:.2f} -> {load():.2f}] pieces (us per call): " +
             "; ".join(f"{k} {v:.2f}" for k, v in out["pieces_us"].items()))
-        c = out["counts_per_step"]
         log("per control step: " + ", ".join(f"{k} {v:.2f}" for k, v in c.items() if k != "flops"))
         log("floating-point work per control step: " + ", ".join(f"{k} {v:.0f}" for k, v in c["flops"].items()))
+        f = out["floor"]
+        log(f"floor per control step: the libm calls alone {f['libm_us_per_step']:.2f} us; the wing evaluations "
+            f"{f['wing_loads_us_per_step']:.2f} us; derivatives + stall margins {f['derivs_and_margins_us_per_step']:.2f} us "
+            f"({f['arith_ops_per_step']:.0f} arithmetic operations, upper bound, {f['libm_calls_per_step']:.0f} libm calls)")
     if a.json:
         print(json.dumps(out, indent=1))
     return 0

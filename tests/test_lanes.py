@@ -15,7 +15,14 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -45,6 +52,7 @@ from orni.runspec import resolve_run  # noqa: E402
 from orni.scenario import parse_scenario  # noqa: E402
 
 DOUBLET = {"type": "doublet", "amplitude_radps": 0.1, "start_s": 1.0, "half_duration_s": 0.75}
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _spec(name, mode="pi", adapt=True, over=None, fail=(), pilot=None, dur=4.0, ic=None, rates=None,
@@ -239,6 +247,46 @@ def test_python_fallback_gives_the_compiled_bits(sample, lanes):
     for n, a, b in zip(names, py, nb):
         assert _same_series(a.series, b.series) == [], n
         assert a.metrics == b.metrics and a.divergence_time_s == b.divergence_time_s, n
+
+
+_NO_NUMBA_RUN = textwrap.dedent("""
+    import dataclasses, hashlib, json
+    import numpy as np
+    from orni_sim.base import kernelkit
+    from orni_control.core import _kernels as CK
+    from orni import _lane_kernels as LK
+    from orni.lanes import run_lanes
+    from orni.runspec import resolve_run
+    assert kernelkit.NUMBA_ERROR and not hasattr(CK.mrac_step, "py_func") and not hasattr(LK.run_lane, "py_func")
+    assert CK.kernels("python") is CK and LK.kernels("numba") is LK
+    sp = resolve_run("pd_tail_half_abc")
+    sp = dataclasses.replace(sp, plant=dataclasses.replace(sp.plant, duration_s=0.5),
+                             pilot=dataclasses.replace(sp.pilot, duration_s=0.5))
+    r = run_lanes([sp])[0]
+    print(json.dumps({"sha": hashlib.sha256(np.array([r.series[k] for k in sorted(r.series)]).tobytes()).hexdigest(),
+                      "alpha": r.metrics["max_abs_alpha_rad"]}))
+""")
+
+
+def test_without_numba_the_same_kernel_source_runs_as_plain_python(tmp_path):
+    """numba missing (a stub that fails to import): the controller and lane kernels are the plain
+    functions themselves, one warning line, and a lane gives the compiled bits."""
+    fake = tmp_path / "fake" / "numba"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('No module named numba (test stub)')\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path / "fake"), str(REPO), str(REPO / "orni_sim"),
+                                         str(REPO / "orni_control")] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env.pop("ORNI_BACKEND", None)
+    r = subprocess.run([sys.executable, "-c", _NO_NUMBA_RUN], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    warn = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(warn) == 1 and warn[0].startswith("orni: warning: numba unavailable"), r.stderr
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    sp = _shorten(resolve_run("pd_tail_half_abc"), 0.5)
+    mine = L.run_lanes([sp], backend="numba")[0]
+    sha = hashlib.sha256(np.array([mine.series[k] for k in sorted(mine.series)]).tobytes()).hexdigest()
+    assert got["sha"] == sha and got["alpha"] == mine.metrics["max_abs_alpha_rad"] is not None
 
 
 def _shorten(spec, duration_s):
