@@ -179,7 +179,7 @@ def test_every_lane_is_bit_identical_to_the_sil_loop(sample, lanes):
         last = int(np.where(np.isfinite(q))[0][-1])
         assert np.all(np.isnan(q[last + 1:])) and last + 1 < len(q)
         assert r.series["t_s"][last] == r.divergence_time_s and r.sim_time_s == r.divergence_time_s
-        assert diverged_reason_of(r) in ("|theta| > 1.2 rad", "|alpha| > 1.0 rad")
+        assert r.divergence_reason in ("|theta| > 1.2 rad", "|alpha| > 1.0 rad")
     assert lanes["pd_cma_neg_one_diverges"].divergence_time_s == pytest.approx(2.215, abs=0.01)
     assert lanes["lateral_off_diverges"].divergence_time_s == pytest.approx(3.055, abs=0.02)
     for name, r in lanes.items():
@@ -197,10 +197,6 @@ def test_every_lane_is_bit_identical_to_the_sil_loop(sample, lanes):
     assert np.max(np.abs(s["pd_csv_pilot"]["q_cmd_radps"])) == pytest.approx(0.05, abs=1e-3)
     assert np.max(s["pi_multibody_ramp"]["q_cmd_radps"]) == pytest.approx(0.075)
     assert lanes["pi_substeps2_step"].control_dt_s == 0.005 and len(s["pi_substeps2_step"]["t_s"]) == 601
-
-
-def diverged_reason_of(r):
-    return r.divergence_reason
 
 
 def test_episode_and_orni_sim_are_one_lane(sample, lanes):

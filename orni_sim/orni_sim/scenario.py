@@ -42,7 +42,6 @@ key.  ``load_scenario(name_or_path)`` accepts a bare name (looked up as
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any

@@ -52,7 +52,6 @@ source with the compiled MRAC step); this class derives their parameter block on
 """
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np

@@ -36,8 +36,6 @@ s_A = cm_alpha_scale (the "A-matrix" error), s_B = tail_effectiveness (the "B-ma
 """
 from __future__ import annotations
 
-import math
-
 from orni_sim.model import _kernels
 from orni_sim.model.aircraft import TailParams
 from orni_sim.model.backend import default_kernels
