@@ -25,6 +25,7 @@ SUBCOMMANDS = {
     "trim": "trim",
     "sim": "sim",
     "campaign": "campaign",
+    "sweep": "sweep",
     "run": "run",
     "replay": "replay",
     "report": "report",

@@ -1,0 +1,53 @@
+"""``orni sweep SPEC.yaml -o DIR [--jobs N] [--dask local|ADDRESS] [--resume] [--json]``: robustness maps."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+HELP = ("run a parameter sweep (grid, list, uniform, normal, Latin hypercube) of a scenario on local processes "
+        "or Dask; write the result table (Parquet), the maps and report.md")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", help="sweep spec: a name (config/sweeps/<name>.yaml) or a path to a YAML file")
+    p.add_argument("-o", "--output", default=None, help="output directory (default ./sweeps/<sweep name>)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="local worker processes, or LocalCluster workers with --dask local (default: the CPUs)")
+    p.add_argument("--dask", default=None, metavar="local|ADDRESS",
+                   help="run the chunks on Dask: 'local' starts a LocalCluster on 127.0.0.1 (no dashboard); "
+                        "tcp://HOST:8786 uses an existing scheduler")
+    p.add_argument("--resume", action="store_true", help="complete an interrupted sweep in -o: run only the missing samples")
+    p.add_argument("--chunk-size", type=int, default=None,
+                   help="samples per task (default: about 8 chunks per worker, at most 512)")
+    p.add_argument("--lanes-per-call", type=int, default=None, help="lanes per orni.lanes.run_lanes call (default 64)")
+    p.add_argument("--csv", action="store_true", help="also write results.csv")
+    p.add_argument("--no-report", action="store_true", help="skip the figures and report.md")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    # the sweep machinery (pyarrow, numpy, the model) is imported here, not when `orni --help` builds the parser
+    from orni.sweep.run import DEFAULT_LANES_PER_CALL, run_sweep
+    from orni.sweep.spec import load_sweep
+
+    sw = load_sweep(args.spec)                       # validates every path: one line naming the key, exit 2
+    out = args.output or f"sweeps/{sw.name}"
+    s = run_sweep(sw, out, jobs=args.jobs, dask=args.dask, resume=args.resume,
+                  lanes_per_call=args.lanes_per_call or DEFAULT_LANES_PER_CALL, chunk_size=args.chunk_size,
+                  csv=args.csv, report=not args.no_report, progress=not args.json)
+    if args.json:
+        print(json.dumps(s, indent=1, default=str))
+    else:
+        rate = s["scenario_s_per_wall_s"]
+        print(f"sweep {s['sweep']}: {s['samples']} samples ({s['samples_run']} run now, {s['samples_resumed']} "
+              f"from earlier chunks), {s['diverged']} diverged; {s['sim_time_s_total']:.0f} scenario-s in "
+              f"{s['wall_time_s']:.1f} s" + (f" ({rate:.0f} scenario-s per wall-s on {s['executor']}, "
+                                              f"{s['jobs']} jobs)" if rate else ""), file=sys.stderr)
+        print(f"  table  {s['paths']['table']}" + (f"\n  csv    {s['paths']['csv']}" if "csv" in s["paths"] else ""),
+              file=sys.stderr)
+        if "report" in s["paths"]:
+            print(f"  report {s['paths']['report']}", file=sys.stderr)
+            for f in s["paths"]["figures"]:
+                print(f"  figure {f}", file=sys.stderr)
+    return 0

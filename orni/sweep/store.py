@@ -1,0 +1,164 @@
+"""A sweep's output directory: the manifest, the chunk files written as they arrive, the merged table.
+
+    DIR/sweep.json                  the manifest: the spec, its fingerprint, the sample count (written first)
+    DIR/samples.parquet             the design: sample, draw, seed and every parameter, one row per sample
+    DIR/chunks/part-<first>-<last>.parquet   one file per finished chunk (atomic: written, then renamed)
+    DIR/results.parquet             the merged table, one row per sample, sorted by sample (results.csv on request)
+
+A crash loses at most the chunks in flight: every finished chunk is already on disk, and
+``--resume`` runs only the samples that no chunk file holds.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from orni_sim.base.errors import ConfigError
+
+MANIFEST = "sweep.json"
+SAMPLES = "samples.parquet"
+CHUNKS = "chunks"
+TABLE = "results.parquet"
+CSV = "results.csv"
+#: the first columns of every result table, in this order
+LEAD = ("sample", "draw", "seed")
+TAIL_BASE = ("controller_mode", "abc", "sim_time_s")
+
+
+def columns_to_table(cols: dict) -> pa.Table:
+    """A pyarrow table from {name: list | ndarray}; numbers float64 (None = null), flags bool."""
+    arrays, names = [], []
+    for k, vals in cols.items():
+        if isinstance(vals, np.ndarray) and vals.dtype != object:
+            arr = pa.array(vals)
+        else:
+            vals = list(vals)
+            present = [x for x in vals if x is not None]
+            if present and all(isinstance(x, (bool, np.bool_)) for x in present):
+                arr = pa.array([None if x is None else bool(x) for x in vals], type=pa.bool_())
+            elif present and all(isinstance(x, (int, float, np.integer, np.floating)) for x in present):
+                typ = pa.int64() if k in LEAD else pa.float64()
+                arr = pa.array([None if x is None else (int(x) if k in LEAD else float(x)) for x in vals], type=typ)
+            elif not present:
+                arr = pa.array(vals, type=pa.float64())
+            else:
+                arr = pa.array([None if x is None else str(x) for x in vals], type=pa.string())
+        arrays.append(arr)
+        names.append(k)
+    return pa.table(arrays, names=names)
+
+
+def write_atomic(table: pa.Table, path: Path) -> Path:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def chunk_path(out: Path, first: int, last: int) -> Path:
+    return out / CHUNKS / f"part-{first:09d}-{last:09d}.parquet"
+
+
+def chunk_files(out: Path) -> list:
+    d = out / CHUNKS
+    return sorted(d.glob("part-*.parquet")) if d.is_dir() else []
+
+
+def done_samples(out: Path) -> np.ndarray:
+    """Every sample index some chunk file holds (sorted, unique)."""
+    parts = []
+    for f in chunk_files(out):
+        try:
+            parts.append(pq.read_table(f, columns=["sample"]).column("sample").to_numpy())
+        except (pa.ArrowInvalid, OSError, KeyError) as exc:
+            raise ConfigError(f"{f}: not a readable chunk file ({type(exc).__name__}); delete it and --resume") from None
+    return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+
+def drop_partial(out: Path) -> int:
+    """Delete leftovers of writes a crash interrupted (never renamed into place)."""
+    n = 0
+    d = out / CHUNKS
+    if d.is_dir():
+        for f in d.glob(".part-*.tmp"):
+            f.unlink(missing_ok=True)
+            n += 1
+    return n
+
+
+def read_manifest(out: Path) -> "dict | None":
+    p = out / MANIFEST
+    if not p.is_file():
+        return None
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{p}: unreadable manifest ({type(exc).__name__}); use another -o") from None
+
+
+def write_json(path: Path, data: dict) -> Path:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=str) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def merge(out: Path, n_samples: int) -> pa.Table:
+    """Read every chunk file into one table sorted by sample; check that every sample is there once.
+
+    A sample in two chunk files (a chunk re-run after a crash between its write and the next one's)
+    must hold the same row in both; the merged table keeps one."""
+    files = chunk_files(out)
+    if not files:
+        raise ConfigError(f"{out / CHUNKS}: no chunk files")
+    tables = [pq.read_table(f) for f in files]
+    order: list = []
+    for t in tables:
+        for name in t.column_names:
+            if name not in order:
+                order.append(name)
+    schema = pa.unify_schemas([t.schema for t in tables], promote_options="permissive")
+    fields = {f.name: f.type for f in schema}
+    tables = [_conform(t, order, fields) for t in tables]
+    table = pa.concat_tables(tables)
+    idx = table.column("sample").to_numpy()
+    sort = np.argsort(idx, kind="stable")
+    table = table.take(pa.array(sort))
+    idx = idx[sort]
+    dup = np.flatnonzero(np.diff(idx) == 0)
+    if len(dup):
+        keep = np.ones(len(idx), dtype=bool)
+        for i in dup:
+            a = table.slice(int(i), 1).to_pylist()[0]
+            b = table.slice(int(i) + 1, 1).to_pylist()[0]
+            if json.dumps(a, sort_keys=True, default=str) != json.dumps(b, sort_keys=True, default=str):
+                raise ConfigError(f"{out}: sample {int(idx[i])} is in two chunk files with different results")
+            keep[i + 1] = False
+        table = table.filter(pa.array(keep))
+        idx = idx[keep]
+    if len(idx) != n_samples or (len(idx) and (idx[0] != 0 or idx[-1] != n_samples - 1)):
+        missing = n_samples - len(idx)
+        raise ConfigError(f"{out}: the chunk files hold {len(idx)} of {n_samples} samples ({missing} missing); --resume")
+    return table
+
+
+def _conform(t: pa.Table, order: list, fields: dict) -> pa.Table:
+    cols = []
+    for name in order:
+        if name in t.column_names:
+            c = t.column(name)
+            cols.append(c.cast(fields[name]) if c.type != fields[name] else c)
+        else:
+            cols.append(pa.nulls(t.num_rows, type=fields[name]))
+    return pa.table(cols, names=order)
+
+
+def write_csv(table: pa.Table, path: Path) -> Path:
+    pacsv.write_csv(table, path)
+    return path
