@@ -140,7 +140,7 @@ def assign(node: dict, parts: tuple, value: Any, op: str, where: str) -> None:
         return
     cur = node[last] if (isinstance(last, int) or last in node) else None
     if cur is None:
-        raise ConfigError(f"{where}: op {op} needs a value in the base, and the base does not set this key")
+        raise ConfigError(f"{where}: op {op}: the base has no value here (unknown key?)")
     node[last] = apply_op(cur, value, op, where)
 
 
@@ -367,7 +367,7 @@ class Sweep:
         try:
             sc = parse_scenario(sc_raw, source=self.base_source, name=self.base_name)
         except ConfigError as exc:
-            raise ConfigError(f"{self._culprit(values, 'scenario')}: {exc}") from None
+            raise ConfigError(f"{self._culprit(values, 'scenario', exc)}: {exc}") from None
         ctrl: dict = {}
         for parts, val, op, where in ctrl_items:
             if parts[0] in MODES and parts[0] != sc.mode:
@@ -375,8 +375,7 @@ class Sweep:
             if op != "set":
                 cur = _get(ctrl, parts, _get(self._controller_base(sc), parts))
                 if cur is None:
-                    raise ConfigError(f"{where}: op {op} needs a value in the base, and the controller config "
-                                      f"does not set this key")
+                    raise ConfigError(f"{where}: op {op}: the controller config has no value here (unknown key?)")
                 val = apply_op(copy.deepcopy(cur), val, op, where)
             assign(ctrl, parts, val, "set", where)
         overrides = None
@@ -385,12 +384,12 @@ class Sweep:
             try:
                 ac = aircraft_from_mapping(ac_raw, source=self.aircraft_source)
             except ConfigError as exc:
-                raise ConfigError(f"{self._culprit(values, 'aircraft')}: {exc}") from None
+                raise ConfigError(f"{self._culprit(values, 'aircraft', exc)}: {exc}") from None
             overrides = aircraft_diff(self.base_aircraft(), ac) or None
         try:
             return resolve_run(sc, aircraft=ac, aircraft_overrides=overrides, controller_overrides=ctrl or None)
         except ConfigError as exc:
-            raise ConfigError(f"{self._culprit(values, 'controller')}: {exc}") from None
+            raise ConfigError(f"{self._culprit(values, 'controller', exc)}: {exc}") from None
 
     def row_mode(self, values: dict) -> str:
         """The controller mode of a sample (from the scenario keys alone, without resolving it)."""
@@ -400,11 +399,25 @@ class Sweep:
                 assign(sc_raw, parts, val, op, where)
         return str(_get(sc_raw, ("controller", "mode"), ""))
 
-    def _culprit(self, values: dict, root: str) -> str:
+    def _culprit(self, values: dict, root: str, exc: Exception) -> str:
+        """Which parameter (or `set` entry) the key named in ``exc`` belongs to."""
+        m = re.search(r"'([^']+)':", str(exc))
+        key = m.group(1) if m else ""
+
+        def hit(text: str) -> bool:
+            rel = text.split(".", 1)[1] if "." in text else ""
+            return bool(key) and (key == rel or key.startswith((rel + ".", rel + "[")) or
+                                  rel.startswith((key + ".", key + "[")))
+
+        for p in self.parameters:
+            for r, _, text in p.paths:
+                if r == root and hit(text):
+                    return f"{self.source}: 'parameters.{p.name}' ({text} = {values.get(p.name)!r})"
+        for r, _, text, _ in self.fixed:
+            if r == root and hit(text):
+                return f"{self.source}: 'set.{text}'"
         names = [p.name for p in self.parameters if any(q[0] == root for q in p.paths)]
-        if any(f[0] == root for f in self.fixed):
-            names.append("set")
-        what = ", ".join(f"{n} = {values.get(n)!r}" for n in names if n != "set")
+        what = ", ".join(f"{n} = {values.get(n)!r}" for n in names)
         return f"{self.source}: sample with {what or 'the set values'}"
 
     # -- description --------------------------------------------------------------------------
