@@ -93,30 +93,36 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path):
 
     from orni.sweep.dask_exec import local_cluster
 
-    sw = parse_sweep(map_raw(duration_s=8.0, n=(3, 1)), "map.yaml")     # 12 samples, ~0.15 s each
+    sw = parse_sweep(map_raw(duration_s=12.0, n=(3, 1)), "map.yaml")     # 12 samples, ~0.2 s each
     ref = run_sweep(sw, tmp_path / "ref", jobs=1, report=False, progress=False)
     cluster = local_cluster(2)
     killed: dict = {}
+    stop = threading.Event()
     try:
         addr = cluster.scheduler_address
         assert addr.startswith("tcp://127.0.0.1:")
         with Client(addr) as watch:
-            def kill_one(chunk, res):
-                if killed:
-                    return
-                t_end = time.monotonic() + 10
-                while time.monotonic() < t_end:
+            watch.wait_for_workers(2)
+            pids = watch.run(os.getpid)
+
+            def kill_first_busy_worker():
+                # as soon as a worker holds a task of the sweep: SIGKILL it (its nanny restarts it)
+                while not stop.is_set() and not killed:
                     busy = {w: list(ks) for w, ks in watch.processing().items() if ks}
                     if busy:
                         w, keys = sorted(busy.items())[0]
-                        pid = watch.run(os.getpid, workers=[w])[w]
-                        os.kill(pid, signal.SIGKILL)
-                        killed.update(worker=w, pid=pid, keys=keys)
+                        os.kill(pids[w], signal.SIGKILL)
+                        killed.update(worker=w, pid=pids[w], keys=keys)
                         return
-                    time.sleep(0.01)
+                    time.sleep(0.005)
 
-            s = run_sweep(sw, tmp_path / "dask", dask=addr, chunk_size=1, report=False, progress=False,
-                          on_chunk=kill_one)
+            th = threading.Thread(target=kill_first_busy_worker, daemon=True)
+            th.start()
+            try:
+                s = run_sweep(sw, tmp_path / "dask", dask=addr, chunk_size=2, report=False, progress=False)
+            finally:
+                stop.set()
+                th.join(timeout=10)
     finally:
         cluster.close()
     assert killed, "no task was in flight to kill"
@@ -124,9 +130,9 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path):
     samples = t.column("sample").to_pylist()
     assert samples == list(range(12))                               # nothing lost, nothing twice
     assert t.equals(pq.read_table(ref["paths"]["table"]))           # and equal to the local run
-    assert len(store.chunk_files(tmp_path / "dask")) == 12
+    assert len(store.chunk_files(tmp_path / "dask")) == 6
     lines = [json.loads(x) for x in (tmp_path / "dask" / "timing.jsonl").read_text().splitlines()]
-    assert sorted(x["chunk"] for x in lines) == sorted({x["chunk"] for x in lines}) and len(lines) == 12
+    assert len(lines) == 6 and len({x["chunk"] for x in lines}) == 6  # each chunk taken once
     # the chunks that were on the killed worker came back from another process: Dask re-ran them
     rerun = [x for x in lines if any(x["chunk"] in k for k in killed["keys"])]
     assert rerun and all(x["pid"] != killed["pid"] for x in rerun)

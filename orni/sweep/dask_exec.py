@@ -2,7 +2,8 @@
 
 ``--dask local`` starts ``distributed.LocalCluster`` with the keywords of
 :func:`orni_sim.ros.network.dask_local_cluster_kwargs`: the scheduler, the nannies and the workers
-bind 127.0.0.1, and there is no dashboard (Dask's default ``:8787`` listens on every interface).
+bind 127.0.0.1, and there is no dashboard (Dask's default ``:8787`` listens on every interface); the
+scheduler's plain HTTP routes (health, metrics) take an ephemeral port on 127.0.0.1.
 ``--dask tcp://HOST:8786`` connects to a scheduler someone started (``dask scheduler`` and ``dask
 worker``, or dask-jobqueue on SLURM); orni starts nothing there, it only connects out.
 
@@ -20,7 +21,7 @@ import distributed
 from distributed import Client, LocalCluster, as_completed
 
 from orni_sim.base.errors import ConfigError, OrniError
-from orni_sim.ros.network import dask_local_cluster_kwargs
+from orni_sim.ros.network import dask_local_cluster_kwargs, loopback_address
 
 
 class DaskError(OrniError):
@@ -28,9 +29,15 @@ class DaskError(OrniError):
 
 
 def local_cluster(n_workers: int) -> LocalCluster:
-    """A LocalCluster on 127.0.0.1: ``n_workers`` single-threaded worker processes, no dashboard."""
+    """A LocalCluster on 127.0.0.1: ``n_workers`` single-threaded worker processes, no dashboard.
+
+    The scheduler serves its plain HTTP routes (health, Prometheus metrics, JSON info) even without a
+    dashboard; with ``dashboard_address=None`` it would take 127.0.0.1:8787, so it is given an
+    ephemeral port on 127.0.0.1 instead (two sweeps, or someone's own dashboard, never collide)."""
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, protocol="tcp",
-                        silence_logs=logging.ERROR, **dask_local_cluster_kwargs(dashboard=False))
+                        silence_logs=logging.ERROR,
+                        scheduler_kwargs={"dashboard": False, "dashboard_address": loopback_address(0)},
+                        **dask_local_cluster_kwargs(dashboard=False))
 
 
 def connect(address: str, timeout_s: float = 15.0) -> Client:

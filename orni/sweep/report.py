@@ -85,7 +85,7 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple:
     d = 1 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
+    return (0.0 if k == 0 else max(0.0, c - h), 1.0 if k == n else min(1.0, c + h))
 
 
 def groups(cols: dict) -> list:
@@ -255,8 +255,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
     vmin = max(float(np.min(fly_rms)), 1e-4) if len(fly_rms) else 1e-3
     vmax = max(float(np.max(fly_rms)), vmin * 10) if len(fly_rms) else 1.0
     norm = LogNorm(vmin=vmin, vmax=vmax)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.55")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.55")
     fig, axs = plt.subplots(len(abcs), len(modes), figsize=(5.2 * len(modes) + 1.2, 4.3 * len(abcs)),
                             squeeze=False, sharex=True, sharey=True)
     im = None
@@ -312,8 +311,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
             # symmetric log: the few large benefits do not wash out the many small ones (or the harm)
             lin = min(1e-3, lim / 10)
             bn = SymLogNorm(linthresh=lin, linscale=0.6, vmin=-lim, vmax=lim, base=10)
-            bcmap = plt.get_cmap("RdBu").copy()
-            bcmap.set_bad("0.55")
+            bcmap = plt.get_cmap("RdBu").with_extremes(bad="0.55")
             fig, axs = plt.subplots(1, len(ds), figsize=(5.2 * len(ds) + 1.2, 5.0), squeeze=False, sharey=True)
             X, Y = np.meshgrid(xs, ys)
             for j, (m, (d, f0, f1, r0)) in enumerate(ds.items()):
