@@ -20,10 +20,13 @@ bench_sil   lockstep SIL                per-step wall time / bare rclpy ping-pon
 bench_record recorder                   messages recorded / published; msg/s per core of CPU
             replay                      replay speed (x real time) unthrottled
 bench_viewer viewer slowdown            lockstep ms/step with recorder + viewer / recorder only
+bench_sweep sweep throughput            scenario-s per wall-s against lanes per call (run_lanes),
+                                        against jobs, local processes against Dask LocalCluster
 ==========  ==========================  ===================================================
 
 ``--quick``: shorter runs (open loop 10 s, ping-pong 1000, real time 10 s, recorder 3 s, no
-campaign PNGs, lockstep without the recorder+viewer run) -- for a smoke test, not for the README.
+campaign PNGs, lockstep without the recorder+viewer run, sweeps of 10-s runs on a 3x3 grid) -- for a
+smoke test, not for the README.
 ``--markdown``: the README table, headed by the machine (nproc, CPU model from /proc/cpuinfo,
 python) and the date.  ``--json``: everything (the raw JSON of each script too) on stdout.
 
@@ -60,6 +63,7 @@ SCRIPTS = {
             ["--pingpong-n", "1000", "--rt-duration-s", "10", "--skip-record"]),
     "record": ("bench_record.py", ["--seconds", "10"], ["--seconds", "3"]),
     "viewer": ("bench_viewer.py", ["--pairs", "8", "--duration-s", "15"], ["--pairs", "1", "--duration-s", "5"]),
+    "sweep": ("bench_sweep.py", [], ["--quick"]),
 }
 
 
@@ -240,8 +244,39 @@ def rows_viewer(j: dict) -> list:
              f"<= {s.get('target_pct', 10):g} %")]
 
 
+def rows_sweep(j: dict) -> list:
+    rows = []
+    base = (j.get("lanes") or [{}])[0].get("scenario_s_per_wall_s")
+    tgt = j.get("target_scenario_s_per_wall_s", 1000)
+    for r in j.get("lanes", []):
+        rows.append((f"Sweep: run_lanes, {r['lanes_per_call']} lanes per call, 1 process ({j.get('lane_engine', '')})",
+                     f"{r['scenario_s_per_wall_s']:.1f} scenario-s/wall-s ({1e3 * r['wall_per_lane_s']:.0f} ms per "
+                     f"{j.get('duration_s', 30):g}-s lane)",
+                     f"{r['samples']} samples of the shipped grid ({r['diverged']} diverge)",
+                     f"{r['scenario_s_per_wall_s'] / base:.2f}x 1 lane/call" if base else "n/a", "-"))
+    j1, jn, dk = j.get("jobs_1"), j.get("jobs_n"), j.get("dask_local")
+    if j1 and jn:
+        rows.append((f"Sweep: {jn['samples']} samples of the shipped grid ({j.get('grid')}), {jn['label']}",
+                     f"{jn['scenario_s_per_wall_s']:.1f} scenario-s/wall-s (wall {jn['wall_s']:.1f} s)",
+                     f"1 job {j1['scenario_s_per_wall_s']:.1f} scenario-s/wall-s", f"{j['speedup_jobs']:.2f}x", "-"))
+    if dk and jn:
+        rows.append((f"Sweep: the same on a {dk['label']}",
+                     f"{dk['scenario_s_per_wall_s']:.1f} scenario-s/wall-s (wall {dk['wall_s']:.1f} s, start-up "
+                     f"{j.get('dask_startup_s', 0):.1f} s)",
+                     f"local processes {jn['scenario_s_per_wall_s']:.1f}", f"{j['dask_vs_processes']:.2f}x",
+                     "tables identical" if j.get("tables_identical") else "TABLES DIFFER"))
+    if j.get("best_scenario_s_per_wall_s") is not None:
+        ps = j.get("per_sample", {})
+        rows.append(("Sweep throughput against the target (2 cores, 30-s scenario)",
+                     f"best {j['best_scenario_s_per_wall_s']:.0f} scenario-s/wall-s",
+                     f"per sample {1e3 * ps.get('wall_s', 0):.0f} ms = lane {1e3 * ps.get('lane_s', 0):.0f} + resolve "
+                     f"{1e3 * ps.get('resolve_s', 0):.1f} + rest {1e3 * ps.get('rest_s', 0):.1f} ms",
+                     f"{j['best_scenario_s_per_wall_s'] / tgt:.2f}x target", f">= {tgt:g} scenario-s/wall-s"))
+    return rows
+
+
 ROWS = {"model": rows_model, "campaign": rows_campaign, "sil": rows_sil, "record": rows_record,
-        "viewer": rows_viewer}
+        "viewer": rows_viewer, "sweep": rows_sweep}
 HEADER = ("benchmark", "measured", "reference (same run)", "ratio", "target")
 
 

@@ -33,9 +33,14 @@ def run(args: argparse.Namespace) -> int:
 
     sw = load_sweep(args.spec)                       # validates every path: one line naming the key, exit 2
     out = args.output or f"sweeps/{sw.name}"
-    s = run_sweep(sw, out, jobs=args.jobs, dask=args.dask, resume=args.resume,
-                  lanes_per_call=args.lanes_per_call or DEFAULT_LANES_PER_CALL, chunk_size=args.chunk_size,
-                  csv=args.csv, report=not args.no_report, progress=not args.json)
+    try:
+        s = run_sweep(sw, out, jobs=args.jobs, dask=args.dask, resume=args.resume,
+                      lanes_per_call=args.lanes_per_call or DEFAULT_LANES_PER_CALL, chunk_size=args.chunk_size,
+                      csv=args.csv, report=not args.no_report, progress=not args.json)
+    except KeyboardInterrupt:
+        print(f"orni sweep: interrupted; the finished chunks are in {out}/chunks: "
+              f"orni sweep {args.spec} -o {out} --resume completes it", file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(s, indent=1, default=str))
     else:

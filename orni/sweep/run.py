@@ -169,14 +169,24 @@ def _executor_local(sweep: Sweep, chunks: list, jobs: int, lanes_per_call: int):
         for c in chunks:
             yield c, run_chunk(sweep, c.samples, lanes_per_call)
         return
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as ex:
-        futs = {ex.submit(run_chunk, sweep, c.samples, lanes_per_call): c for c in chunks}
-        try:
-            for f in cf.as_completed(futs):
-                yield futs[f], f.result()
-        finally:
-            for f in futs:
-                f.cancel()
+    ex = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"))
+    futs = {ex.submit(run_chunk, sweep, c.samples, lanes_per_call): c for c in chunks}
+    finished = False
+    try:
+        for f in cf.as_completed(futs):
+            yield futs[f], f.result()
+        finished = True
+    finally:
+        if finished:
+            ex.shutdown(wait=True)
+        else:   # an error, Ctrl-C or a closed generator: drop the queued chunks, stop the running ones now
+            procs = list(getattr(ex, "_processes", {}).values())
+            ex.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            for p in procs:
+                p.join(timeout=5)
 
 
 def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = None, resume: bool = False,
