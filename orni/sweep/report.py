@@ -143,11 +143,22 @@ def analyse(sw: Sweep, table: pa.Table) -> dict:
         out["groups"].append({"mode": key[0], "abc": key[1], "label": gname(key), "n": n, "diverged": dv,
                               "not_tracking": nt, "p_diverged": dv / n, "p_diverged_ci95": wilson(dv, n),
                               "p_not_tracking": nt / n, "p_not_tracking_ci95": wilson(nt, n),
+                              "fails": nt, "p_fails": nt / n, "p_fails_ci95": wilson(nt, n),
                               "rms_median_radps": float(np.median(rms)) if len(rms) else None,
                               "rms_p95_radps": float(np.percentile(rms, 95)) if len(rms) else None})
     axes = map_axes(sw)
     if axes is not None:
         out["map"] = _analyse_map(sw, cols, axes)
+    fly = ~cols["diverged"] & np.isfinite(cols[RMS])
+    sens = []
+    for p in sw.random_parameters:
+        x = cols[p.name].astype(float)
+        if fly.sum() > 10 and np.std(x[fly]) > 0:
+            lo, hi = np.percentile(x[fly], [10, 90])
+            sens.append({"parameter": p.name, "r": float(np.corrcoef(x[fly], cols[RMS][fly])[0, 1]),
+                         "rms_low_decile_radps": float(np.median(cols[RMS][fly & (x <= lo)])),
+                         "rms_high_decile_radps": float(np.median(cols[RMS][fly & (x >= hi)]))})
+    out["sensitivity"] = sorted(sens, key=lambda d: -abs(d["r"]))
     return out
 
 
@@ -386,7 +397,12 @@ def plot_mc(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                 ax.hist(v, bins=40, histtype="step", lw=1.4, label=f"{gname(gkey)} (n = {len(v)})")
         if key == RMS_AVG:
             thr = TRACK_FRACTION * float(np.median(amplitude(sw, cols)))
-            ax.axvline(thr, color="k", ls="--", lw=1, label=f"tracks below {thr:g} rad/s")
+            top = np.nanmax(cols[key][fly]) if fly.any() else thr
+            if thr <= 1.3 * top:
+                ax.axvline(thr, color="k", ls="--", lw=1, label=f"tracks below {thr:g} rad/s")
+            else:
+                ax.text(0.98, 0.95, f"all below the tracking limit\n{thr:g} rad/s ({TRACK_FRACTION:.0%} of the doublet)",
+                        transform=ax.transAxes, ha="right", va="top", fontsize=8)
         ax.set_xlabel(text)
         ax.set_ylabel("samples")
         ax.grid(True, lw=0.3)
@@ -462,16 +478,25 @@ def report_markdown(sw: Sweep, a: dict, figures: list, summary: "dict | None" = 
         L += [f"![{Path(f).stem}]({Path(f).name})", ""]
     if "map" in a:
         L += _map_text(a["map"])
-    L += ["## Per configuration", "",
-          "| configuration | samples | diverged | P(diverged), 95 % CI | not tracking | P(not tracking), 95 % CI | "
-          "median RMS of the runs that fly (rad/s) | 95th percentile |",
+    mc = bool(sw.random_parameters)
+    L += ["## Failure probability" if mc else "## Per configuration", "",
+          "| configuration | samples | departs | P(departs), 95 % CI | fails (departs or does not track) | "
+          "P(fails), 95 % CI | median RMS of the runs that fly (rad/s) | 95th percentile |",
           "|---|---|---|---|---|---|---|---|"]
     for g in a["groups"]:
         L.append(f"| {g['label']} | {g['n']} | {g['diverged']} | {_pct(g['p_diverged'])} ({_ci(g['p_diverged_ci95'])}) | "
-                 f"{g['not_tracking']} | {_pct(g['p_not_tracking'])} ({_ci(g['p_not_tracking_ci95'])}) | "
+                 f"{g['fails']} | {_pct(g['p_fails'])} ({_ci(g['p_fails_ci95'])}) | "
                  f"{_f4(g['rms_median_radps'])} | {_f4(g['rms_p95_radps'])} |")
-    L += ["", "Intervals: Wilson score, 95 %. " + ("For a grid these are fractions of the grid, not probabilities."
-                                                   if "map" in a else "")]
+    L += ["", "Intervals: Wilson score, 95 % (with no failure in n samples the upper bound is about 3.8 / n). "
+          + ("For a grid these are fractions of the grid, not probabilities." if "map" in a else "")]
+    if a.get("sensitivity"):
+        L += ["", "## What matters", "",
+              "The tracking error against each sampled parameter (runs that fly): correlation, and the median RMS "
+              "of the samples in the parameter's lowest and highest tenth.", "",
+              "| parameter | r | median RMS, lowest 10 % (rad/s) | highest 10 % (rad/s) |", "|---|---|---|---|"]
+        for d in a["sensitivity"]:
+            L.append(f"| `{d['parameter']}` | {d['r']:+.2f} | {d['rms_low_decile_radps']:.4f} | "
+                     f"{d['rms_high_decile_radps']:.4f} |")
     if summary:
         L += ["", f"Ran {summary.get('samples_run')} samples on {summary.get('executor')} ({summary.get('jobs')} jobs), "
                   f"lane engine: {summary.get('lane_engine')}."]
