@@ -63,18 +63,21 @@ def bench_sweep_spec(grid_n: int, duration_s: float):
 
 
 def lanes_rows(sw, lanes: list, log) -> list:
-    n_max = max(max(lanes), 8)
-    idx = np.linspace(0, sw.n_samples - 1, n_max).astype(np.int64) if n_max <= sw.n_samples else \
-        np.arange(n_max) % sw.n_samples
-    table = sw.samples(idx)
-    specs = [sw.resolve(Sweep.sample_values(table, i)) for i in range(len(idx))]
-    lanes_mod.run_lanes(specs[:1], lanes_per_call=1)          # warm: kernels loaded, trim cached
+    def specs_for(n: int) -> list:
+        """n samples spread evenly over the whole grid (every row sees the grid's mix of flying and
+        diverging runs; past the grid's size the grid repeats)."""
+        idx = np.floor(np.arange(n) * (sw.n_samples / n)).astype(np.int64) % sw.n_samples
+        table = sw.samples(idx)
+        return [sw.resolve(Sweep.sample_values(table, i)) for i in range(n)]
+
+    lanes_mod.run_lanes(specs_for(1), lanes_per_call=1)          # warm: kernels loaded, trim cached
     rows = []
     for L in lanes:
         n = max(L, 8)
+        specs = specs_for(n)
         log(f"bench_sweep: run_lanes, {L} lanes per call, {n} samples ...")
         t0 = time.perf_counter()
-        res = lanes_mod.run_lanes(specs[:n], lanes_per_call=L)
+        res = lanes_mod.run_lanes(specs, lanes_per_call=L)
         wall = time.perf_counter() - t0
         sim = float(sum(r.sim_time_s for r in res))
         rows.append({"lanes_per_call": L, "samples": n, "wall_s": wall, "sim_s": sim,
@@ -156,12 +159,12 @@ def main(argv=None) -> int:
     res["floor_scenario_s_per_wall_s_per_core"] = j1["sim_s"] / j1["lanes_s"]
     res["best_scenario_s_per_wall_s"] = max(jn["scenario_s_per_wall_s"], dk["scenario_s_per_wall_s"])
     # 1,000,000 samples of this mix: core-hours at the measured per-sample cost (jobs 1), and the wall
-    # time on N nodes of C cores at the measured parallel efficiency of jobs N
+    # time on N nodes of C cores with every core busy (the chunks are independent; the parallel
+    # efficiency measured here, on a 2-core machine shared with other jobs, is reported beside it)
     eff = res["speedup_jobs"] / a.jobs
     core_h = 1e6 * per_sample / 3600.0
-    res["estimate_1M"] = {"core_hours": core_h, "parallel_efficiency": eff,
-                          "wall_h": {f"{n} nodes x {c} cores": core_h / (n * c * min(1.0, eff))
-                                     for n, c in ((1, 2), (10, 32), (100, 32))}}
+    res["estimate_1M"] = {"core_hours": core_h, "per_sample_core_s": per_sample, "parallel_efficiency_here": eff,
+                          "wall_h": {f"{n} nodes x {c} cores": core_h / (n * c) for n, c in ((1, 2), (10, 32), (100, 32))}}
     res["wall_s"] = time.perf_counter() - t_all
     res["load_avg_end"] = os.getloadavg()[0]
     if a.json:
@@ -183,8 +186,8 @@ def main(argv=None) -> int:
           f"{res['floor_scenario_s_per_wall_s_per_core']:.0f} scenario-s/wall-s per core; target "
           f"{TARGET_SCENARIO_S_PER_WALL_S:g} on 2 cores: best {res['best_scenario_s_per_wall_s']:.0f}")
     e = res["estimate_1M"]
-    print(f"  1,000,000 samples: {e['core_hours']:.0f} core-hours; " +
-          "; ".join(f"{k}: {v:.1f} h" for k, v in e["wall_h"].items()))
+    print(f"  1,000,000 samples: {e['core_hours']:.0f} core-hours ({e['per_sample_core_s']:.3f} core-s each); " +
+          "; ".join(f"{k}: " + (f"{v:.1f} h" if v >= 1 else f"{60 * v:.1f} min") for k, v in e["wall_h"].items()))
     return 0
 
 

@@ -206,7 +206,8 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
         grids[key] = (fly, rms)
         res["fly"][gname(key)] = {
             "flies": int(fly.sum()), "of": int(fly.size),
-            "by_y": [{"y": float(y), "x_flies": _intervals(xs, fly[j])} for j, y in enumerate(ys)],
+            "by_y": [{"y": float(y), "x_flies": _intervals(xs, fly[j]), "x_tracks": _intervals(xs, tr_grid[key][j] > 0.5)}
+                     for j, y in enumerate(ys)],
             "tracks": int((tr_grid[key] > 0.5).sum())}
     for m in ("pi", "pd"):
         if (m, False) in grids and (m, True) in grids:
@@ -515,6 +516,13 @@ def _map_text(m: dict) -> list:
     for j, y in enumerate(m["ys"]):
         L.append(f"| {y:.3f} | " + " | ".join(m["fly"][n]["by_y"][j]["x_flies"] for n in names) + " |")
     L += ["", "Flies at: " + "; ".join(f"{n} {m['fly'][n]['flies']} of {m['fly'][n]['of']} points" for n in names) + ".", ""]
+    L += ["## Where each controller tracks", "",
+          f"Tracks = flies and the cycle-averaged RMS of q − q_model is below {TRACK_FRACTION:.0%} of the doublet amplitude.", "",
+          "| " + label(m["y"]) + " | " + " | ".join(f"{n}: tracks at" for n in names) + " |",
+          "|---|" + "---|" * len(names)]
+    for j, y in enumerate(m["ys"]):
+        L.append(f"| {y:.3f} | " + " | ".join(m["fly"][n]["by_y"][j]["x_tracks"] for n in names) + " |")
+    L += ["", "Tracks at: " + "; ".join(f"{n} {m['fly'][n]['tracks']} of {m['fly'][n]['of']} points" for n in names) + ".", ""]
     if m["abc"]:
         L += ["## Where the ABC helps", ""]
         for mode, s in m["abc"].items():
