@@ -20,7 +20,7 @@ import uuid
 import distributed
 from distributed import Client, LocalCluster, as_completed
 
-from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.base.errors import OrniError
 from orni_sim.ros.network import dask_local_cluster_kwargs, loopback_address
 
 
@@ -40,9 +40,7 @@ def local_cluster(n_workers: int) -> LocalCluster:
                         **dask_local_cluster_kwargs(dashboard=False))
 
 
-def connect(address: str, timeout_s: float = 15.0) -> Client:
-    if not address.startswith(("tcp://", "tls://", "ucx://", "inproc://")):
-        raise ConfigError(f"--dask: {address!r}: must be 'local' or a scheduler address such as tcp://HOST:8786")
+def connect(address: str, timeout_s: float = 10.0) -> Client:
     try:
         return Client(address, timeout=f"{timeout_s}s")
     except (OSError, TimeoutError) as exc:

@@ -39,6 +39,8 @@ from orni.sweep import store
 from orni.sweep.spec import Sweep, fingerprint, load_sweep
 
 DEFAULT_LANES_PER_CALL = 64
+#: the scheduler address schemes --dask accepts (besides "local")
+DASK_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
 MAX_AUTO_CHUNK = 512
 
 
@@ -204,6 +206,8 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
         raise ConfigError(f"--lanes-per-call: must be >= 1, got {lanes_per_call}")
     if chunk_size is not None and chunk_size < 1:
         raise ConfigError(f"--chunk-size: must be >= 1, got {chunk_size}")
+    if dask is not None and dask != "local" and not str(dask).startswith(DASK_SCHEMES):
+        raise ConfigError(f"--dask: {dask!r}: must be 'local' or a scheduler address such as tcp://HOST:8786")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"-o {out}: exists and is not a directory")
