@@ -196,6 +196,11 @@ class Parameter:
     def random(self) -> bool:
         return self.kind in RANDOM_KINDS
 
+    @property
+    def size(self) -> int:
+        """Number of points of a grid parameter."""
+        return len(self.args["values"]) if self.kind == "values" else int(self.args["n"])
+
     def points(self) -> list:
         if self.kind == "values":
             return list(self.args["values"])
@@ -245,7 +250,7 @@ class Sweep:
 
     @property
     def n_grid(self) -> int:
-        return int(np.prod([len(p.points()) for p in self.grid_parameters])) if self.grid_parameters else 1
+        return math.prod(p.size for p in self.grid_parameters)
 
     @property
     def n_samples(self) -> int:
@@ -267,7 +272,7 @@ class Sweep:
         out: dict = {"sample": idx, "draw": r.astype(np.int64), "seed": seeds_all[r]}
         grid = self.grid_parameters
         if grid:
-            sizes = [len(p.points()) for p in grid]
+            sizes = [p.size for p in grid]
             coords = np.unravel_index(g, sizes) if len(idx) else [np.zeros(0, dtype=np.int64)] * len(grid)
             for p, c in zip(grid, coords):
                 pts = p.points()
