@@ -2,12 +2,13 @@
 
 Each sub-command lives in its own module ``orni/cli/<name>.py`` exposing
 
-    HELP: str                                   # one-line description
     def add_arguments(parser: argparse.ArgumentParser) -> None
     def run(args: argparse.Namespace) -> int    # exit status
 
-and is listed in ``SUBCOMMANDS`` below.  ``--json`` output goes to stdout;
-progress and human chatter go to stderr.
+and is listed with its one-line help in ``SUBCOMMANDS`` below.  Only the module of the command
+being run is imported (a plug-in table: ``orni --help`` loads none of them, ``orni sim`` loads the
+flight model but not Dask or the recorder).  ``--json`` output goes to stdout; progress and human
+chatter go to stderr.
 """
 from __future__ import annotations
 
@@ -15,20 +16,23 @@ import argparse
 import importlib
 import sys
 
-from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import OrniError
+from orni_sim.ros.env import ensure_ros_env
 
-#: sub-command name -> module under orni.cli
+#: sub-command name -> (module under orni.cli, one-line help)
 SUBCOMMANDS = {
-    "aero": "aero",
-    "tail": "tail",
-    "trim": "trim",
-    "sim": "sim",
-    "campaign": "campaign",
-    "run": "run",
-    "replay": "replay",
-    "report": "report",
-    "mcap": "mcap_cmd",
+    "aero": ("aero", 'wing aerodynamics over one flapping cycle: mean/min/max lift, thrust, pitching moment'),
+    "tail": ("tail", 'tail forces and moments (body FRD, lbf and lbf ft about the cg) at a tail angle of attack'),
+    "trim": ("trim", 'trim: tail angle and state of the periodic (limit-cycle) trim near 15.65 ft/s'),
+    "sim": ("sim", 'run a scenario closed loop without ROS (plant + MRAC + pilot); write a result file'),
+    "campaign": ("campaign", "run the thesis's experiment matrix in parallel processes and write a Markdown "
+                             "report with figures"),
+    "sweep": ("sweep", "run a parameter sweep (grid, list, uniform, normal, Latin hypercube) of a scenario on "
+                       "local processes or Dask; write the result table (Parquet), the maps and report.md"),
+    "run": ("run", 'run the ROS 2 SIL graph (plant, mrac, pilot, recorder, viewer) on a scenario and print its metrics'),
+    "replay": ("replay", 'republish a recording onto ROS topics with /clock, or convert it to a rerun .rrd'),
+    "report": ("report", 'thesis-style PNG figures and metrics from an MCAP recording'),
+    "mcap": ("mcap_cmd", 'inspect (info) or repair (recover) an MCAP recording'),
 }
 
 
@@ -39,20 +43,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: "str | None" = None) -> argparse.ArgumentParser:
+    """The ``orni`` parser; only ``command``'s module is imported and given its arguments."""
     parser = _Parser(prog="orni", description="orni: Slow Hawk ornithopter SIL stack")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name, modname in SUBCOMMANDS.items():
-        try:
+    for name, (modname, help_text) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == command:
             mod = importlib.import_module(f"orni.cli.{modname}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"orni.cli.{modname}":
-                continue  # sub-command not implemented yet
-            raise
-        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP)
-        mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+            mod.add_arguments(p)
+            p.set_defaults(_run=mod.run)
     return parser
+
+
+def _command(argv: "list[str]") -> "str | None":
+    """The sub-command named on the command line (the first argument that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: "list[str] | None" = None) -> int:
@@ -61,7 +67,8 @@ def main(argv: "list[str] | None" = None) -> int:
     except OrniError as err:
         print(f"orni: error: {err}", file=sys.stderr)
         return err.exit_code
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)

@@ -8,8 +8,6 @@ from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.wing_mst import WingMST
 
-HELP = "wing aerodynamics over one flapping cycle: mean/min/max lift, thrust, pitching moment"
-
 
 def add_arguments(p):
     p.add_argument("--freq-hz", type=finite("--freq-hz", 0.0), default=None, help="flapping frequency (Hz), default yaml (3.24)")

@@ -5,13 +5,10 @@ import argparse
 import json
 import sys
 
-from orni_sim.base.errors import ConfigError
-from orni_sim.model.trim import TRIM_MODES
-
 from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
 from orni.scenario import load_scenario
-
-HELP = "run the thesis's experiment matrix in parallel processes and write a Markdown report with figures"
+from orni_sim.base.errors import ConfigError
+from orni_sim.model.trim import TRIM_MODES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -16,8 +16,6 @@ from orni.recording.replay import replay
 from orni.recording.rerun_views import recording_to_rrd
 from orni_sim.ros.network import log_line
 
-HELP = "republish a recording onto ROS topics with /clock, or convert it to a rerun .rrd"
-
 
 def add_arguments(p) -> None:
     p.add_argument("file", help="recording (.mcap)")

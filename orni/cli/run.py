@@ -58,8 +58,6 @@ from orni.report import plot_run
 from orni.runspec import resolve_run
 from orni.scenario import load_scenario, make_pilot, resolve_scenario_path
 
-HELP = "run the ROS 2 SIL graph (plant, mrac, pilot, recorder, viewer) on a scenario and print its metrics"
-
 #: -p names that belong to the run spec (the rest are node parameters)
 SPEC_PARAMS = {"plant": ("physics_dt_s", "substeps", "duration_s", "cm_alpha_scale", "tail_effectiveness"),
                "mrac": ("mode", "adaptation"), "pilot": ("amplitude_radps", "start_s", "half_duration_s")}

@@ -11,8 +11,6 @@ from orni.report import plot_run
 from orni.scenario import load_scenario
 from orni_sim.base.errors import ConfigError
 
-HELP = "run a scenario closed loop without ROS (plant + MRAC + pilot); write a result file"
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario name (config/scenarios/<name>.yaml) or path to a YAML file")

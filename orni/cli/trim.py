@@ -6,8 +6,6 @@ from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.tail import tail_loads
 from orni_sim.model.trim import periodic_trim
 
-HELP = "trim: tail angle and state of the periodic (limit-cycle) trim near 15.65 ft/s"
-
 
 def add_arguments(p):
     p.add_argument("--mode", choices=["airspeed", "level", "frequency"], default=None,
