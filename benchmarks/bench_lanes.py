@@ -135,7 +135,7 @@ def step_cost(scenario: str = "default", repeats: int = 5) -> dict:
     l0 = load()
     spec = resolve_run(scenario)
     ac = spec.plant.aircraft()
-    res = L.run_lanes([spec], aircraft=ac)[0]                       # warm (and the series to replay)
+    res = L.run_lanes([spec], aircraft=ac, metrics_only=False)[0]   # warm (and the series to replay)
     lane = L.pack_lane(spec, aircraft=ac)
     n = lane.n_rows - 1
     s = res.series
@@ -304,7 +304,7 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
     floating-point work (arithmetic operations, libm calls) -- counted on the kernels' plain-Python
     form replaying the first ``steps`` steps of the scenario's closed-loop trajectory."""
     spec = resolve_run(scenario)
-    res = L.run_lanes([spec])[0]
+    res = L.run_lanes([spec], metrics_only=False)[0]
     s = res.series
     lane = L.pack_lane(spec)
     cmds = np.stack([s["tail_pitch_rad"][1:], s["tail_roll_rad"][1:], s["cm_alpha_scale"][:-1],

@@ -1,8 +1,9 @@
 """The lane engine: N closed-loop runs ("lanes") per call of ONE compiled loop (issue 14 part 4).
 
     from orni.lanes import run_lanes
-    results = run_lanes([resolve_run("default"), resolve_run("pd_nominal")])     # list[RunResult]
-    results = run_lanes(specs, lanes_per_call=64, metrics_only=True)             # metrics, no series
+    results = run_lanes(specs, lanes_per_call=64)                     # list[RunResult]: metrics, no series
+    results = run_lanes(specs, lanes_per_call=8, metrics_only=False)  # ... and every series (orni sim's)
+    results[0].metrics, .diverged, .divergence_time_s, .sim_time_s, .wall_time_s
 
 Each lane is a :class:`orni.runspec.RunSpec`: lanes may differ in any value of it (aircraft mass,
 inertia, cg, tail limits, trim mode ...; controller mode, gains, adaptation, every option; failures;
@@ -20,8 +21,9 @@ NaN-filled buffer at per-lane offsets), so lanes of any step size, substeps, dur
 sections share a call; ``specs`` are only cut into calls of ``lanes_per_call`` lanes (which bounds the
 memory: a 30-s lane keeps 6001 x 41 float64 = 1.9 MiB of series, 0.56 MiB with ``metrics_only``).
 
-``metrics_only``: the kernel records only the series ``compute_metrics`` reads
-(:data:`orni.metrics.METRIC_SERIES`), the metrics are the same values, ``series`` is ``{}``.
+``metrics_only`` (default, for sweeps: ``orni sweep`` runs through this): the kernel records only the
+series ``compute_metrics`` reads (:data:`orni.metrics.METRIC_SERIES`), the metrics are the same values,
+``series`` is ``{}``; ``metrics_only=False`` keeps every series (:func:`run_lane`, ``orni sim``).
 ``backend``: ``numba`` (compiled) or ``python`` (the same kernel code as plain Python, about 30x
 slower); default ``$ORNI_BACKEND`` or numba (``orni_sim.model.backend``).
 
@@ -55,6 +57,8 @@ from orni.results import SERIES_UNITS, RunResult
 from orni.runspec import resolve_run
 
 SERIES_KEYS = tuple(SERIES_UNITS)
+#: which engine this module is (``orni sweep`` and benchmarks/bench_sweep.py record it)
+ENGINE = "compiled: orni._lane_kernels.run_lanes (numba; the same code as plain Python without it)"
 assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
 
 DEFAULT_LANES_PER_CALL = 64
@@ -195,12 +199,12 @@ def _reason(lane: _Lane, res: np.ndarray, backend: str) -> str:
     return ""
 
 
-def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_only: bool = False,
+def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_only: bool = True,
               backend: "str | None" = None, aircraft=None) -> list:
     """Run every RunSpec of ``specs`` as a lane; returns their RunResults in the same order.
 
-    ``lanes_per_call``: lanes per compiled call (>= 1); ``metrics_only``: keep no series (see the module
-    docstring); ``backend``: numba | python; ``aircraft``: one already built Aircraft for every lane
+    ``lanes_per_call``: lanes per compiled call (>= 1); ``metrics_only``: keep no series (the default; see
+    the module docstring); ``backend``: numba | python; ``aircraft``: one already built Aircraft for every lane
     (a campaign variant's), else each spec's own (built once per distinct aircraft).
     """
     specs = list(specs)

@@ -152,7 +152,7 @@ def _same_series(a: dict, b: dict) -> list:
 @pytest.fixture(scope="module")
 def lanes(sample):
     """The whole sample in ONE compiled call."""
-    return dict(zip(sample, L.run_lanes(list(sample.values()), lanes_per_call=len(sample))))
+    return dict(zip(sample, L.run_lanes(list(sample.values()), lanes_per_call=len(sample), metrics_only=False)))
 
 
 # ------------------------------------------------------------------ bit-identity
@@ -206,7 +206,7 @@ def test_episode_and_orni_sim_are_one_lane(sample, lanes):
     for name in ("pd_tail_half_abc", "pd_cma_neg_one_diverges"):
         alone = Episode(sample[name]).run()
         assert _same_series(alone.series, lanes[name].series) == [] and alone.metrics == lanes[name].metrics
-    small = dict(zip(names, L.run_lanes([sample[n] for n in names], lanes_per_call=3)))
+    small = dict(zip(names, L.run_lanes([sample[n] for n in names], lanes_per_call=3, metrics_only=False)))
     for n in names:
         assert _same_series(small[n].series, lanes[n].series) == [], n
         assert small[n].metrics == lanes[n].metrics and small[n].divergence_reason == lanes[n].divergence_reason
@@ -224,6 +224,8 @@ def test_metrics_only_gives_the_same_metrics_without_series(sample, lanes):
         assert (r.diverged, r.divergence_time_s, r.sim_time_s) == (lanes[name].diverged, lanes[name].divergence_time_s,
                                                                     lanes[name].sim_time_s)
         assert r.wall_time_s > 0.0
+    assert [r.metrics for r in L.run_lanes(specs[:2])] == [lanes[n].metrics for n in list(sample)[:2]]   # the default
+    assert L.run_lanes(specs[:1])[0].series == {} and "compiled" in L.ENGINE
     # compute_metrics reads nothing else when the window is given
     full = lanes["pi_cma_half_abc"].series
     sub = {k: full[k] for k in METRIC_SERIES}
@@ -238,8 +240,8 @@ def test_python_fallback_gives_the_compiled_bits(sample, lanes):
     for n in names:
         sp = sample[n]
         specs.append(sp if n.endswith("diverges") else _shorten(sp, 1.5))
-    py = L.run_lanes(specs, backend="python")
-    nb = L.run_lanes(specs, backend="numba")
+    py = L.run_lanes(specs, backend="python", metrics_only=False)
+    nb = L.run_lanes(specs, backend="numba", metrics_only=False)
     for n, a, b in zip(names, py, nb):
         assert _same_series(a.series, b.series) == [], n
         assert a.metrics == b.metrics and a.divergence_time_s == b.divergence_time_s, n
@@ -258,7 +260,7 @@ _NO_NUMBA_RUN = textwrap.dedent("""
     sp = resolve_run("pd_tail_half_abc")
     sp = dataclasses.replace(sp, plant=dataclasses.replace(sp.plant, duration_s=0.5),
                              pilot=dataclasses.replace(sp.pilot, duration_s=0.5))
-    r = run_lanes([sp])[0]
+    r = run_lanes([sp], metrics_only=False)[0]
     print(json.dumps({"sha": hashlib.sha256(np.array([r.series[k] for k in sorted(r.series)]).tobytes()).hexdigest(),
                       "alpha": r.metrics["max_abs_alpha_rad"]}))
 """)
@@ -280,7 +282,7 @@ def test_without_numba_the_same_kernel_source_runs_as_plain_python(tmp_path):
     assert len(warn) == 1 and warn[0].startswith("orni: warning: numba unavailable"), r.stderr
     got = json.loads(r.stdout.strip().splitlines()[-1])
     sp = _shorten(resolve_run("pd_tail_half_abc"), 0.5)
-    mine = L.run_lanes([sp], backend="numba")[0]
+    mine = L.run_lanes([sp], backend="numba", metrics_only=False)[0]
     sha = hashlib.sha256(np.array([mine.series[k] for k in sorted(mine.series)]).tobytes()).hexdigest()
     assert got["sha"] == sha and got["alpha"] == mine.metrics["max_abs_alpha_rad"] is not None
 

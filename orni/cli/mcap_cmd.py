@@ -14,8 +14,6 @@ from orni.recording.mcap_reader import check_mcap_file
 from orni.recording.mcap_writer import RecordingError
 from orni.recording.recover import recover
 
-HELP = "inspect (info) or repair (recover) an MCAP recording"
-
 
 def add_arguments(p) -> None:
     sub = p.add_subparsers(dest="mcap_verb", metavar="VERB", parser_class=type(p))

@@ -25,8 +25,6 @@ from orni.report import plot_run
 from orni.scenario import make_pilot, parse_scenario
 from orni_sim.ros import frames
 
-HELP = "thesis-style PNG figures and metrics from an MCAP recording"
-
 
 def add_arguments(p) -> None:
     p.add_argument("file", help="recording (.mcap, or a rosbag2 directory holding one)")

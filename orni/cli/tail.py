@@ -8,8 +8,6 @@ from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
 
-HELP = "tail forces and moments (body FRD, lbf and lbf ft about the cg) at a tail angle of attack"
-
 
 def add_arguments(p):
     p.add_argument("--alpha-t-deg", type=finite("--alpha-t-deg"), default=0.0,
