@@ -18,24 +18,38 @@ import math
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+import yaml
+
 from orni_sim.base.errors import ConfigError
 
 _MISSING = object()
 
 
-def load_yaml(path: "str | Path") -> dict:
-    """Read a YAML mapping.  ConfigError (one line) if absent, unreadable or not a mapping."""
-    import yaml
+#: libyaml's parser when PyYAML has it (the same constructors, so the same values; 10x faster)
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: parsed files by (path, mtime, size): a sweep resolves thousands of runs from the same few files
+_CACHE: dict = {}
 
+
+def load_yaml(path: "str | Path") -> dict:
+    """Read a YAML mapping (a fresh copy each call).  ConfigError (one line) if absent, unreadable or
+    not a mapping."""
     p = Path(path)
-    if not p.is_file():
+    try:
+        st = p.stat()
+    except OSError:
+        st = None
+    if st is None or not p.is_file():
         raise ConfigError(f"{p}: file not found")
+    key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    if key in _CACHE:
+        return copy.deepcopy(_CACHE[key])
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: cannot read: {exc}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1} column {mark.column + 1}" if mark else ""
@@ -45,7 +59,10 @@ def load_yaml(path: "str | Path") -> dict:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: top level must be a mapping, got {type(data).__name__}")
-    return data
+    if len(_CACHE) > 256:
+        _CACHE.clear()
+    _CACHE[key] = data
+    return copy.deepcopy(data)
 
 
 class Validator:

@@ -24,6 +24,7 @@ Unknown keys are rejected (naming the key) unless listed in ``allow``.  Messages
 """
 from __future__ import annotations
 
+import functools
 import types
 import typing
 from dataclasses import MISSING, field, fields, is_dataclass
@@ -64,7 +65,9 @@ def _key(f) -> str:
     return (md or {}).get("key") or f.name
 
 
+@functools.lru_cache(maxsize=None)
 def _hints(cls) -> dict:
+    """The field types of a config class (resolved once per class: ~1 ms a call otherwise)."""
     return typing.get_type_hints(cls)
 
 
