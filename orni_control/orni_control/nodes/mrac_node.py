@@ -15,7 +15,9 @@ lockstep SIL run gives the batch runner's commands bit for bit.
 Timing
 * ``lockstep``: State k is answered when the PilotCommand with ``step == k`` is here (the pilot
   publishes ahead).  If it has not come ``pilot_timeout_s`` (wall) after State k, the last pilot
-  command is held (0 before the first) and the fallback counted.  The TailCommand publisher exists
+  command is held (0 before the first) and the fallback counted.  The first command cannot come
+  ahead (the pilot starts on the plant's first /clock tick: a round trip), so until one has come
+  the wait is at least ``FIRST_PILOT_WAIT_S``.  The TailCommand publisher exists
   only once the State and PilotCommand subscriptions are matched, and /orni/state is subscribed only
   once ``min_cmd_subscribers`` / ``min_status_subscribers`` are matched, so the plant cannot start
   before the loop (and the recorder) is connected.  A repeated State k gets the same answer again.
@@ -41,6 +43,7 @@ from orni_control.core.mrac import controller_input_from_model
 from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, resolve
 
 PROG = "mrac"
+FIRST_PILOT_WAIT_S = 0.25     # wall s: the least wait for the first pilot command (a /clock round trip)
 
 
 class PilotQueue:
@@ -49,9 +52,11 @@ class PilotQueue:
     def __init__(self):
         self.by_step: dict = {}       # step -> (q_cmd thesis sign, stamp)
         self.last_q = 0.0
+        self.received = False         # any command yet
 
     def put(self, k: int, q: float, stamp) -> None:
         self.by_step[k] = (q, stamp)
+        self.received = True
 
     def take(self, k: int):
         """(q_cmd, stamp) for step k or None; drops every command up to k (O(1) per step)."""
@@ -144,7 +149,10 @@ class MracNode(Node):
         k = max(self.states)
         got = self.pilot.take(k)
         if got is None:
-            if time.perf_counter() - self.state_wall[k] < self.params["pilot_timeout_s"]:
+            wait_s = self.params["pilot_timeout_s"]
+            if not self.pilot.received:
+                wait_s = max(wait_s, FIRST_PILOT_WAIT_S)
+            if time.perf_counter() - self.state_wall[k] < wait_s:
                 return
             self.counts["pilot_fallbacks"] += 1
             if self.counts["pilot_fallbacks"] == 1:
