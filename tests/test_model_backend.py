@@ -181,6 +181,44 @@ def test_integrate_equal_and_stall_location_is_active(locate):
     assert np.max(np.abs(other.integrate(x, 0.005, 62, par) - nb.integrate(x, 0.005, 62, par))) > 1e-9
 
 
+@pytest.mark.parametrize("ac,locate,nsub", [(AC, True, 1), (AC, False, 1), (AC, True, 2),
+                                             (AC.replace(**{"wing.load_application": "hinge"}), True, 1)],
+                         ids=["strips_located", "plain_rk4", "substeps_2", "hinge"])
+def test_wing_cache_keeps_every_bit(ac, locate, nsub):
+    """step_eval_cached (the lane loop's and Plant.step's: the output evaluation's wing results reused by
+    the next step's first stage) gives step_eval's bytes -- state and every output, both backends --
+    over 1.5 s of changing tail command and a Cm_alpha / tail-effectiveness failure, stall switches
+    included; and it really reads the cache (a doctored cache changes the result)."""
+    K = _kernels
+    plant = Plant(AC)
+    plant.reset()
+    x0, it0, om = plant.state_vector, plant.trim.it_rad, 2 * math.pi * plant.flap_freq_hz
+    n = ac.wing.n_sections
+    for be in ("numba", "python"):
+        KB = kernels(be)
+        P = np.asarray(K.pack_params(ac))
+        P = P if be == "numba" else [float(v) for v in P]
+        wc = np.zeros(K.wing_cache_size(n))
+        xa = x0.copy()
+        xb = x0.copy()
+        oa, ob = np.empty(K.N_OUT), np.empty(K.N_OUT)
+        par = (it0, 0.0, 1.0, 1.0, om)
+        KB.evaluate_c(P, xb, par, ob, wc, 1.0)
+        steps = 300 if be == "numba" else 40
+        for k in range(steps):
+            par = (it0 + 0.3 * math.sin(0.09 * k), 0.01 * math.cos(0.05 * k),
+                   1.0 if k < 100 else -0.5, 1.0 if k < 150 else 0.5, om)
+            xa = KB.step_eval(P, xa, 0.005 / nsub, nsub, par, locate, oa)
+            xb = KB.step_eval_cached(P, xb, 0.005 / nsub, nsub, par, locate, ob, wc)
+            assert xa.tobytes() == xb.tobytes() and oa.tobytes() == ob.tobytes(), (be, k)
+        assert wc[K.WC_VALID] == 1.0 and wc[K.WC_X:K.WC_X + 14].tobytes() == xb.tobytes()
+    # the cache is read: the same state with a doctored wing lift in it gives another step
+    wc[K.WC_WING] += 0.1
+    xc = _kernels.step_eval_cached(np.asarray(K.pack_params(ac)), xb, 0.005, 1, par, locate, ob, wc)
+    xd = _kernels.step_eval(np.asarray(K.pack_params(ac)), xb, 0.005, 1, par, locate, oa)
+    assert np.max(np.abs(xc - xd)) > 1e-6
+
+
 def _outputs_array(outs):
     rows = []
     for o in outs:

@@ -87,6 +87,23 @@ O_WDOT = 35       # 3
 O_XDOT = 38       # 14
 N_OUT = 52
 
+# ---------------------------------------------------------------- the wing cache (``wc``, step_eval_cached)
+# The output evaluation at the end of a control step and the first RK4 stage of the next one evaluate the
+# wing at the SAME state (the tail command, Cm_alpha and tail effectiveness act on the tail only), so the
+# lane loop keeps the output evaluation's wing results and the next step takes them instead of evaluating
+# the wing strips and the stall margins again: the same values, one wing evaluation less per step.
+WC_VALID = 0      # 1.0: the entries below belong to the state WC_X and omega WC_OM
+WC_X = 1          # 14: the state they were evaluated at (compared bit for bit)
+WC_OM = 15        # flap rate (rad/s)
+WC_WING = 16      # lift, side, thrust, moment (wing_loads), yL, yT (strip_first_moments) (6)
+WC_MARG = 22      # n: the stall margins (rad, stall_margin's), then n: the criterion's flags (1.0 attached)
+
+
+def wing_cache_size(n: int) -> int:
+    """Length of the ``wc`` array for n sections."""
+    return WC_MARG + 2 * int(n)
+
+
 # rows of wing_cycle()'s output
 (C_PHASE, C_LIFT, C_THRUST, C_MOMENT, C_GAMMA, C_ATTACHED) = range(6)
 N_CYCLE = 6
@@ -204,6 +221,13 @@ def _strip_flow(P, i, U, q_radps, inst):
 
 @kernel
 def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
+    """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft): :func:`wing_loads_m`
+    without the stall margins."""
+    return wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, np.empty(0))
+
+
+@kernel
+def wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, marg):
     """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft).
 
     lift = cos(gamma) sum dL (vertical part, + up), side = sin(gamma) sum dL (inboard dihedral component),
@@ -211,10 +235,12 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     ``use_mask`` (float flag, != 0: yes; floats are never numba literals, so one specialisation): take
     attached/separated from ``mask`` (bool[n]) instead of the Appendix A criterion; without it the
     criterion's flags are written INTO ``mask``.
-    ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).
+    ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).  ``marg``: empty, or n
+    values that receive the stall margins (rad; :func:`stall_margin`'s values, the same operations).
     """
     n = int(P[I_N])
     o = I_ARR
+    want_marg = marg.shape[0] > 0
     inst = _wing_instant(P, U, alpha_b, phase, omega)
     a_td = inst[3]
     a_tdd = inst[4]
@@ -230,6 +256,8 @@ def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     lU = math.log10(U)
     for i in range(n):
         crit, apt, TDP, dTheta, ThetaDD, hcq, hsq, adU = _strip_flow(P, i, U, q_radps, inst)
+        if want_marg:
+            marg[i] = crit - P[I_STALL]
         c = P[o + A_C * n + i]
         c05 = P[o + A_C05 * n + i]
         c025 = P[o + A_C025 * n + i]
@@ -668,6 +696,15 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
 
     ``use_mask`` (float flag): hold ``mask`` as the attached/separated state (see wing_loads).
     """
+    deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, np.empty(0), 0.0)
+
+
+@kernel
+def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
+    """:func:`deriv` with the wing cache ``wc`` (layout ``WC_*``); ``wmode`` (float flag): 0 leave it,
+    1 fill it (the wing results, the stall margins and the criterion's flags at x; ``use_mask`` 0),
+    2 take the wing results from it (the caller checked that they belong to x, omega and ``mask``).
+    """
     it = params[0]
     troll = params[1]
     sA = params[2]
@@ -700,13 +737,37 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
             else:
                 ss0 = t0; ss1 = t1; ss2 = t2
     wing_ok = P[I_AERO] != 0.0 and V > 0.0
+    yL = 0.0
+    yT = 0.0
     if wing_ok:
-        lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
+        if wmode == 2.0:
+            lift = wc[WC_WING]; side = wc[WC_WING + 1]; thrust = wc[WC_WING + 2]; mom = wc[WC_WING + 3]
+            yL = wc[WC_WING + 4]; yT = wc[WC_WING + 5]
+        elif wmode == 1.0:
+            n = int(P[I_N])
+            lift, side, thrust, mom = wing_loads_m(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT,
+                                                   wc[WC_MARG:WC_MARG + n])
+            if arms:
+                yL, yT = strip_first_moments(P, dL, dT)
+            for i in range(n):
+                wc[WC_MARG + n + i] = 1.0 if mask[i] else 0.0
+            wc[WC_WING] = lift; wc[WC_WING + 1] = side; wc[WC_WING + 2] = thrust; wc[WC_WING + 3] = mom
+            wc[WC_WING + 4] = yL; wc[WC_WING + 5] = yT
+            for i in range(14):
+                wc[WC_X + i] = x[i]
+            wc[WC_OM] = om
+            wc[WC_VALID] = 1.0
+        else:
+            lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
+            if arms:
+                yL, yT = strip_first_moments(P, dL, dT)
         Fp0, Fp1, Fp2 = wing_body_force(lift, side, thrust, alpha, 1.0)
         Fs0, Fs1, Fs2 = Fp0, -Fp1, Fp2
         Ft0, Ft1, Ft2, Mt1, Mt2 = tail_loads(P, u, v, w, alpha, beta, it, troll, sA, sB)
         Mt0 = 0.0
     else:
+        if wmode == 1.0:
+            wc[WC_VALID] = 0.0
         lift = 0.0; side = 0.0; thrust = 0.0; mom = 0.0
         Fp0 = 0.0; Fp1 = 0.0; Fp2 = 0.0
         Fs0 = 0.0; Fs1 = 0.0; Fs2 = 0.0
@@ -718,7 +779,6 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
     Ms1 = Ms1 + mom
     if arms and wing_ok:
         # load_application "strips": every strip's force at its own position; port sy = -1, starboard +1
-        yL, yT = strip_first_moments(P, dL, dT)
         a0, a1, a2 = strip_arm_moment(yL, yT, gamma, alpha, -1.0)
         Mp0 = Mp0 + a0
         Mp1 = Mp1 + a1
@@ -820,12 +880,32 @@ def _margin_at_one(P, xs, k1, tau, sec):
 
 @kernel
 def integrate(P, x, dt, nsteps, params, locate_stall):
+    """:func:`integrate_c` without a wing cache."""
+    return integrate_c(P, x, dt, nsteps, params, locate_stall, np.zeros(1))
+
+
+@kernel
+def _cache_holds(P, wc, xs, om):
+    """True if the wing cache ``wc`` belongs to state xs (bit for bit) and flap rate om."""
+    if wc.shape[0] < WC_MARG or wc[WC_VALID] != 1.0 or wc[WC_OM] != om:
+        return False
+    for i in range(14):
+        if wc[WC_X + i] != xs[i]:
+            return False
+    return True
+
+
+@kernel
+def integrate_c(P, x, dt, nsteps, params, locate_stall, wc):
     """nsteps RK4 steps of size dt (s) with params held, splitting at stall-switch instants; returns the new x.
 
     docs/model.md section 5: per (sub-)step the stall margins at the start and at the Euler-predicted end;
     the earliest sign change by regula falsi (3 iterations); an RK4 sub-step with the start mask held to
     just past it (+1e-9 of the remaining step); at most 64 splits per physics step.  Without stall location
     (``locate_stall`` false, aero off, no flapping, V = 0) plain RK4 with the criterion inside every stage.
+    ``wc``: the wing cache (``WC_*``; :func:`step_eval_cached`): if it holds the wing at x, the first
+    stage takes the wing loads and the stall margins from it (when its criterion flags are the margins'
+    mask) instead of evaluating them again: the same values.
     """
     n = int(P[I_N])
     m = n if n > 14 else 14
@@ -854,15 +934,25 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
                 V = math.sqrt(u * u + v * v + w * w)
                 plain = V <= 0.0
             h = rem
+            cached = _cache_holds(P, wc, xs, om)
             if plain:
                 # no stall location: the Appendix A criterion inside every stage
-                deriv(P, xs, params, mask, 0.0, wk[0], wk[1], k1, lo)
+                if cached:
+                    for i in range(n):
+                        mask[i] = wc[WC_MARG + n + i] != 0.0
+                deriv_c(P, xs, params, mask, 0.0, wk[0], wk[1], k1, lo, wc, 2.0 if cached else 0.0)
             else:
-                al = math.atan2(xs[9], xs[7])
-                stall_margin(P, V, al, xs[13], om, xs[11], m0)
+                if cached:
+                    for i in range(n):
+                        m0[i] = wc[WC_MARG + i]
+                else:
+                    al = math.atan2(xs[9], xs[7])
+                    stall_margin(P, V, al, xs[13], om, xs[11], m0)
                 for i in range(n):
                     mask[i] = m0[i] <= 0.0
-                deriv(P, xs, params, mask, 1.0, wk[0], wk[1], k1, lo)
+                    if cached and mask[i] != (wc[WC_MARG + n + i] != 0.0):
+                        cached = False         # (non-finite margins only) evaluate the wing as usual
+                deriv_c(P, xs, params, mask, 1.0, wk[0], wk[1], k1, lo, wc, 2.0 if cached else 0.0)
                 # margins at the Euler-predicted end of the remaining step
                 ue = xs[7] + rem * k1[7]
                 ve = xs[8] + rem * k1[8]
@@ -912,12 +1002,18 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
 @kernel
 def evaluate(P, x, params, out):
     """Loads, accelerations and xdot at state x (criterion mask) into out (layout ``O_*``, N_OUT values)."""
+    evaluate_c(P, x, params, out, np.empty(0), 0.0)
+
+
+@kernel
+def evaluate_c(P, x, params, out, wc, wmode):
+    """:func:`evaluate`; ``wmode`` 1.0: also fill the wing cache ``wc`` (``WC_*``) at x."""
     n = int(P[I_N])
     dL = np.empty(n)
     dT = np.empty(n)
     mask = np.empty(n, dtype=np.bool_)
     xd = np.empty(14)
-    deriv(P, x, params, mask, 0.0, dL, dT, xd, out)
+    deriv_c(P, x, params, mask, 0.0, dL, dT, xd, out, wc, wmode)
 
 
 @kernel
@@ -928,6 +1024,16 @@ def step_eval(P, x, dt, nsteps, params, locate_stall, out):
     """
     xs = integrate(P, x, dt, nsteps, params, locate_stall)
     evaluate(P, xs, params, out)
+    return xs
+
+
+@kernel
+def step_eval_cached(P, x, dt, nsteps, params, locate_stall, out, wc):
+    """:func:`step_eval` for a caller that steps one trajectory: ``wc`` (``wing_cache_size(n)`` values,
+    WC_VALID 0 at the start) carries the output evaluation's wing results to the next step's first stage
+    (module note at ``WC_VALID``).  The same bits as :func:`step_eval`, one wing evaluation less per step."""
+    xs = integrate_c(P, x, dt, nsteps, params, locate_stall, wc)
+    evaluate_c(P, xs, params, out, wc, 1.0)
     return xs
 
 

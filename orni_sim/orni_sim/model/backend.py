@@ -129,7 +129,9 @@ def warm_up(aircraft=None) -> dict:
             ("deriv", lambda: K.deriv(P, x, par, mask, 0.0, dL, dT, np.empty(14), np.empty(K.N_OUT))),
             ("integrate", lambda: K.integrate(P, x, 0.005, 1, par, True)),
             ("evaluate", lambda: K.evaluate(P, x, par, np.empty(K.N_OUT))),
-            ("step_eval", lambda: K.step_eval(P, x, 0.005, 1, par, True, np.empty(K.N_OUT)))):
+            ("step_eval", lambda: K.step_eval(P, x, 0.005, 1, par, True, np.empty(K.N_OUT))),
+            ("step_eval_cached", lambda: K.step_eval_cached(P, x, 0.005, 1, par, True, np.empty(K.N_OUT),
+                                                            np.zeros(K.wing_cache_size(n))))):
         t = time.perf_counter()
         fn()
         times[name + "_s"] = time.perf_counter() - t

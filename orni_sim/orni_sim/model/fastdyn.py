@@ -60,6 +60,7 @@ class FastDynamics:
         self.g = ac.air.gravity_fts2 if gravity else 0.0
         self.locate_stall = True
         self._out = np.empty(_kernels.N_OUT)
+        self._wc = np.zeros(_kernels.wing_cache_size(self.n))   # step_eval's wing cache (bit-checked per step)
 
     # ------------------------------------------------------------------
     def deriv(self, x, params, mask=None):
@@ -89,10 +90,11 @@ class FastDynamics:
                                 _fparams(params), bool(self.locate_stall))
 
     def step_eval(self, x, dt, n, params):
-        """ONE control step: (new state ndarray, loads dict at it) -- a single kernel call."""
+        """ONE control step: (new state ndarray, loads dict at it) -- a single kernel call
+        (``step_eval_cached``: the wing results of the last output evaluation are reused when x is its state)."""
         out = self._out
-        xn = self.K.step_eval(self._Pk, np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n),
-                              _fparams(params), bool(self.locate_stall), out)
+        xn = self.K.step_eval_cached(self._Pk, np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n),
+                                     _fparams(params), bool(self.locate_stall), out, self._wc)
         return xn, _loads_dict(out)
 
     def wing_loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None):
