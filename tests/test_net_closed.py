@@ -360,6 +360,7 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
             assert _wait_for(lambda: "controller matched: running" in logs["plant"].read_text()
                              or procs["plant"].poll() is not None, 90), logs["plant"].read_text()
             assert procs["plant"].poll() is None, logs["plant"].read_text()
+            t_run = time.monotonic()
             udp0 = hosts.udp_datagrams(hosts.a)
             # host B, for 8 s (closed) or until it is in (open)
             peer = subprocess.run([*hosts.exec_prefix(hosts.b, private_shm=True), sys.executable, __file__, "peer",
@@ -372,6 +373,8 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
             ss = ss_sockets(hosts.a)
             ss_addrs = {a for p in procs.values() for a, _ in ss.get(p.pid, ())}
             udp1 = hosts.udp_datagrams(hosts.a)
+            # B may get in within a second (open): let A run >= 3 s, so "A really ran" below is a fact
+            time.sleep(max(0.0, 3.0 - (time.monotonic() - t_run)))
         finally:
             for p in procs.values():
                 if p.poll() is None:
