@@ -67,15 +67,15 @@ def _model_graph():
     return graph
 
 
-def test_model_has_no_import_circles():
-    """orni_sim.model imports form a DAG (no backend <-> fastdyn, plant <-> trim, ...), lazy imports included."""
-    graph = _model_graph()
-    assert {"_kernels", "backend", "fastdyn", "plant", "trim", "wing_mst", "tail", "state"} <= set(graph)
+def _assert_no_circles(graph, skip=lambda n, d: False):
+    """Depth-first search of ``graph`` (module -> set of modules it imports): fails on the first circle."""
     state = {}
 
     def visit(n, path):
         state[n] = "open"
         for d in sorted(graph[n]):
+            if skip(n, d):
+                continue
             assert state.get(d) != "open", "import circle: " + " -> ".join(path + [d])
             if d not in state:
                 visit(d, path + [d])
@@ -84,6 +84,13 @@ def test_model_has_no_import_circles():
     for n in sorted(graph):
         if n not in state:
             visit(n, [n])
+
+
+def test_model_has_no_import_circles():
+    """orni_sim.model imports form a DAG (no backend <-> fastdyn, plant <-> trim, ...), lazy imports included."""
+    graph = _model_graph()
+    assert {"_kernels", "backend", "fastdyn", "plant", "trim", "wing_mst", "tail", "state"} <= set(graph)
+    _assert_no_circles(graph)
     assert graph["_kernels"] == set()          # the implementation depends on nothing of the project
 
 
@@ -179,21 +186,8 @@ def test_no_import_circles_in_the_project():
                     break
         graph[name] = deps
     assert len(graph) > 60
-    state = {}
-
-    def visit(n, path):
-        state[n] = "open"
-        for d in sorted(graph[n]):
-            if d.startswith(n + ".") or n.startswith(d + "."):   # a package and its own modules
-                continue
-            assert state.get(d) != "open", "import circle: " + " -> ".join(path + [d])
-            if d not in state:
-                visit(d, path + [d])
-        state[n] = "done"
-
-    for n in sorted(graph):
-        if n not in state:
-            visit(n, [n])
+    # a package and its own modules are not a circle
+    _assert_no_circles(graph, skip=lambda n, d: d.startswith(n + ".") or n.startswith(d + "."))
 
 
 def test_project_imports_at_module_top_everywhere():
