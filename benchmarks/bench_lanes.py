@@ -65,11 +65,12 @@ def load() -> float:
 
 # ------------------------------------------------------------------ compiled timing loops
 @njit(cache=True)
-def _replay(P, x0, dt, nsub, cmds, om, lo):
-    """The flight model alone over a recorded command sequence (open loop): n control steps."""
+def _replay(P, x0, dt, nsub, cmds, om, lo, wc):
+    """The flight model alone over a recorded command sequence (open loop): n control steps, as the lane
+    and ``Plant.step`` run it (``step_eval_cached``; ``wc`` zeroed by the caller)."""
     x = x0.copy()
     for k in range(cmds.shape[0]):
-        x = SK.step_eval(P, x, dt, nsub, (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], om), True, lo)
+        x = SK.step_eval_cached(P, x, dt, nsub, (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], om), True, lo, wc)
     return x
 
 
@@ -143,7 +144,9 @@ def step_cost(scenario: str = "default", repeats: int = 5) -> dict:
                                           s["cm_alpha_scale"][:-1], s["tail_effectiveness"][:-1]], axis=1))
     lf = lane.lf
     lo = np.empty(SK.N_OUT)
-    args = (lane.P, lane.x0, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]), cmds, lf[LK.LF_OMEGA], lo)
+    # (the wing cache is checked bit for bit against each state, so one array serves every replay)
+    wc = np.zeros(SK.wing_cache_size(int(lane.P[SK.I_N])))
+    args = (lane.P, lane.x0, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]), cmds, lf[LK.LF_OMEGA], lo, wc)
     xe = _replay(*args)
     same = bool(xe[11] == s["q_radps"][-1] and xe[7] == s["u_fts"][-1] and xe[2] == s["z_ned_ft"][-1])
     # interleaved (lane, replay, lane, replay, ...): the machine's load moves both alike; best of each
@@ -311,7 +314,9 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
                      s["tail_effectiveness"][:-1]], axis=1)
     PK = physics_kernels("python")
     g = vars(PK)
-    names = ("deriv", "wing_loads", "stall_margin", "_margin_at_one", "_rk4", "evaluate", "tail_loads")
+    # as the lane and Plant.step run the model (step_eval_cached): every derivative goes through
+    # deriv_c and every wing evaluation through wing_loads_m (reported as "deriv" / "wing_loads")
+    names = ("deriv_c", "wing_loads_m", "stall_margin", "_margin_at_one", "_rk4", "evaluate_c", "tail_loads")
     tally = dict.fromkeys(names, 0)
     orig = {k: g[k] for k in names}
 
@@ -326,16 +331,18 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
         g[k] = wrap(k)
     lf = lane.lf
     lo = np.empty(SK.N_OUT)
+    wc = np.zeros(SK.wing_cache_size(int(lane.P[SK.I_N])))
     P = lane.P.tolist()
     try:
         x = lane.x0.copy()
         for k in range(steps):
-            x = PK.step_eval(P, x, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]),
-                             (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], lf[LK.LF_OMEGA]), True, lo)
+            x = PK.step_eval_cached(P, x, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]),
+                                    (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], lf[LK.LF_OMEGA]), True, lo, wc)
     finally:
         for k in names:
             g[k] = orig[k]
-    per = {k: tally[k] / steps for k in names}
+    label = {"deriv_c": "deriv", "wing_loads_m": "wing_loads", "evaluate_c": "evaluate"}
+    per = {label.get(k, k): tally[k] / steps for k in names}
     per["rk4_splits"] = per["_rk4"] - float(lf[LK.LF_SUBSTEPS])
     per["flops"] = _flops(PK, P, lane, cmds, steps=min(steps, 40))
     return per
@@ -379,13 +386,14 @@ def _flops(PK, P, lane, cmds, steps: int) -> dict:
 
     lf = lane.lf
     lo = np.empty(SK.N_OUT)
+    wc = np.zeros(SK.wing_cache_size(int(lane.P[SK.I_N])))
     x = lane.x0.copy()
     sys.settrace(tracer)
     sys.setprofile(prof)
     try:
         for k in range(steps):
-            x = PK.step_eval(P, x, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]),
-                             (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], lf[LK.LF_OMEGA]), True, lo)
+            x = PK.step_eval_cached(P, x, lf[LK.LF_DT], int(lf[LK.LF_SUBSTEPS]),
+                                    (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], lf[LK.LF_OMEGA]), True, lo, wc)
     finally:
         sys.settrace(None)
         sys.setprofile(None)
@@ -418,7 +426,7 @@ def main(argv=None) -> int:
     sc = out["step"]
     log(f"[load {sc['load_start']:.2f} -> {sc['load_end']:.2f}] closed-loop lane step "
         f"{sc['closed_loop_lane_us_per_step']:.2f} us; open-loop model step on the same trajectory: compiled "
-        f"step_eval {sc['open_loop_step_eval_us_per_step']:.2f} us ({sc['ratio_closed_to_open_step_eval']:.2f}x), "
+        f"step_eval_cached {sc['open_loop_step_eval_us_per_step']:.2f} us ({sc['ratio_closed_to_open_step_eval']:.2f}x), "
         f"Plant.step {sc['open_loop_plant_step_us_per_step']:.2f} us ({sc['ratio_closed_to_open_plant_step']:.2f}x); "
         f"target <= 1.3x; same trajectory: {sc['same_trajectory']}; the Python loop (Plant.step + view + MRAC.update) "
         f"{sc['python_loop_us_per_step']:.1f} us")
