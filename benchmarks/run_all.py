@@ -158,7 +158,7 @@ def rows_lanes(j: dict) -> list:
     sc = j["step"]
     rows = [(f"Closed-loop lane step, 30 s {sc['scenario']} (load {sc['load_start']:.2f})",
              f"{sc['closed_loop_lane_us_per_step']:.2f} us/step",
-             f"open-loop step_eval {sc['open_loop_step_eval_us_per_step']:.2f} us, Plant.step "
+             f"open-loop step_eval_cached {sc['open_loop_step_eval_us_per_step']:.2f} us, Plant.step "
              f"{sc['open_loop_plant_step_us_per_step']:.2f} us (same trajectory)",
              f"{sc['ratio_closed_to_open_step_eval']:.2f}x / {sc['ratio_closed_to_open_plant_step']:.2f}x",
              f"<= {sc['target_ratio']:g}x")]
