@@ -43,6 +43,7 @@ DEFAULT_LANES_PER_CALL = 64
 #: the scheduler address schemes --dask accepts (besides "local")
 DASK_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
 MAX_AUTO_CHUNK = 512
+GUIDED_MIN_CHUNK = 16      # the smallest chunk of the default (guided) chunking
 
 
 class SweepError(OrniError):
@@ -105,16 +106,29 @@ def _plain(v):
 
 
 # ---------------------------------------------------------------------------------------------
-def plan_chunks(pending: np.ndarray, chunk_size: int) -> list:
-    """Split the pending samples into chunks of at most ``chunk_size`` consecutive samples."""
+def plan_chunks(pending: np.ndarray, chunk_size: int, guided_workers: int = 0) -> list:
+    """Split the pending samples into chunks of at most ``chunk_size`` consecutive samples.
+
+    ``guided_workers`` > 0 (the default chunking): the chunks shrink as the work left does (OpenMP's
+    "guided" schedule): each holds about 1 / (4 workers) of the samples left, at most ``chunk_size``
+    and at least ``GUIDED_MIN_CHUNK``, so the last chunks are small and no worker idles long at the
+    end while another finishes a big one (the shipped grid's later samples cost more: PD, ABC on).
+    """
     out = []
     if not len(pending):
         return out
     breaks = np.flatnonzero(np.diff(pending) != 1) + 1
+    left = len(pending)
     for run in np.split(pending, breaks):
-        for i in range(0, len(run), chunk_size):
-            s = run[i:i + chunk_size]
+        i = 0
+        while i < len(run):
+            size = chunk_size
+            if guided_workers > 0:
+                size = max(min(chunk_size, GUIDED_MIN_CHUNK), min(chunk_size, math.ceil(left / (4 * guided_workers))))
+            s = run[i:i + size]
             out.append(Chunk(int(s[0]), int(s[-1]), s))
+            i += len(s)
+            left -= len(s)
     return out
 
 
@@ -239,7 +253,7 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
     pending = np.setdiff1d(np.arange(n, dtype=np.int64), done)
     workers = jobs
     csize = chunk_size or auto_chunk_size(len(pending), workers, lanes_per_call)
-    chunks = plan_chunks(pending, csize)
+    chunks = plan_chunks(pending, csize, guided_workers=0 if chunk_size else workers)
     executor = "processes" if dask is None else ("dask LocalCluster" if dask == "local" else f"dask {dask}")
     bar = Progress(n, len(done), f"sweep {sw.name}", enabled=progress and len(chunks) > 0)
     timing = (out / "timing.jsonl").open("a", encoding="utf-8")

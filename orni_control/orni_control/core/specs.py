@@ -8,6 +8,7 @@ pilot nodes read them from the run-spec file; both build the same objects from t
 from __future__ import annotations
 
 import copy
+import json
 from dataclasses import dataclass
 
 from orni_sim.base.configio import Validator, deep_merge
@@ -17,6 +18,9 @@ from orni_sim.scenario import PILOT_TYPES, Scenario
 
 from orni_control.core.mrac import MRAC, ControllerConfig, config_from_mapping, load_controller_mapping
 from orni_control.core.pilot import make_pilot
+
+
+_CONFIGS: dict = {}     # ControllerSpec.config's cache: (mapping as JSON, source, adaptation, feedback) -> config
 
 
 @dataclass(frozen=True)
@@ -50,8 +54,17 @@ class ControllerSpec:
         return spec
 
     def config(self) -> ControllerConfig:
-        return config_from_mapping(copy.deepcopy(self.mapping), self.source, adaptation=self.adaptation,
-                                   feedback=self.feedback)
+        """The validated config (frozen; built once per distinct mapping in a process: a sweep packs
+        thousands of lanes from a handful of controller mappings, 1 ms each to validate)."""
+        key = (json.dumps(self.mapping, sort_keys=True, default=repr), self.source, self.adaptation, self.feedback)
+        cfg = _CONFIGS.get(key)
+        if cfg is None:
+            cfg = config_from_mapping(copy.deepcopy(self.mapping), self.source, adaptation=self.adaptation,
+                                      feedback=self.feedback)
+            if len(_CONFIGS) >= 256:
+                _CONFIGS.clear()
+            _CONFIGS[key] = cfg
+        return cfg
 
     def build(self, aircraft=None) -> MRAC:
         ac = aircraft or resolve_aircraft(self.aircraft_source, dict(self.aircraft_overrides))
