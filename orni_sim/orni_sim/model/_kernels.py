@@ -148,15 +148,20 @@ def pairwise_sum(a, n):
 # ================================================================= wing (Appendix A)
 @kernel
 def _wing_instant(P, U, alpha_b, phase, omega):
+    """:func:`_wing_instant_sc` at flap phase ``phase`` (rad)."""
+    return _wing_instant_sc(P, U, alpha_b, math.sin(phase), math.cos(phase), omega)
+
+
+@kernel
+def _wing_instant_sc(P, U, alpha_b, s, co, omega):
     """The strip-independent factors of Appendix A at one instant (shared by the loads and the stall margin).
 
     Returns (a_h, a_hdd, a_dt, a_td, a_tdd, tbq, theta_bar, k_s, g_s, downwash, arfi, crit_s, co):
     hDot = a_h y, hDotDot = a_hdd y, dTheta = a_dt y, ThetaDot = a_td y, ThetaDotDot = a_tdd y,
     q' = dTheta + tbq, k = k_s c, c G'/(2 U k) = g_s c / z, alpha' = arfi (F' aU + ...) - downwash,
-    criterion = alpha' + theta_bar - crit_s c ThetaDot, co = cos(phase).
+    criterion = alpha' + theta_bar - crit_s c ThetaDot, co = cos(phase); ``s``, ``co``: sin, cos of the
+    flap phase (the derivative shares them with the flap kinematics: the same values, computed once).
     """
-    s = math.sin(phase)
-    co = math.cos(phase)
     G = P[I_WGAMMA]
     b0 = P[I_B0]
     w2 = omega * omega
@@ -223,11 +228,18 @@ def _strip_flow(P, i, U, q_radps, inst):
 def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
     """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft): :func:`wing_loads_m`
     without the stall margins."""
-    return wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, np.empty(0))
+    return wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, dL[0:0])
 
 
 @kernel
 def wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, marg):
+    """:func:`_wing_loads_sc` at flap phase ``phase`` (rad)."""
+    return _wing_loads_sc(P, U, alpha_b, math.sin(phase), math.cos(phase), omega, q_radps, mask, use_mask, dL, dT,
+                          marg, 0.0, 0.0, 0.0)
+
+
+@kernel
+def _wing_loads_sc(P, U, alpha_b, sph, cph, omega, q_radps, mask, use_mask, dL, dT, marg, cgam, sgam, have_gam):
     """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft).
 
     lift = cos(gamma) sum dL (vertical part, + up), side = sin(gamma) sum dL (inboard dihedral component),
@@ -237,11 +249,13 @@ def wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, m
     criterion's flags are written INTO ``mask``.
     ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).  ``marg``: empty, or n
     values that receive the stall margins (rad; :func:`stall_margin`'s values, the same operations).
+    ``sph``, ``cph``: sin, cos of the flap phase; ``have_gam`` (float flag) != 0: ``cgam``, ``sgam`` are
+    cos, sin of this wing's flap angle P[I_WGAMMA] cos(phase) (the caller computed them for the same angle).
     """
     n = int(P[I_N])
     o = I_ARR
     want_marg = marg.shape[0] > 0
-    inst = _wing_instant(P, U, alpha_b, phase, omega)
+    inst = _wing_instant_sc(P, U, alpha_b, sph, cph, omega)
     a_td = inst[3]
     a_tdd = inst[4]
     theta_bar = inst[6]
@@ -291,10 +305,13 @@ def wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, m
             dFx = 0.0
         dL[i] = dN * cT + dFx * sT
         dT[i] = dFx * cT - dN * sT
-    gam = P[I_WGAMMA] * co
+    if have_gam == 0.0:
+        gam = P[I_WGAMMA] * co
+        cgam = math.cos(gam)
+        sgam = math.sin(gam)
     sL = pairwise_sum(dL, n)
-    lift = math.cos(gam) * sL
-    side = math.sin(gam) * sL
+    lift = cgam * sL
+    side = sgam * sL
     thrust = pairwise_sum(dT, n)
     # sum(dMa) + sum(dMac) (Appendix A dM_t) in closed form over the sections (ThetaDot, ThetaDotDot ~ y)
     rho = P[I_RHO]
@@ -341,10 +358,12 @@ def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
     (the dihedral side force points inboard).  Summing r_i x F_i needs only ``yL = sum y_i dL_i`` and
     ``yT = sum y_i dT_i``.  Pitch: thrust on a raised wing acts above the cg -> nose down.
     """
-    cg = math.cos(gamma)
-    sg = math.sin(gamma)
-    ca = math.cos(alpha_b)
-    sa = math.sin(alpha_b)
+    return _arm_moment_cs(yL, yT, math.cos(gamma), math.sin(gamma), math.cos(alpha_b), math.sin(alpha_b), sy)
+
+
+@kernel
+def _arm_moment_cs(yL, yT, cg, sg, ca, sa, sy):
+    """:func:`strip_arm_moment` from cos, sin of gamma (cg, sg) and of alpha_b (ca, sa)."""
     fx = ca * yT + cg * sa * yL
     return sy * (cg * sa * yT - (cg * cg * ca + sg * sg) * yL), -sg * fx, -sy * (cg * fx)
 
@@ -356,8 +375,12 @@ def wing_body_force(lift, side, thrust, alpha_b, sign):
     thrust along the flight path (cos a, 0, sin a) + lift perpendicular, up (sin a, 0, -cos a)
     + sign*side along +y (sign +1 port, -1 starboard).
     """
-    ca = math.cos(alpha_b)
-    sa = math.sin(alpha_b)
+    return _body_force_cs(lift, side, thrust, math.cos(alpha_b), math.sin(alpha_b), sign)
+
+
+@kernel
+def _body_force_cs(lift, side, thrust, ca, sa, sign):
+    """:func:`wing_body_force` from cos, sin of alpha_b (ca, sa)."""
     return thrust * ca + lift * sa, sign * side, thrust * sa - lift * ca
 
 
@@ -474,8 +497,12 @@ def gravity_body(qw, qx, qy, qz, g):
 @kernel
 def wing_geom(P, i, gamma, gd, gdd, J):
     """Wing i (0 port, 1 starboard): s, s', s'' (ft, ft/s, ft/s^2, body axes) and J (3x3 into ``J``)."""
-    c = math.cos(gamma)
-    sn = math.sin(gamma)
+    return _wing_geom_cs(P, i, math.cos(gamma), math.sin(gamma), gd, gdd, J)
+
+
+@kernel
+def _wing_geom_cs(P, i, c, sn, gd, gdd, J):
+    """:func:`wing_geom` from c = cos(gamma), sn = sin(gamma)."""
     sg = 1.0 if i == 0 else -1.0
     s_ = sg * sn
     rx = P[I_RHOV + 3 * i]
@@ -526,6 +553,12 @@ def wing_geom(P, i, gamma, gd, gdd, J):
 
 @kernel
 def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
+    """:func:`_system_cs` at flap angle gamma (rad)."""
+    _system_cs(P, v0, v1, v2, w0, w1, w2, math.cos(gamma), math.sin(gamma), gd, gdd, Jt, Cv, bF, bM)
+
+
+@kernel
+def _system_cs(P, v0, v1, v2, w0, w1, w2, cgm, sgm, gd, gdd, Jt, Cv, bF, bM):
     """The 6x6 system [[M I, -C], [C, J]] [vdot; wdot] = [F - bF; M_O - bM] (docs/model.md section 4).
 
     Fills Jt (3x3) = J_b + sum (J_i - m_i [s_i]x^2), Cv (3) = sum m_i s_i (C = [Cv]x) and the bias
@@ -552,7 +585,7 @@ def _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM):
     J = np.empty((3, 3))
     for iw in range(2):
         sg = 1.0 if iw == 0 else -1.0
-        s0, s1, s2, sd0, sd1, sd2, sdd0, sdd1, sdd2 = wing_geom(P, iw, gamma, gd, gdd, J)
+        s0, s1, s2, sd0, sd1, sd2, sdd0, sdd1, sdd2 = _wing_geom_cs(P, iw, cgm, sgm, gd, gdd, J)
         j00 = J[0, 0]; j01 = J[0, 1]; j02 = J[0, 2]
         j10 = J[1, 0]; j11 = J[1, 1]; j12 = J[1, 2]
         j20 = J[2, 0]; j21 = J[2, 1]; j22 = J[2, 2]
@@ -642,11 +675,18 @@ def _solve_system(P, Jt, Cv, Fp0, Fp1, Fp2, Mp0, Mp1, Mp2):
 @kernel
 def accelerations(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, F0, F1, F2, Mo0, Mo1, Mo2):
     """(vdot[3], wdot[3]) for total external force F (lbf) and moment about O Mo (lbf ft)."""
+    return _accelerations_cs(P, v0, v1, v2, w0, w1, w2, math.cos(gamma), math.sin(gamma), gd, gdd,
+                             F0, F1, F2, Mo0, Mo1, Mo2)
+
+
+@kernel
+def _accelerations_cs(P, v0, v1, v2, w0, w1, w2, cgm, sgm, gd, gdd, F0, F1, F2, Mo0, Mo1, Mo2):
+    """:func:`accelerations` from cos, sin of the flap angle (cgm, sgm)."""
     Jt = np.empty((3, 3))
     Cv = np.empty(3)
     bF = np.empty(3)
     bM = np.empty(3)
-    _system(P, v0, v1, v2, w0, w1, w2, gamma, gd, gdd, Jt, Cv, bF, bM)
+    _system_cs(P, v0, v1, v2, w0, w1, w2, cgm, sgm, gd, gdd, Jt, Cv, bF, bM)
     return _solve_system(P, Jt, Cv, F0 - bF[0], F1 - bF[1], F2 - bF[2], Mo0 - bM[0], Mo1 - bM[1], Mo2 - bM[2])
 
 
@@ -696,7 +736,7 @@ def deriv(P, x, params, mask, use_mask, dL, dT, xd, lo):
 
     ``use_mask`` (float flag): hold ``mask`` as the attached/separated state (see wing_loads).
     """
-    deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, np.empty(0), 0.0)
+    deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, dL[0:0], 0.0)
 
 
 @kernel
@@ -717,7 +757,17 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     alpha = math.atan2(w, u)
     beta = math.asin(max(-1.0, min(1.0, v / V))) if V > 0 else 0.0
     phase = x[13]
-    gamma, gd, gdd = flap_kinematics(P[I_DGAMMA], phase, om)
+    # flap kinematics (= flap_kinematics: the same expressions), the phase's and the angle's sin and cos
+    # once for the wing, the kinematics, the strip arms and the 3-body system
+    cph = math.cos(phase)
+    sph = math.sin(phase)
+    G = P[I_DGAMMA]
+    gamma = G * cph
+    gd = -G * om * sph
+    gdd = -om * om * G * cph
+    cgm = math.cos(gamma)
+    sgm = math.sin(gamma)
+    same_gam = 1.0 if P[I_WGAMMA] == G else 0.0
     qw = x[3]
     qx = x[4]
     qy = x[5]
@@ -731,7 +781,7 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     if rho_nz and not arms:
         # load_application "hinge": each wing's resultant at its cg
         for iw in range(2):
-            t0, t1, t2, _a, _b, _c, _d, _e, _f = wing_geom(P, iw, gamma, 0.0, 0.0, J)
+            t0, t1, t2, _a, _b, _c, _d, _e, _f = _wing_geom_cs(P, iw, cgm, sgm, 0.0, 0.0, J)
             if iw == 0:
                 sp0 = t0; sp1 = t1; sp2 = t2
             else:
@@ -739,14 +789,16 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     wing_ok = P[I_AERO] != 0.0 and V > 0.0
     yL = 0.0
     yT = 0.0
+    ca = 1.0
+    sa = 0.0
     if wing_ok:
         if wmode == 2.0:
             lift = wc[WC_WING]; side = wc[WC_WING + 1]; thrust = wc[WC_WING + 2]; mom = wc[WC_WING + 3]
             yL = wc[WC_WING + 4]; yT = wc[WC_WING + 5]
         elif wmode == 1.0:
             n = int(P[I_N])
-            lift, side, thrust, mom = wing_loads_m(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT,
-                                                   wc[WC_MARG:WC_MARG + n])
+            lift, side, thrust, mom = _wing_loads_sc(P, V, alpha, sph, cph, om, x[11], mask, use_mask, dL, dT,
+                                                     wc[WC_MARG:WC_MARG + n], cgm, sgm, same_gam)
             if arms:
                 yL, yT = strip_first_moments(P, dL, dT)
             for i in range(n):
@@ -758,10 +810,13 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
             wc[WC_OM] = om
             wc[WC_VALID] = 1.0
         else:
-            lift, side, thrust, mom = wing_loads(P, V, alpha, phase, om, x[11], mask, use_mask, dL, dT)
+            lift, side, thrust, mom = _wing_loads_sc(P, V, alpha, sph, cph, om, x[11], mask, use_mask, dL, dT,
+                                                     dL[0:0], cgm, sgm, same_gam)
             if arms:
                 yL, yT = strip_first_moments(P, dL, dT)
-        Fp0, Fp1, Fp2 = wing_body_force(lift, side, thrust, alpha, 1.0)
+        ca = math.cos(alpha)
+        sa = math.sin(alpha)
+        Fp0, Fp1, Fp2 = _body_force_cs(lift, side, thrust, ca, sa, 1.0)
         Fs0, Fs1, Fs2 = Fp0, -Fp1, Fp2
         Ft0, Ft1, Ft2, Mt1, Mt2 = tail_loads(P, u, v, w, alpha, beta, it, troll, sA, sB)
         Mt0 = 0.0
@@ -779,11 +834,11 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     Ms1 = Ms1 + mom
     if arms and wing_ok:
         # load_application "strips": every strip's force at its own position; port sy = -1, starboard +1
-        a0, a1, a2 = strip_arm_moment(yL, yT, gamma, alpha, -1.0)
+        a0, a1, a2 = _arm_moment_cs(yL, yT, cgm, sgm, ca, sa, -1.0)
         Mp0 = Mp0 + a0
         Mp1 = Mp1 + a1
         Mp2 = Mp2 + a2
-        a0, a1, a2 = strip_arm_moment(yL, yT, gamma, alpha, 1.0)
+        a0, a1, a2 = _arm_moment_cs(yL, yT, cgm, sgm, ca, sa, 1.0)
         Ms0 = Ms0 + a0
         Ms1 = Ms1 + a1
         Ms2 = Ms2 + a2
@@ -793,7 +848,7 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     F2 = Fp2 + Fs2 + Ft2 + M * gb2
     Mo0, Mo1, Mo2 = _add_gravity_moment(P, gamma, gd, gdd, gb0, gb1, gb2, J,
                                         Mp0 + Ms0 + Mt0, Mp1 + Ms1 + Mt1, Mp2 + Ms2 + Mt2)
-    vd0, vd1, vd2, wd0, wd1, wd2 = accelerations(P, u, v, w, x[10], x[11], x[12], gamma, gd, gdd,
+    vd0, vd1, vd2, wd0, wd1, wd2 = _accelerations_cs(P, u, v, w, x[10], x[11], x[12], cgm, sgm, gd, gdd,
                                                  F0, F1, F2, Mo0, Mo1, Mo2)
     p = x[10]
     q = x[11]
