@@ -315,8 +315,8 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
     PK = physics_kernels("python")
     g = vars(PK)
     # as the lane and Plant.step run the model (step_eval_cached): every derivative goes through
-    # deriv_c and every wing evaluation through wing_loads_m (reported as "deriv" / "wing_loads")
-    names = ("deriv_c", "wing_loads_m", "stall_margin", "_margin_at_one", "_rk4", "evaluate_c", "tail_loads")
+    # deriv_c and every wing evaluation through _wing_loads_sc (reported as "deriv" / "wing_loads")
+    names = ("deriv_c", "_wing_loads_sc", "stall_margin", "_margin_at_one", "_rk4", "evaluate_c", "tail_loads")
     tally = dict.fromkeys(names, 0)
     orig = {k: g[k] for k in names}
 
@@ -341,7 +341,7 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
     finally:
         for k in names:
             g[k] = orig[k]
-    label = {"deriv_c": "deriv", "wing_loads_m": "wing_loads", "evaluate_c": "evaluate"}
+    label = {"deriv_c": "deriv", "_wing_loads_sc": "wing_loads", "evaluate_c": "evaluate"}
     per = {label.get(k, k): tally[k] / steps for k in names}
     per["rk4_splits"] = per["_rk4"] - float(lf[LK.LF_SUBSTEPS])
     per["flops"] = _flops(PK, P, lane, cmds, steps=min(steps, 40))
