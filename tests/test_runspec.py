@@ -1,5 +1,6 @@
 """RunSpec: resolved once, one override order, and the nodes build from the same spec as the batch
 runner without parsing the scenario or the configs again."""
+import dataclasses
 import math
 
 import numpy as np
@@ -91,3 +92,20 @@ def test_bad_spec_files_are_one_line_errors(tmp_path):
     with pytest.raises(ConfigError, match="pd.kd"):
         R.spec_from_dict(spec)
     assert math.isfinite(R.resolve_run("pd_nominal").control_dt_s)
+
+
+def test_controller_config_is_validated_once_per_mapping_and_bad_ones_fail_every_time(tmp_path):
+    """ControllerSpec.config caches the validated (frozen) config per distinct mapping: the same spec
+    gives the same object, another gain another config; a bad mapping raises its one-line error on
+    every call (nothing cached)."""
+    spec = R.resolve_run("default").controller
+    a, b = spec.config(), spec.config()
+    assert a is b and dataclasses.is_dataclass(a)
+    m = dict(spec.mapping)
+    m["pi"] = {**m["pi"], "kp_per_s": m["pi"]["kp_per_s"] * 2}
+    other = dataclasses.replace(spec, mapping=m).config()
+    assert other is not a and other.pi.kp_per_s == 2 * a.pi.kp_per_s
+    bad = dataclasses.replace(spec, mapping={**spec.mapping, "pi": {**spec.mapping["pi"], "kp_per_s": "fast"}})
+    for _ in range(2):
+        with pytest.raises(ConfigError, match="kp_per_s"):
+            bad.config()

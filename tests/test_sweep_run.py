@@ -27,7 +27,7 @@ from net_util import children, sockets_of  # noqa: E402
 from orni.episode import Episode  # noqa: E402
 from orni.sweep import store  # noqa: E402
 from orni.sweep.report import analyse, wilson  # noqa: E402
-from orni.sweep.run import run_chunk, run_sweep  # noqa: E402
+from orni.sweep.run import GUIDED_MIN_CHUNK, auto_chunk_size, plan_chunks, run_chunk, run_sweep  # noqa: E402
 from orni.sweep.spec import Sweep, parse_sweep  # noqa: E402
 
 FAIL0 = [{"t_s": 0.0, "cm_alpha_scale": 1.0, "tail_effectiveness": 1.0}]
@@ -282,3 +282,26 @@ def test_a_worker_with_other_config_files_refuses_the_chunk():
     sw.fingerprint = "0" * 16
     with pytest.raises(ConfigError, match="controller config files differ"):
         run_chunk(sw, np.array([0]), 1)
+
+
+def test_guided_chunks_cover_every_pending_sample_once_and_shrink():
+    """The default chunking (guided): every pending sample in exactly one chunk, in order, each chunk
+    consecutive samples, the sizes non-increasing within a run of pending samples, at most the auto
+    size and at least GUIDED_MIN_CHUNK but for a run's last chunk; explicit --chunk-size stays fixed."""
+    full = np.arange(1600)
+    size = auto_chunk_size(len(full), 2, 64)
+    assert size == 100
+    chunks = plan_chunks(full, size, guided_workers=2)
+    sizes = [len(c.samples) for c in chunks]
+    assert np.array_equal(np.concatenate([c.samples for c in chunks]), full)
+    assert all(c.first == c.samples[0] and c.last == c.samples[-1] and np.all(np.diff(c.samples) == 1)
+               for c in chunks)
+    assert sizes[0] == 100 and max(sizes) == 100 and sizes == sorted(sizes, reverse=True)
+    assert min(sizes[:-1]) == GUIDED_MIN_CHUNK and sizes[-1] <= GUIDED_MIN_CHUNK
+    assert 20 < len(chunks) < 40                 # 16 fixed chunks of 100 before; the tail is small
+    # a resumed sweep: gaps split the runs, nothing is lost or repeated
+    pending = np.setdiff1d(full, np.arange(300, 700))
+    got = np.concatenate([c.samples for c in plan_chunks(pending, size, guided_workers=2)])
+    assert np.array_equal(got, pending)
+    # an explicit chunk size: fixed chunks
+    assert [len(c.samples) for c in plan_chunks(full, 100)] == [100] * 16
