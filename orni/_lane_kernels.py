@@ -175,7 +175,7 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
     roll_app = lf[LF_ROLL0]
     cma = 1.0
     te = 1.0
-    wc = np.zeros(_sk.WC_MARG + 2 * np.int64(P[_sk.I_N]))     # the wing cache (step_eval_cached)
+    wc = np.zeros(_sk.wing_cache_size(np.int64(P[_sk.I_N])))     # the wing cache (step_eval_cached)
     _sk.evaluate_c(P, x, (it_app, roll_app, cma, te, om), lo, wc, 1.0)
     euler[0], euler[1], euler[2] = _sk.quat_to_euler(x[3], x[4], x[5], x[6])
     fi = np.int64(0)

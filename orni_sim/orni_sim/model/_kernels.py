@@ -99,9 +99,10 @@ WC_WING = 16      # lift, side, thrust, moment (wing_loads), yL, yT (strip_first
 WC_MARG = 22      # n: the stall margins (rad, stall_margin's), then n: the criterion's flags (1.0 attached)
 
 
-def wing_cache_size(n: int) -> int:
-    """Length of the ``wc`` array for n sections."""
-    return WC_MARG + 2 * int(n)
+@kernel
+def wing_cache_size(n):
+    """Length of the ``wc`` array for n sections (an integer)."""
+    return WC_MARG + 2 * n
 
 
 # rows of wing_cycle()'s output
@@ -226,16 +227,10 @@ def _strip_flow(P, i, U, q_radps, inst):
 
 @kernel
 def wing_loads(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT):
-    """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft): :func:`wing_loads_m`
-    without the stall margins."""
-    return wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, dL[0:0])
-
-
-@kernel
-def wing_loads_m(P, U, alpha_b, phase, omega, q_radps, mask, use_mask, dL, dT, marg):
-    """:func:`_wing_loads_sc` at flap phase ``phase`` (rad)."""
+    """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft): :func:`_wing_loads_sc`
+    at flap phase ``phase`` (rad), without the stall margins."""
     return _wing_loads_sc(P, U, alpha_b, math.sin(phase), math.cos(phase), omega, q_radps, mask, use_mask, dL, dT,
-                          marg, 0.0, 0.0, 0.0)
+                          dL[0:0], 0.0, 0.0, 0.0)
 
 
 @kernel
@@ -415,8 +410,12 @@ def wing_cycle(P, U, alpha_b, omega, npts, out):
 @kernel
 def flap_kinematics(G, phase, omega):
     """(gamma, gamma_dot, gamma_ddot) (rad, rad/s, rad/s^2) of gamma = G cos(phase), phase_dot = omega."""
-    c = math.cos(phase)
-    s = math.sin(phase)
+    return _flap_kinematics_cs(G, math.cos(phase), math.sin(phase), omega)
+
+
+@kernel
+def _flap_kinematics_cs(G, c, s, omega):
+    """:func:`flap_kinematics` from c = cos(phase), s = sin(phase)."""
     return G * c, -G * omega * s, -omega * omega * G * c
 
 
@@ -757,14 +756,12 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     alpha = math.atan2(w, u)
     beta = math.asin(max(-1.0, min(1.0, v / V))) if V > 0 else 0.0
     phase = x[13]
-    # flap kinematics (= flap_kinematics: the same expressions), the phase's and the angle's sin and cos
-    # once for the wing, the kinematics, the strip arms and the 3-body system
+    # the phase's and the flap angle's sin and cos once, for the kinematics, the wing, the strip arms
+    # and the 3-body system
     cph = math.cos(phase)
     sph = math.sin(phase)
     G = P[I_DGAMMA]
-    gamma = G * cph
-    gd = -G * om * sph
-    gdd = -om * om * G * cph
+    gamma, gd, gdd = _flap_kinematics_cs(G, cph, sph, om)
     cgm = math.cos(gamma)
     sgm = math.sin(gamma)
     same_gam = 1.0 if P[I_WGAMMA] == G else 0.0
@@ -795,25 +792,23 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
         if wmode == 2.0:
             lift = wc[WC_WING]; side = wc[WC_WING + 1]; thrust = wc[WC_WING + 2]; mom = wc[WC_WING + 3]
             yL = wc[WC_WING + 4]; yT = wc[WC_WING + 5]
-        elif wmode == 1.0:
-            n = int(P[I_N])
-            lift, side, thrust, mom = _wing_loads_sc(P, V, alpha, sph, cph, om, x[11], mask, use_mask, dL, dT,
-                                                     wc[WC_MARG:WC_MARG + n], cgm, sgm, same_gam)
-            if arms:
-                yL, yT = strip_first_moments(P, dL, dT)
-            for i in range(n):
-                wc[WC_MARG + n + i] = 1.0 if mask[i] else 0.0
-            wc[WC_WING] = lift; wc[WC_WING + 1] = side; wc[WC_WING + 2] = thrust; wc[WC_WING + 3] = mom
-            wc[WC_WING + 4] = yL; wc[WC_WING + 5] = yT
-            for i in range(14):
-                wc[WC_X + i] = x[i]
-            wc[WC_OM] = om
-            wc[WC_VALID] = 1.0
         else:
+            n = int(P[I_N])
+            fill = wmode == 1.0
+            marg = wc[WC_MARG:WC_MARG + n] if fill else dL[0:0]
             lift, side, thrust, mom = _wing_loads_sc(P, V, alpha, sph, cph, om, x[11], mask, use_mask, dL, dT,
-                                                     dL[0:0], cgm, sgm, same_gam)
+                                                     marg, cgm, sgm, same_gam)
             if arms:
                 yL, yT = strip_first_moments(P, dL, dT)
+            if fill:
+                for i in range(n):
+                    wc[WC_MARG + n + i] = 1.0 if mask[i] else 0.0
+                wc[WC_WING] = lift; wc[WC_WING + 1] = side; wc[WC_WING + 2] = thrust; wc[WC_WING + 3] = mom
+                wc[WC_WING + 4] = yL; wc[WC_WING + 5] = yT
+                for i in range(14):
+                    wc[WC_X + i] = x[i]
+                wc[WC_OM] = om
+                wc[WC_VALID] = 1.0
         ca = math.cos(alpha)
         sa = math.sin(alpha)
         Fp0, Fp1, Fp2 = _body_force_cs(lift, side, thrust, ca, sa, 1.0)
@@ -940,7 +935,7 @@ def integrate(P, x, dt, nsteps, params, locate_stall):
 
 
 @kernel
-def _cache_holds(P, wc, xs, om):
+def _cache_holds(wc, xs, om):
     """True if the wing cache ``wc`` belongs to state xs (bit for bit) and flap rate om."""
     if wc.shape[0] < WC_MARG or wc[WC_VALID] != 1.0 or wc[WC_OM] != om:
         return False
@@ -989,7 +984,7 @@ def integrate_c(P, x, dt, nsteps, params, locate_stall, wc):
                 V = math.sqrt(u * u + v * v + w * w)
                 plain = V <= 0.0
             h = rem
-            cached = _cache_holds(P, wc, xs, om)
+            cached = _cache_holds(wc, xs, om)
             if plain:
                 # no stall location: the Appendix A criterion inside every stage
                 if cached:
