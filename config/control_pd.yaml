@@ -9,9 +9,10 @@ pd:                           # sec 5.6, eq 79a: u = Kp e + Kd de/dt  (Table 16)
   kp_per_s: 10.0
   kd: 1.27
   derivative_source: difference      # de/dt of e = q_m - q by backward difference (eq 79a as printed); see pid.py
-  derivative_cutoff_hz: 10.0          # first-order low-pass on de/dt; chosen on the whole matrix (docs/model.md sec 9)
+  derivative_cutoff_hz: 2.0           # first-order low-pass on de/dt, below the 3.24-Hz flapping; chosen on the whole
+                                      # matrix (docs/model.md sec 9: 30 of 39 claims, 27 at 10 Hz)
 
-adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuous integral, MODEL_NOTES sec 9)
+adaptive_bias:                # sec 5.5, eq 82-83: u_ad <- u_ad + eta e_m every control step (docs/model.md sec 9)
   enabled: true               # scenarios set this (controller.adaptation)
   learning_rate: 0.02         # eta, Table 16
   dead_zone_radps2: 0.0       # extensions, all OFF (0 / false) so the thesis runs reproduce
@@ -19,7 +20,8 @@ adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuou
   projection_limit_radps2: 0.0
   anti_windup: false
   error_signal: desired       # e_m = (dq_m/dt + u_pid) - dq/dt (sec 5.7.1); pseudo_control: v - dq/dt (see mrac.py)
-  update: continuous          # continuous: u_ad += dt eta e_m (MODEL_NOTES sec 9); discrete: u_ad += eta e_m per step
+  update: discrete            # discrete: u_ad += eta e_m per step (eq 82's recursion; the text: it acts within the
+                              # doublet) | continuous: u_ad += dt eta e_m (a 50-s integrator). docs/model.md sec 9
 
 inverse:                      # sec 5.4, eq 81.  Angle and rate limits: tail.actuator in config/slowhawk.yaml
   effectiveness_floor_lbf_ft_per_rad: 0.15   # tail authority low below this |dM/di_t| (25 % of 0.60 at 15.65 ft/s;

@@ -11,7 +11,7 @@ pi:                           # sec 5.3, eq 79-80: Kp = 2 zeta w_n, Ki = w_n^2 w
   anti_windup: true           # freeze the integrator while the tail is saturated or its authority is low
                               # (designed low-airspeed behaviour; no verdict changes: docs/model.md sec 9)
 
-adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuous integral, MODEL_NOTES sec 9)
+adaptive_bias:                # sec 5.5, eq 82-83: u_ad <- u_ad + eta e_m every control step (docs/model.md sec 9)
   enabled: true               # scenarios set this (controller.adaptation)
   learning_rate: 0.02         # eta, Table 15
   dead_zone_radps2: 0.0       # extensions, all OFF (0 / false) so the thesis runs reproduce
@@ -19,7 +19,8 @@ adaptive_bias:                # sec 5.5, eq 82-83: du_ad/dt = eta e_m (continuou
   projection_limit_radps2: 0.0
   anti_windup: false
   error_signal: desired       # e_m = (dq_m/dt + u_pid) - dq/dt (sec 5.7.1); pseudo_control: v - dq/dt (see mrac.py)
-  update: continuous          # continuous: u_ad += dt eta e_m (MODEL_NOTES sec 9); discrete: u_ad += eta e_m per step
+  update: discrete            # discrete: u_ad += eta e_m per step (eq 82's recursion; the text: it acts within the
+                              # doublet) | continuous: u_ad += dt eta e_m (a 50-s integrator). docs/model.md sec 9
 
 inverse:                      # sec 5.4, eq 81.  Angle and rate limits: tail.actuator in config/slowhawk.yaml
   effectiveness_floor_lbf_ft_per_rad: 0.15   # tail authority low below this |dM/di_t| (25 % of 0.60 at 15.65 ft/s;

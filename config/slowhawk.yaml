@@ -27,9 +27,9 @@ wing:
   flap_frequency_hz: 3.24               # T9 f
   moment_wings: 2                       # reconstructed: total wing pitching moment = 2 x AppA dM_t (per-wing = dM_t); Fig 28
   pitch_rate_in_aero: false             # AppA has no body pitch rate; true adds q to the section pitch rate (extension, off)
-  load_application: strips              # strips: each strip's force acts at its own position on the flapping wing
-                                        # (r x F summed over the 12 sections; physics) | hinge: each wing's resultant at
-                                        # its hinge (the previous default, kept for reproduction) -- docs/model.md sec 1
+  load_application: hinge               # hinge: each wing's resultant at its hinge (= its cg; chosen on the campaign with
+                                        # the table13 masses) | strips: each strip's force at its own position on the
+                                        # flapping wing (r x F summed over the 12 sections) -- docs/model.md sec 1
 
 tail:
   ref_area_ft2: 0.4306                  # AppB S_t
@@ -50,6 +50,9 @@ tail:
   moment_scale: 5.0                     # AppB: M and N x 5 (tail five times bigger, sec 5.7.2)
   yaw_arm_ft: 2.0                       # AppB: N gets + 2 F_y (eq 48)
   cm_form: original                     # original | changed  (AppB comments; reconstructed choice, Table 10 evidence)
+  cm_alpha_error: about_trim            # where a Cm_alpha failure acts (docs/model.md sec 2): whole = s_A scales the whole
+                                        # alpha_body term | about_trim = it scales alpha_body's departure from the trim
+                                        # alpha, so the failure leaves the trim alone (sec 11.3.1)
   tail_angle_gain: 1.0                  # k in alpha_t = alpha_body + k i_t (text: "added"; AppB prints 0.5) (reconstructed)
   actuator:                             # tail servo limits: the plant rejects commands beyond them, the inverse saturates
     pitch_min_rad: -0.8                 # the envelope of every tail input the thesis plots: up to 1.4 rad with half
@@ -61,8 +64,12 @@ tail:
     roll_limit_rad: 0.5                 # |tail roll| (rad), the lateral loop's authority
 
 mass:
-  body_lbm: 0.75                        # T13 "lbs" read as pound-mass -> slug = /32.174
-  wing_lbm: 0.0912                      # T13, each wing
+  reading: table13                      # how T13's "lbs" are read (docs/model.md sec 3): physical = pound-mass, inertial
+                                        # mass = lbm / 32.174 slug | table13 = the numbers used as given, as inertial
+                                        # masses in slug beside the inertias in slug ft^2 (the thesis's model as built).
+                                        # The weight is the same under both: 0.9324 lbf (AppA's global W)
+  body_lbm: 0.75                        # T13 "Mass_body 0.75 lbs"
+  wing_lbm: 0.0912                      # T13 "Mass_wing 0.0912 lbs", each wing
   inertia_unit: slug_ft2                # slug_ft2 (as given, chosen) | lbm_ft2 (divide T13 numbers by 32.174)
   body_inertia: [0.0026713267, 0.09015876, 0.08873731]   # T13 diagonal Ixx Iyy Izz about body cg, body FRD axes
   wing_inertia: [0.0217147, 0.0100256, 0.03173936]       # T13 diagonal about each wing cg, wing axes (= body axes at gamma = 0)

@@ -14,25 +14,8 @@ A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. 
 overrides per mode) for every run of a campaign: that is how the operating point and the design
 choices are compared on the whole matrix (:data:`SENSITIVITY`, ``orni campaign --sensitivity``).
 
-The thesis's claims are judged by :func:`claims` (one row per claim, with our number) and, per
-(mode, case), by :func:`judge`, with the thresholds below (stated once, used by the report and
-the tests):
-
-* TRACKS: not diverged and the cycle-averaged RMS of q - q_model over the doublet window
-  is below 20 % of the doublet amplitude (0.02 rad/s for 0.1 rad/s).  The cycle average
-  removes the 3.24 Hz flapping ripple, which the thesis says is present and is not a
-  tracking failure; 20 % of the amplitude is where the response would visibly leave the
-  model curve at the thesis's plot scale (+-0.1 rad/s axis).
-* VISIBLE ERROR (Cm_alpha cases without ABC): that cycle-averaged RMS exceeds the nominal
-  run's of the same mode by at least 25 %, or the run departs.
-* ABC REDUCES: the doublet-window RMS of q - q_model (raw) is lower with the ABC than
-  without, by at least 1 % (below that the difference is numerical noise of the flapping
-  ripple); a run that departs without the ABC and survives with it counts as reduced.
-* FLIES: the run completes its 30 s without leaving ``orni_sim.scenario.DIVERGENCE_LIMITS``.
-* ABC OUTPUT AWAY FROM ZERO EARLY: the mean |u_ad| in the second before the doublet is
-  above 0.05 rad/s^2 (the thesis's Figs 73/75 start at about -0.4).
-* NO TRIM (open loop): diverged, or the cycle-averaged theta drifts by more than 0.05 rad
-  before the doublet.
+The thesis's claims are judged by :func:`claims` (one row per claim, with our number, the verdict
+and its margin) with the rules of :mod:`orni.verdicts` (stated once, shared with the sweep's report).
 """
 from __future__ import annotations
 
@@ -46,6 +29,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from orni import verdicts as V
 from orni.episode import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
@@ -53,28 +37,16 @@ from orni.thesis_figures import thesis_figures
 from orni_control.core.mrac import controller_config_path
 from orni_sim.base.configio import deep_merge, load_yaml
 from orni_sim.base.errors import ConfigError
-from orni_sim.model.aircraft import Aircraft, load_aircraft
+from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
 
 MODES = ("pi", "pd")
 CASES = ("nominal", "cma_half", "cma_zero", "cma_neg_half", "cma_neg_one", "tail_half")
 CMA_CASES = CASES[1:5]
-EXTRA = ("open_loop", "pi_tail_half_midflight_abc", "pi_cma_zero_abc_discrete", "pd_tail_half_abc_discrete")
+EXTRA = ("open_loop", "pi_tail_half_midflight_abc", "pi_cma_zero_abc_continuous", "pd_tail_half_abc_continuous")
 
-TRACK_FRACTION = 0.20
-VISIBLE_ERROR_RATIO = 1.25
-ABC_REDUCES_MARGIN = 0.01
-ABC_EARLY_RADPS2 = 0.05
-NO_TRIM_THETA_DRIFT_RAD = 0.05
-
-THRESHOLDS_TEXT = (
-    f"Thresholds (orni/campaign.py): *tracks* = flies and the cycle-averaged RMS of q - q_model < {TRACK_FRACTION:.0%} "
-    f"of the doublet amplitude; *visible error* = cycle-averaged RMS >= {VISIBLE_ERROR_RATIO:.2f} x nominal (or a "
-    f"departure); *the ABC reduces* = raw RMS lower with the ABC by >= {ABC_REDUCES_MARGIN:.0%} (or it turns a "
-    f"departure into a completed run); *flies* = completes the 30 s inside the divergence envelope; *away from 0 "
-    f"early* = mean |u_ad| in the second before the doublet > {ABC_EARLY_RADPS2} rad/s^2; *cannot hold trim* = "
-    f"departs or the cycle-averaged theta drifts > {NO_TRIM_THETA_DRIFT_RAD} rad before the doublet.")
+THRESHOLDS_TEXT = V.THRESHOLDS_TEXT
 
 CASE_TEXT = {"nominal": "nominal", "cma_half": "Cm_alpha x 0.5", "cma_zero": "Cm_alpha = 0",
              "cma_neg_half": "Cm_alpha x -0.5", "cma_neg_one": "Cm_alpha x -1", "tail_half": "50 % tail effectiveness"}
@@ -135,6 +107,7 @@ def variant_for_trim_mode(mode: "str | None") -> Variant:
 _PD = tuple(n for n in matrix_scenarios() if n.startswith("pd_"))
 _ABC = tuple(n for n in matrix_scenarios() if n.endswith("_abc"))
 _PI = tuple(n for n in matrix_scenarios() if n.startswith("pi_"))
+_CMA = tuple(n for n in matrix_scenarios() if "_cma_" in n or n.endswith("_nominal") or n.endswith("_nominal_abc"))
 
 
 def _pd(label, key, **pd):
@@ -194,6 +167,12 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
     other = "pseudo_control" if em == "desired" else "desired"
     out.append(Variant(f"e_m={other}", "ABC error signal", f"ABC modelling error e_m: {other}",
                        controller={"*": {"adaptive_bias": {"error_signal": other}}}, scenarios=_ABC))
+    other = next(r for r in MASS_READINGS if r != ac.mass.reading)
+    out.append(Variant(f"mass={other}", "mass reading", f"Table 13's masses read as {other} (docs/model.md sec 3)",
+                       aircraft={"mass.reading": other}))
+    other = next(r for r in CM_ALPHA_ERRORS if r != ac.tail.cm_alpha_error)
+    out.append(Variant(f"cm_alpha_error={other}", "Cm_alpha error", f"the Cm_alpha error acts on {other.replace('_', ' ')}",
+                       aircraft={"tail.cm_alpha_error": other}, scenarios=_CMA))
     app = ac.wing.load_application
     other = "hinge" if app == "strips" else "strips"
     out.append(Variant(f"wing_loads={other}", "wing loads", f"wing strip forces applied at the {other}",
@@ -396,182 +375,157 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
 
 
 # ---------------------------------------------------------------------------------------------
-# judging
-def _met(r, key):
-    return None if r is None else r["metrics"].get(key)
-
-
-def tracks(r) -> "bool | None":
-    if r is None:
-        return None
-    amp = abs(r["scenario"]["pilot"].get("amplitude_radps", 0.1)) if "scenario" in r else 0.1
-    amp = amp or 0.1
-    e = r["metrics"].get("rms_tracking_error_cycleavg_radps")
-    return (not r["diverged"]) and e is not None and r["metrics"].get("doublet_window_complete", False) \
-        and e < TRACK_FRACTION * amp
-
-
-def flies(r) -> "bool | None":
-    return None if r is None else not r["diverged"]
-
-
-def visible_error(a, nom) -> "bool | None":
-    if a is None or nom is None:
-        return None
-    if a["diverged"]:
-        return True
-    ea, en = _met(a, "rms_tracking_error_cycleavg_radps"), _met(nom, "rms_tracking_error_cycleavg_radps")
-    if ea is None or en is None:
-        return None
-    return ea > VISIBLE_ERROR_RATIO * en
-
-
-def abc_reduces(a, b) -> "bool | None":
-    if a is None or b is None:
-        return None
-    if b["diverged"]:
-        return False
-    if a["diverged"]:
-        return True
-    ea = a["metrics"].get("rms_tracking_error_radps")
-    eb = b["metrics"].get("rms_tracking_error_radps")
-    if ea is None or eb is None:
-        return None
-    return eb < (1.0 - ABC_REDUCES_MARGIN) * ea
-
-
-def abc_early(b) -> "bool | None":
-    if b is None:
-        return None
-    pre = b["metrics"].get("adaptive_bias_pre_doublet_radps2")
-    return pre is not None and abs(pre) > ABC_EARLY_RADPS2
-
-
+# judging: the rules and their margins are orni.verdicts'
 def _fmt(x, nd=4):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
     return f"{x:.{nd}f}"
 
 
-def _rms_txt(r):
+def _rms_txt(r, key=V.RMS_AVG):
     if r is None:
         return "-"
     if r["diverged"]:
         return f"departs at {r['divergence_time_s']:.1f} s"
-    return f"RMS {_fmt(_met(r, 'rms_tracking_error_radps'))}"
+    return f"{_fmt(r['metrics'].get(key))}"
+
+
+def _pair_txt(a, b):
+    """'cycle-avg A -> B (raw A -> B)' of a without / with ABC pair."""
+    return (f"cycle-avg {_rms_txt(a)} -> {_rms_txt(b)} rad/s (raw {_rms_txt(a, V.RMS)} -> {_rms_txt(b, V.RMS)})")
+
+
+def _reduce_txt(v, a, b) -> str:
+    if v.note:
+        return f"{v.note}; with it: cycle-avg {_rms_txt(b)} rad/s"
+    return _pair_txt(a, b)
+
+
+CMA_FIGS = {"pi": ("Figs 42-46", "Figs 47-49", "Figs 50-52", "Figs 53-55"),
+            "pd": ("Figs 58-60", "Figs 61-63", "Figs 64-66", "Figs 67-69")}
+NOMINAL_FIGS = {"pi": "Figs 40-41", "pd": "Figs 56-57"}
 
 
 def claims(runs: dict) -> list[dict]:
-    """One row per thesis claim: {id, claim, figures, ours (our number, text), reproduced (bool|None)}.
+    """One row per thesis claim: {id, claim, figures, ours (our number, text), reproduced (bool|None),
+    verdict (orni.verdicts.Verdict as a dict: value, threshold, margin, marginal, note)}.
 
-    Computed from the run data only (tests feed it synthetic runs with known outcomes).
+    Computed from the run data only (tests feed it synthetic runs with known outcomes).  Strict: a
+    departure never counts as agreement with a figure whose run completes (orni/verdicts.py).
     """
     g = runs.get
     rows = []
+    figs_axes = thesis_figures()
 
-    def add(cid, claim, figs, ours, ok):
+    def add(cid, claim, figs, ours, v: V.Verdict):
         rows.append({"id": cid, "claim": claim, "figures": figs, "ours": ours,
-                     "reproduced": None if ok is None else bool(ok)})
+                     "reproduced": None if v.ok is None else bool(v.ok), "verdict": v.as_dict()})
 
-    for mode, figs in (("pi", "Figs 40-41"), ("pd", "Figs 56-57")):
+    for mode in MODES:
         r = g(f"{mode}_nominal")
         if r is not None:
-            add(f"{mode}_nominal_tracks", f"{mode.upper()} nominal tracks the doublet", figs,
-                f"cycle-avg RMS {_fmt(_met(r, 'rms_tracking_error_cycleavg_radps'))} rad/s"
-                + (f", departs at {r['divergence_time_s']:.1f} s" if r["diverged"] else ""), tracks(r))
-    fig_cma = {"pi": ("Figs 42-46", "Figs 47-49", "Figs 50-52", "Figs 53-55"),
-               "pd": ("Figs 58-60", "Figs 61-63", "Figs 64-66", "Figs 67-69")}
+            v = V.tracks(r)
+            add(f"{mode}_nominal_tracks", f"{mode.upper()} nominal tracks the doublet", NOMINAL_FIGS[mode],
+                f"cycle-avg RMS {_rms_txt(r)} rad/s", v)
+            ax = figs_axes.get(f"{mode}_nominal", {}).get("ranges", {})
+            fig = figs_axes.get(f"{mode}_nominal", {}).get("figures", NOMINAL_FIGS[mode]).split("-")[0].replace("Figs", "Fig")
+            v = V.inside_axes(r, {k: ax[k] for k in ("u", "alpha", "theta") if k in ax})
+            add(f"{mode}_nominal_pre_doublet_in_axes",
+                f"{mode.upper()} nominal: the flight before the doublet lies inside {fig}'s u, alpha, theta axes",
+                fig, v.note, v)
     for mode in MODES:
         nom = g(f"{mode}_nominal")
-        for case, figs in zip(CMA_CASES, fig_cma[mode]):
+        for case, figs in zip(CMA_CASES, CMA_FIGS[mode]):
             a, b = g(f"{mode}_{case}"), g(f"{mode}_{case}_abc")
             if a is None and b is None:
                 continue
             ct = CASE_TEXT[case]
             if mode == "pd":
                 # the thesis's PD flies every Cm_alpha case (Figs 58-69), with and without the ABC
-                fl = None if a is None or b is None else (not a["diverged"] and not b["diverged"])
-                add(f"pd_{case}_flies", f"PD, {ct}: flies the 30 s run without and with the ABC", figs,
-                    f"{_rms_txt(a)} / {_rms_txt(b)}", fl)
-            ra = None if a is None or nom is None else (
-                f"cycle-avg RMS {_fmt(_met(a, 'rms_tracking_error_cycleavg_radps'))} vs nominal "
-                f"{_fmt(_met(nom, 'rms_tracking_error_cycleavg_radps'))}" if not a["diverged"]
-                else f"departs at {a['divergence_time_s']:.1f} s")
+                fa, fb = V.flies(a), V.flies(b)
+                both = V.Verdict(None if fa.ok is None or fb.ok is None else (fa.ok and fb.ok), None, None,
+                                 None if fa.margin is None or fb.margin is None else min(fa.margin, fb.margin))
+                add(f"pd_{case}_flies", f"PD, {ct}: completes the run without and with the ABC", figs,
+                    f"{fa.note or 'flies'} / {fb.note or 'flies'}", both)
+            v = V.visible_error(a, nom)
+            ours = v.note or (f"cycle-avg RMS {_rms_txt(a)} = {_fmt(v.value, 2)} x nominal {_rms_txt(nom)}")
             add(f"{mode}_{case}_visible", f"{mode.upper()}, {ct}: visible tracking error without the ABC", figs,
-                ra or "-", visible_error(a, nom))
+                ours, v)
+            v = V.abc_reduces(a, b)
             add(f"{mode}_{case}_abc_reduces", f"{mode.upper()}, {ct}: the ABC reduces the tracking error", figs,
-                f"{_rms_txt(a)} -> {_rms_txt(b)}", abc_reduces(a, b))
+                _reduce_txt(v, a, b), v)
+            v = V.abc_near_zero(b)
+            add(f"{mode}_{case}_abc_starts_near_zero",
+                f"{mode.upper()}, {ct}: the ABC output starts near zero before the doublet (sec 11.3.1)", figs,
+                f"max |u_ad| over 10 s .. the doublet {_fmt(v.value, 3)} rad/s^2", v)
     a, b = g("pi_tail_half"), g("pi_tail_half_abc")
     if a is not None or b is not None:
+        v = V.tracks(b)
         add("pi_tail_half_abc_tracks", "PI, 50 % tail effectiveness: tracks with the ABC", "Figs 72-73",
-            f"{_rms_txt(b)}, cycle-avg {_fmt(_met(b, 'rms_tracking_error_cycleavg_radps'))}", tracks(b))
+            v.note or f"cycle-avg RMS {_rms_txt(b)} rad/s", v)
+        v = V.abc_reduces(a, b)
         add("pi_tail_half_abc_reduces", "PI, 50 % tail effectiveness: the ABC reduces the error", "Figs 70-73",
-            f"{_rms_txt(a)} -> {_rms_txt(b)}", abc_reduces(a, b))
+            _reduce_txt(v, a, b), v)
+        v = V.abc_away_from_zero(b)
         add("pi_tail_half_abc_early", "PI, 50 % tail effectiveness: the ABC output starts away from zero",
-            "Fig 73", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2",
-            abc_early(b))
+            "Fig 73", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2", v)
     a, b = g("pd_tail_half"), g("pd_tail_half_abc")
     if a is not None or b is not None:
-        add("pd_tail_half_unstable", "PD, 50 % tail effectiveness: unstable without the ABC", "sec 11.3.2",
-            _rms_txt(a), None if a is None else bool(a["diverged"]))
+        t0 = _window_start(a or b)
+        v = V.departs_after(a, t0)
+        add("pd_tail_half_unstable", "PD, 50 % tail effectiveness: unstable after the doublet without the ABC",
+            "sec 11.3.2", v.note, v)
+        v = V.tracks(b)
         add("pd_tail_half_abc_tracks", "PD, 50 % tail effectiveness: tracks with the ABC", "Figs 74-75",
-            f"{_rms_txt(b)}, cycle-avg {_fmt(_met(b, 'rms_tracking_error_cycleavg_radps'))}", tracks(b))
+            v.note or f"cycle-avg RMS {_rms_txt(b)} rad/s", v)
+        v = V.abc_away_from_zero(b)
         add("pd_tail_half_abc_early", "PD, 50 % tail effectiveness: the ABC output starts away from zero",
-            "Fig 75", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2",
-            abc_early(b))
+            "Fig 75", f"u_ad before the doublet {_fmt(_met(b, 'adaptive_bias_pre_doublet_radps2'), 3)} rad/s^2", v)
     ol = g("open_loop")
     if ol is not None:
-        drift = _met(ol, "theta_drift_pre_doublet_rad")
-        no_trim = bool(ol["diverged"]) or (drift is not None and drift > NO_TRIM_THETA_DRIFT_RAD)
+        v = V.cannot_hold_trim(ol)
         add("open_loop_no_trim", "Open loop (inverse only): the aircraft cannot hold trim", "sec 12.3",
-            f"departs at {ol['divergence_time_s']:.1f} s" if ol["diverged"] else f"theta drift {_fmt(drift, 3)} rad",
-            no_trim)
+            v.note or f"theta drift {_fmt(v.value, 3)} rad", v)
     return rows
 
 
+def _met(r, key):
+    return None if r is None else r["metrics"].get(key)
+
+
+def _window_start(r) -> float:
+    """The doublet's start (s) of a run (its metrics), 20 s by default."""
+    return float((r or {}).get("metrics", {}).get("doublet_window_start_s", 20.0))
+
+
+def count(claims_: list) -> tuple:
+    """(reproduced, marginal among them, total) of a claims table."""
+    ok = [c for c in claims_ if c["reproduced"]]
+    return len(ok), sum(1 for c in ok if c["verdict"]["marginal"]), len(claims_)
+
+
 def judge(runs: dict) -> list[dict]:
-    """One row per (mode, case): metrics without / with ABC, the thesis claim, our verdicts."""
-    rows = []
-    for mode in MODES:
-        nom = runs.get(f"{mode}_nominal")
-        for case in CASES:
-            a, b = runs.get(f"{mode}_{case}"), runs.get(f"{mode}_{case}_abc")
-            if a is None and b is None:
+    """One row per (mode, case): the claims of that case (from :func:`claims`), all must hold."""
+    by_case: dict = {}
+    for c in claims(runs):
+        cid = c["id"]
+        if cid == "open_loop_no_trim":
+            key = ("-", "open_loop")
+        else:
+            mode, rest = cid.split("_", 1)
+            case = next((k for k in CASES if rest.startswith(k + "_")), None)
+            if case is None:
                 continue
-            row = {"mode": mode, "case": case, "without": a["name"] if a else None, "with": b["name"] if b else None}
-            claims_, verdicts = [], []
-            if case == "nominal":
-                claims_.append("tracks the doublet (oscillations at the flapping frequency)")
-                verdicts.append(("nominal tracks", tracks(a)))
-            elif case.startswith("cma"):
-                claims_.append("visible tracking error 20-25 s without ABC; the ABC reduces it"
-                               + ("; the PD flies" if mode == "pd" else ""))
-                verdicts.append(("visible error without ABC", visible_error(a, nom)))
-                verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
-                if mode == "pd":
-                    verdicts.append(("flies without and with ABC",
-                                     None if a is None or b is None else not a["diverged"] and not b["diverged"]))
-            elif case == "tail_half":
-                if mode == "pd":
-                    claims_.append("without ABC: unstable after the doublet; with ABC: tracks, u_ad starts away from 0")
-                    verdicts.append(("diverges without ABC", None if a is None else bool(a["diverged"])))
-                else:
-                    claims_.append("without ABC: larger oscillations, error not removed; with ABC: tracks, "
-                                   "u_ad starts away from 0")
-                    verdicts.append(("ABC reduces RMS error", abc_reduces(a, b)))
-                verdicts.append(("tracks with ABC", tracks(b)))
-                verdicts.append(("u_ad away from 0 before the doublet", abc_early(b)))
-            row["claim"] = "; ".join(claims_)
-            row["verdicts"] = verdicts
-            row["reproduced"] = all(v for _, v in verdicts if v is not None) if verdicts else None
-            rows.append(row)
-    ol = runs.get("open_loop")
-    if ol is not None:
-        drift = ol["metrics"].get("theta_drift_pre_doublet_rad")
-        no_trim = bool(ol["diverged"]) or (drift is not None and drift > NO_TRIM_THETA_DRIFT_RAD)
-        rows.append({"mode": "-", "case": "open_loop", "without": "open_loop", "with": None,
-                     "claim": "inverse only: the aircraft cannot hold trim",
-                     "verdicts": [("cannot hold trim", no_trim)], "reproduced": no_trim})
+            key = (mode, case)
+        by_case.setdefault(key, []).append(c)
+    rows = []
+    for (mode, case), cs in by_case.items():
+        verdicts = [(c["claim"].split(": ", 1)[-1], c["reproduced"]) for c in cs]
+        rows.append({"mode": mode, "case": case,
+                     "without": f"{mode}_{case}" if case != "open_loop" else "open_loop",
+                     "with": f"{mode}_{case}_abc" if case != "open_loop" else None,
+                     "claim": "; ".join(v for v, _ in verdicts), "verdicts": verdicts,
+                     "reproduced": all(v for _, v in verdicts if v is not None) if verdicts else None})
     return rows
 
 

@@ -154,6 +154,14 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     if u is not None:
         up = _finite(u[pre5])
         m["u_mean_pre_doublet_fts"] = float(np.mean(up)) if len(up) else None
+    # ranges over the plotted part before the doublet (10 s .. doublet start): the pre-doublet flight
+    # against the thesis's figure axes (orni.verdicts.inside_axes)
+    pp = (t >= plot_window_s[0]) & (t < t0)
+    for key, arr, unit in (("u", u, "fts"), ("alpha", alpha, "rad"), ("theta", th, "rad")):
+        if arr is not None:
+            a_ = _finite(arr[pp])
+            m[f"{key}_min_pre_doublet_{unit}"] = float(np.min(a_)) if len(a_) else None
+            m[f"{key}_max_pre_doublet_{unit}"] = float(np.max(a_)) if len(a_) else None
     # ranges over the thesis's plot window (10-30 s), for the figure comparison
     pw = (t >= plot_window_s[0]) & (t <= plot_window_s[1])
     for key, arr in (("u", u), ("alpha", alpha), ("tail_pitch", it)):
@@ -164,6 +172,15 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
             m[f"{key}_max_window_{unit}"] = float(np.max(a_)) if len(a_) else None
     af = _finite(alpha)
     m["max_abs_alpha_rad"] = _f(float(np.max(np.abs(af)))) if len(af) else None
+    # the whole run's extremes, against the divergence envelope (orni.verdicts.flies' margin)
+    for key, arr in (("theta_rad", th), ("q_radps", q)):
+        if arr is not None:
+            a_ = _finite(arr)
+            m[f"max_abs_{key}"] = _f(float(np.max(np.abs(a_)))) if len(a_) else None
+    if V is not None:
+        vf = _finite(V)
+        m["airspeed_min_fts"] = _f(float(np.min(vf))) if len(vf) else None
+        m["airspeed_max_fts"] = _f(float(np.max(vf))) if len(vf) else None
     if V is not None:
         ref = _finite(V[(t >= t0 - ref_s) & (t < t0)])
         after = V[t >= t0]
@@ -198,6 +215,8 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
         m["adaptive_bias_final_radps2"] = _f(float(uf[-1])) if len(uf) else None
         pre_u = _finite(uad[(t >= t0 - ref_s) & (t < t0)])
         m["adaptive_bias_pre_doublet_radps2"] = _f(float(np.mean(pre_u))) if len(pre_u) else None
+        pre_p = _finite(uad[pp])
+        m["adaptive_bias_max_abs_pre_doublet_radps2"] = _f(float(np.max(np.abs(pre_p)))) if len(pre_p) else None
     if diverged is None:
         diverged = not bool(np.all(np.isfinite(q)))
         if diverged and divergence_time_s is None:

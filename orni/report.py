@@ -16,15 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-PLOT_WINDOW_S = (10.0, 30.0)
-
-
-from orni_sim.model import tail as tail_model
 from orni_sim.model.aircraft import load_aircraft
-
-from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
+from orni_sim.model.fastdyn import FastDynamics
 
 from orni.thesis_figures import thesis_figures
+
+PLOT_WINDOW_S = (10.0, 30.0)
 
 
 def _mpl():
@@ -179,12 +176,28 @@ def op_point_text(op: dict) -> str:
             f"{op.get('load_application', 'hinge')}")
 
 
+def _margin(c) -> str:
+    """A claim's margin for people: '+34 %', '-5 % (marginal)', '-' when the rule has none."""
+    v = c.get("verdict") or {}
+    m = v.get("margin")
+    if m is None:
+        return "-"
+    txt = f"{m:+.0%}" if abs(m) < 10 else f"{m:+.1f}x"
+    return txt + (" *marginal*" if v.get("marginal") else "")
+
+
+def claim_count_text(claims: list) -> str:
+    """'**N of M claims reproduced** (K of them marginal).' -- the one sentence every report and doc uses."""
+    ok = [c for c in claims if c["reproduced"]]
+    k = sum(1 for c in ok if (c.get("verdict") or {}).get("marginal"))
+    return f"**{len(ok)} of {len(claims)} claims reproduced**" + (f" ({k} of them marginal)." if k else ".")
+
+
 def claims_table(claims: list) -> list:
-    L = ["| thesis claim | thesis | ours | reproduced? |", "|---|---|---|---|"]
+    L = ["| thesis claim | thesis | ours | margin | reproduced? |", "|---|---|---|---|---|"]
     for c in claims:
-        L.append(f"| {c['claim']} | {c['figures']} | {c['ours']} | {_yes(c['reproduced'])} |")
-    n = sum(1 for c in claims if c["reproduced"])
-    L += ["", f"**{n} of {len(claims)} claims reproduced.**"]
+        L.append(f"| {c['claim']} | {c['figures']} | {c['ours']} | {_margin(c)} | {_yes(c['reproduced'])} |")
+    L += ["", claim_count_text(claims)]
     return L
 
 
@@ -300,7 +313,7 @@ def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" 
         cells.append(f"- / {_abc_range(runs, b)}" if b else "-")
         cells.append(f"{_div(runs, a)} / {_div(runs, b)}")
         cells.append(row["claim"])
-        cells.append("; ".join(f"{name}: {fmt(v) if v is not None else 'n/a'}" for name, v in row["verdicts"]))
+        cells.append("; ".join(f"{name}: {_yes(v)}" for name, v in row["verdicts"]))
         cells.append(_yes(row["reproduced"]))
         L.append("| " + " | ".join(cells) + " |")
     L.append("")
@@ -334,29 +347,22 @@ def _g(runs, n, k):
     return None if r is None else r["metrics"].get(k)
 
 
-def pd_bias_prediction(op: dict, aircraft=None, kp_per_s: float = 10.0) -> dict:
-    """The steady inversion error a Cm_alpha error leaves at the trim, and what a PD does with it.
-
-    The inverse cancels the tail's nominal alpha-moment; the plant has only s_A of it, so the achieved
-    pitch acceleration differs from v by Delta = (s_A - 1) (dM/dalpha) alpha_trim / I_yy (rad/s^2).  With
-    an ideal inverse the PD loop is (1 + Kd) de/dt = -Kp e - Delta: whatever the derivative form, the
-    steady state is q = Delta / Kp, so theta ramps at Delta / Kp (a type-0 loop cannot hold a bias; the
-    PI's integral can).  Returns {s_A: (Delta rad/s^2, q offset rad/s, seconds to a 0.2-rad theta
-    change)} at the trim's cycle-mean airspeed and alpha, plus the Kp a 30-s run would need.
-    """
+def flight_path_lag_s(op: dict, aircraft=None) -> dict:
+    """How fast the flight path follows theta at the trim: tau = m V / L_alpha (s), with L_alpha the
+    cycle-mean lift slope of both wings (lbf/rad) and m the inertial mass of the configured reading.
+    A doublet shorter than tau leaves alpha ~ theta (the flight path has not turned yet)."""
     ac = aircraft or load_aircraft()
     V, a = op["airspeed_mean_fts"], op["alpha_mean_rad"]
-    qSc = 0.5 * ac.tail.density_slug_ft3 * V * V * ac.tail.ref_area_ft2 * ac.tail.ref_chord_ft
-    dM_da = ac.tail.moment_scale * qSc * tail_model.cm_slope(V, ac.tail)
-    Iyy, _ = DynamicInverse(ac, InverseConfig(), 0.005).pitch_inertia_terms(0.0, 0.0, 0.0, 0.0, 0.0)
-    out = {"dM_dalpha_lbf_ft_per_rad": dM_da, "Iyy_slug_ft2": Iyy, "airspeed_fts": V, "alpha_rad": a, "cases": {}}
-    for sA in (0.5, 0.0, -0.5, -1.0):
-        d = (sA - 1.0) * dM_da * a / Iyy
-        q = d / kp_per_s
-        out["cases"][sA] = {"delta_radps2": d, "q_offset_radps": q,
-                            "t_0p2rad_s": 0.2 / abs(q) if q else float("inf"),
-                            "kp_for_30s_per_s": abs(d) * 30.0 / 0.2}
-    return out
+    wing = FastDynamics(ac).wing
+    f = op.get("flap_freq_hz") or ac.wing.flap_frequency_hz
+    lift = [float(wing.cycle(V, a + d, f, n=180)["lift_lbf"].mean()) for d in (-0.01, 0.01)]
+    L_alpha = (lift[1] - lift[0]) / 0.02
+    return {"lift_slope_lbf_per_rad": L_alpha, "mass_slug": ac.mass.total_slug, "airspeed_fts": V,
+            "tau_s": ac.mass.total_slug * V / L_alpha}
+
+
+def _dep(r) -> str:
+    return f"departs at {r['divergence_time_s']:.1f} s" if r["diverged"] else "flies"
 
 
 def discussion(summary: dict) -> str:
@@ -364,85 +370,76 @@ def discussion(summary: dict) -> str:
     runs = summary["runs"]
     op = summary.get("operating_point") or {}
     L = ["## Where we differ from the thesis, and why", ""]
-    if op:
-        L.append(f"* **Operating point.** {op_point_text(op)}.  The thesis flies 3.24 Hz at about 15.3 ft/s with theta "
-                 "near 0 (Figs 40-75).  Our model cannot do both: at 3.24 Hz it is level only at "
-                 f"{fmt(op.get('airspeed_mean_fts'), 1)} ft/s (the flapping gives more thrust than the tail's drag "
-                 "takes at 15.65 ft/s, where it climbs at 2.6 ft/s), and level at 15.65 ft/s needs 2.68 Hz.  The level "
-                 "trim at the thesis's frequency is the default because it is the one where no design choice flips a "
-                 "verdict and the ABC outputs and tail inputs fall inside the thesis's figure ranges; docs/model.md "
-                 "sec 6 has the table.  So u sits 4-5 ft/s above the thesis's axes and theta 0.07 rad below them.")
-    pi_n, pd_n = _g(runs, "pi_nominal", "rms_tracking_error_radps"), _g(runs, "pd_nominal", "rms_tracking_error_radps")
-    drop = _g(runs, "pi_nominal", "airspeed_drop_fts")
-    if pi_n is not None:
-        L.append(f"* **Nominal tracking** (PI RMS {fmt(pi_n)}, PD {fmt(pd_n)} rad/s over 20-25 s).  The airspeed drops "
-                 f"{fmt(drop, 2)} ft/s in the doublet (thesis about 0.5): in our model the flight path follows theta "
-                 "(the wings' lift slope is large), so gravity takes g sin(0.15 rad) = 4.8 ft/s^2 for about a second.")
-    ab = [(c, _g(runs, f"pi_{c}_abc", "adaptive_bias_max_radps2")) for c in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one")]
-    if all(v is not None for _, v in ab):
-        L.append("* **Cm_alpha errors, PI:** the error grows with the size of the error and the ABC reduces it; its "
-                 "output rises to " + ", ".join(f"{fmt(v, 2)}" for _, v in ab) + " rad/s^2 (x0.5, 0, -0.5, -1; thesis "
-                 "axes 0.7, 0.8, 0.8, 1.2).  The -0.5 and -1 cases overshoot the axes by 15-10 %: the inversion error "
-                 "grows with our higher trim airspeed (dM/dalpha grows as V^2 (0.3053 V - 3.3182)).")
-    if op:
-        pred = pd_bias_prediction(op)
-        rows = []
-        for case, sA in (("cma_half", 0.5), ("cma_zero", 0.0), ("cma_neg_half", -0.5), ("cma_neg_one", -1.0)):
-            r = runs.get(f"pd_{case}")
-            c = pred["cases"][sA]
-            if r is None:
-                continue
-            q0 = r["metrics"].get("q_mean_early_radps")
-            dep = f"departs at {r['divergence_time_s']:.1f} s" if r["diverged"] else "flies"
-            rows.append(f"s_A = {sA:g}: Delta {c['delta_radps2']:+.3f} rad/s^2, predicted q {c['q_offset_radps']:+.4f} "
-                        f"rad/s (measured: {fmt(q0, 4)}, the cycle mean over 0.62-0.93 s), 0.2 rad of theta in "
-                        f"{c['t_0p2rad_s']:.1f} s, {dep}")
-        if rows:
-            L.append("* **Cm_alpha errors, PD: departs in every case, with and without the ABC.**  The trim alpha "
-                     f"({fmt(op.get('alpha_mean_rad'), 3)} rad) times the tail's alpha-moment slope "
-                     f"({pred['dM_dalpha_lbf_ft_per_rad']:.3f} lbf ft/rad at {pred['airspeed_fts']:.1f} ft/s) leaves the "
-                     "inverse a steady error Delta = (s_A - 1) dM/dalpha alpha / I_yy.  A PD has no integral: its steady "
-                     "state is q = Delta / Kp for ANY derivative form (the derivative term vanishes), so theta ramps, the "
-                     "nose drops, the speed and the error grow.  " + "; ".join(rows) + ".  The ABC (continuous, eta 0.02) "
-                     "is an integrator with a 50-s time constant: too slow.  Flying the 30 s would take Kp >= "
-                     f"{pred['cases'][-1.0]['kp_for_30s_per_s']:.0f} /s for s_A = -1 (Table 16: 10); Kp = 40 delays the "
-                     "departure to 20 s (docs/model.md sec 9).  The thesis's PD flies these cases; by the same formula its "
-                     "trim alpha must have been within about 0.005 rad of zero (\"the error in the Cm_alpha does not "
-                     "affect the trim condition\", sec 11.3.1).")
+    pin = runs.get("pi_nominal")
+    if op and pin:
+        m = pin["metrics"]
+        L.append(f"* **Operating point.** {op_point_text(op)}.  The thesis flies Table 9's 3.24 Hz at about 15.3 ft/s "
+                 "with theta near 0 (Figs 40-75).  Before the doublet our PI nominal run flies u "
+                 f"{fmt(m.get('u_min_pre_doublet_fts'), 2)} .. {fmt(m.get('u_max_pre_doublet_fts'), 2)} ft/s (Fig 40's axis: "
+                 f"14.9 .. 15.5), theta {fmt(m.get('theta_mean_pre_doublet_rad'), 3)} rad (axis from 0), alpha "
+                 f"{fmt(m.get('alpha_min_pre_doublet_rad'), 3)} .. {fmt(m.get('alpha_max_pre_doublet_rad'), 3)} rad.  The "
+                 "operating point follows from the mass reading (docs/model.md sec 3).")
+    if op and pin:
+        lag = flight_path_lag_s(op)
+        L.append(f"* **Alpha in the doublet** peaks at {fmt(pin['metrics'].get('alpha_max_window_rad'), 3)} rad (Fig 40's "
+                 f"axis top: 0.05).  The flight path follows theta with a time constant m V / L_alpha = "
+                 f"{lag['mass_slug']:.4f} slug x {lag['airspeed_fts']:.2f} ft/s / {lag['lift_slope_lbf_per_rad']:.2f} lbf/rad "
+                 f"= {lag['tau_s']:.2f} s, longer than the 3-s doublet, so alpha rises with theta "
+                 f"(theta excursion {fmt(pin['metrics'].get('theta_excursion_rad'), 3)} rad).  The airspeed drops "
+                 f"{fmt(pin['metrics'].get('airspeed_drop_fts'), 2)} ft/s (thesis about 0.5).")
+    ab = [(c, runs.get(f"pi_{c}_abc")) for c in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one")]
+    if all(r is not None for _, r in ab):
+        L.append("* **Cm_alpha errors, PI.** The error acts about the trim alpha (sec 11.3.1): the ABC output stays near "
+                 "zero until the doublet and then spans " + ", ".join(
+                     f"{fmt(r['metrics'].get('adaptive_bias_min_radps2'), 2)} .. {fmt(r['metrics'].get('adaptive_bias_max_radps2'), 2)}"
+                     for _, r in ab) + " rad/s^2 (x0.5, 0, -0.5, -1; the thesis's axes: 0 .. 0.7, 0 .. 0.8, -0.4 .. 0.8, "
+                 "-0.4 .. 1.2).  Ours swings negative first: the doublet raises alpha, the plant then has "
+                 "(1 - s_A) dM/dalpha (alpha - alpha_0) more nose-up moment than the inverse's model, and the ABC "
+                 "cancels it with u_ad < 0.  The thesis's \"ANN input\" may be plotted with the other sign, or be the "
+                 "network's input e_m; the extraction does not say.")
+    rows = []
+    for case in ("cma_half", "cma_zero", "cma_neg_half", "cma_neg_one"):
+        a, b = runs.get(f"pd_{case}"), runs.get(f"pd_{case}_abc")
+        if a is not None and b is not None:
+            rows.append(f"{CASE_NAMES[case]}: {_dep(a)} without, {_dep(b)} with")
+    if rows:
+        L.append("* **Cm_alpha errors, PD:** " + "; ".join(rows) + ".  The thesis's PD completes every Cm_alpha run "
+                 "(Figs 58-69 span 10-30 s).  In ours, without the ABC, a Cm_alpha error below 1 removes part of the "
+                 "airframe's alpha stiffness that the inverse still counts on; the PD has no integral, so the "
+                 "alpha-dependent inversion error becomes a slow pitch divergence, earlier for larger errors.  The "
+                 "per-step ABC (eq 82) acts like that missing integral and every PD run with it completes.")
     a, b = runs.get("pi_tail_half"), runs.get("pi_tail_half_abc")
-    if a and b and not a["diverged"] and not b["diverged"]:
-        L.append(f"* **PI, 50 % tail effectiveness:** both fly; RMS {fmt(_g(runs, 'pi_tail_half', 'rms_tracking_error_radps'))} "
-                 f"without and {fmt(_g(runs, 'pi_tail_half_abc', 'rms_tracking_error_radps'))} with the ABC, cycle-averaged "
+    if a and b:
+        L.append(f"* **PI, 50 % tail effectiveness:** {_dep(a)} without and {_dep(b)} with the ABC; cycle-averaged RMS "
                  f"{fmt(_g(runs, 'pi_tail_half', 'rms_tracking_error_cycleavg_radps'))} / "
-                 f"{fmt(_g(runs, 'pi_tail_half_abc', 'rms_tracking_error_cycleavg_radps'))}: the error is the 3.24-Hz ripple "
-                 "the half-effective tail cannot cancel, which no bias corrector removes; the PI's own integral already "
-                 f"holds the trim.  The ABC output starts away from zero and drifts to "
-                 f"{fmt(_g(runs, 'pi_tail_half_abc', 'adaptive_bias_min_radps2'), 2)} rad/s^2 (thesis Fig 73: -0.4 -> -1.6).")
+                 f"{fmt(_g(runs, 'pi_tail_half_abc', 'rms_tracking_error_cycleavg_radps'))} rad/s.  The ABC output starts "
+                 f"away from zero ({fmt(_g(runs, 'pi_tail_half_abc', 'adaptive_bias_pre_doublet_radps2'), 2)} rad/s^2 before "
+                 f"the doublet; range {fmt(_g(runs, 'pi_tail_half_abc', 'adaptive_bias_min_radps2'), 2)} .. "
+                 f"{fmt(_g(runs, 'pi_tail_half_abc', 'adaptive_bias_max_radps2'), 2)}; Fig 73's axis: -1.6 .. -0.4).")
     a, b = runs.get("pd_tail_half"), runs.get("pd_tail_half_abc")
     if a and b:
-        def st(r):
-            return f"departs at {r['divergence_time_s']:.1f} s" if r["diverged"] else \
-                f"flies (RMS {fmt(r['metrics'].get('rms_tracking_error_radps'))}, i_t saturated " \
-                f"{fmt(r['metrics'].get('tail_pitch_saturated_fraction'), 3)} of the time)"
-        L.append(f"* **PD, 50 % tail effectiveness:** without the ABC it {st(a)}, with it it {st(b)}.  Halving the "
-                 "tail's i_t effect halves the authority that cancels the wing-moment ripple and leaves a trim error "
-                 "0.5 i_t,trim dM/di_t / I_yy that the PD, again, only opposes proportionally.  The ABC output stays "
-                 f"within {fmt(_g(runs, 'pd_tail_half_abc', 'adaptive_bias_min_radps2'), 2)} rad/s^2 (thesis Fig 75: "
-                 "-0.4 .. -1.4): the continuous ABC is too slow to be the PD's missing integral.")
+        L.append(f"* **PD, 50 % tail effectiveness:** without the ABC it {_dep(a)} (the thesis: unstable *after* the "
+                 f"doublet at 20 s), with it it {_dep(b)}.  Half the tail's i_t effect leaves a trim error "
+                 "0.5 i_t,trim dM/di_t / I_yy that the PD only opposes proportionally; the ABC holds it "
+                 f"(u_ad {fmt(_g(runs, 'pd_tail_half_abc', 'adaptive_bias_pre_doublet_radps2'), 2)} rad/s^2 before the "
+                 "doublet; Fig 75's axis: -1.4 .. -0.4).")
     ol = runs.get("open_loop")
     if ol:
-        L.append(f"* **Open loop (inverse only):** cannot hold trim (departs at t = {fmt(ol['divergence_time_s'], 1)} s), as "
-                 "the thesis says: without feedback the inverse enforces dq/dt = dq_m/dt = 0, so the orbit's pitch rate at "
-                 f"t = 0 ({fmt(ol['metrics'].get('q_initial_radps'), 3)} rad/s) and every inversion error integrate "
-                 "straight into theta.")
-    d = runs.get("pd_tail_half_abc_discrete")
-    if d:
-        L.append(f"* *The other reading of eq 82* (discrete: u_ad += eta e_m every 5 ms, 200x stronger): the PD with "
-                 f"half the tail effectiveness then {'flies' if not d['diverged'] else 'departs'} (RMS "
-                 f"{fmt(d['metrics'].get('rms_tracking_error_radps'))}), but u_ad is a flat, rippled "
-                 f"{fmt(d['metrics'].get('adaptive_bias_min_radps2'), 2)} rad/s^2 where the thesis's Figs 73/75 drift "
-                 "smoothly; docs/model.md sec 9 compares both readings on the whole matrix.")
+        L.append(f"* **Open loop (inverse only):** cannot hold trim ({_dep(ol)}), as the thesis says: without feedback "
+                 "the inverse enforces dq/dt = dq_m/dt = 0, so the orbit's pitch rate at t = 0 "
+                 f"({fmt(ol['metrics'].get('q_initial_radps'), 3)} rad/s) and every inversion error integrate straight "
+                 "into theta.")
+    for n, what in (("pi_cma_zero_abc_continuous", "PI, Cm_alpha = 0"), ("pd_tail_half_abc_continuous", "PD, half tail")):
+        d = runs.get(n)
+        if d:
+            L.append(f"* *The continuous reading of eq 82* (du_ad/dt = eta e_m, a 50-s integrator), {what}, ABC on: "
+                     f"{_dep(d)}; u_ad {_abc_range(runs, n)} rad/s^2.  docs/model.md sec 9 compares both readings on "
+                     "the whole matrix.")
     L.append("* Design choices behind these numbers (each compared on the whole matrix in docs/model.md, and by "
-             "`orni campaign --sensitivity`): the trim mode, the tail limits, where the wing loads act, the PD "
-             "derivative form, the ABC's error signal and update, the PI anti-windup, the inverse's authority guard.")
+             "`orni campaign --sensitivity`): the mass reading, where the Cm_alpha error acts, the ABC update, "
+             "where the wing loads act, the trim mode, the tail limits, the PD derivative form, the ABC's error "
+             "signal, the PI anti-windup, the inverse's authority guard.")
     return "\n".join(L)
+
+
+CASE_NAMES = {"cma_half": "x0.5", "cma_zero": "x0", "cma_neg_half": "x-0.5", "cma_neg_one": "x-1"}

@@ -130,8 +130,12 @@ def test_pd_closed_loop_is_first_order_kp_over_1_plus_kd():
 
 
 # --- Adaptive Bias Corrector -----------------------------------------------------------------------
-def test_abc_is_a_continuous_integral():
-    abc = AdaptiveBiasCorrector(0.02, DT)
+def test_abc_updates_per_step_or_as_a_continuous_integral():
+    abc = AdaptiveBiasCorrector(0.02, DT)                  # the default: u_ad += eta e_m every step
+    for _ in range(10):
+        abc.adapt(1.0)
+    assert abc.output_radps2 == pytest.approx(0.2, rel=1e-12)
+    abc = AdaptiveBiasCorrector(0.02, DT, update="continuous")
     for _ in range(200):   # 1 s of e_m = 1 rad/s^2
         abc.adapt(1.0)
     assert abc.output_radps2 == pytest.approx(0.02, rel=1e-12)   # eta * 1 s, not 200 * eta
@@ -142,7 +146,7 @@ def test_abc_removes_constant_modelling_error_closed_loop():
     the ABC with e_m = (dq_m/dt + u_pid) - dq/dt converges to d and the acceleration error vanishes."""
     d = 0.5
     for eta, n in ((0.02, 200 * 300), (2.0, 200 * 5)):
-        abc = AdaptiveBiasCorrector(eta, DT)
+        abc = AdaptiveBiasCorrector(eta, DT, update="continuous")
         qdot = 0.0
         u_prev = 0.0
         for _ in range(n):
@@ -161,23 +165,23 @@ def test_abc_extras_off_by_default_and_each_works():
     cfg = load_controller_config("pi")
     assert (cfg.adaptive_bias.dead_zone_radps2, cfg.adaptive_bias.sigma_per_s, cfg.adaptive_bias.projection_limit_radps2, cfg.adaptive_bias.anti_windup) == (0.0, 0.0, 0.0, False)
     # dead-zone: |e_m| below d adapts nothing, above it only the excess
-    a = AdaptiveBiasCorrector(1.0, 0.1, dead_zone_radps2=0.5)
+    a = AdaptiveBiasCorrector(1.0, 0.1, dead_zone_radps2=0.5, update="continuous")
     a.adapt(0.4)
     assert a.output_radps2 == 0.0
     a.adapt(1.5)
     assert a.output_radps2 == pytest.approx(0.1, rel=1e-12)
     # sigma-modification: steady state eta e / sigma
-    s = AdaptiveBiasCorrector(1.0, 0.01, sigma_per_s=2.0)
+    s = AdaptiveBiasCorrector(1.0, 0.01, sigma_per_s=2.0, update="continuous")
     for _ in range(2000):
         s.adapt(1.0)
     assert s.output_radps2 == pytest.approx(0.5, rel=1e-6)
     # projection
-    p = AdaptiveBiasCorrector(1.0, 0.1, limit_radps2=0.25)
+    p = AdaptiveBiasCorrector(1.0, 0.1, limit_radps2=0.25, update="continuous")
     for _ in range(10):
         p.adapt(1.0)
     assert p.output_radps2 == 0.25 and p.limited
     # anti-windup: frozen while pushing into the saturation, free the other way
-    w = AdaptiveBiasCorrector(1.0, 0.1, anti_windup=True)
+    w = AdaptiveBiasCorrector(1.0, 0.1, anti_windup=True, update="continuous")
     w.adapt(1.0, saturation_sign=+1)
     assert w.output_radps2 == 0.0 and w.limited
     w.adapt(-1.0, saturation_sign=+1)

@@ -59,11 +59,13 @@ def test_inverse_step_average_acceleration(app):
     """Over a 5 ms control step with the tail held, the mean pitch acceleration (q[k+1]-q[k])/dt must match v.
     The flapping makes the wing moment swing at 3.24 Hz (several rad/s^2 on the pitch axis); the mid-step
     (Adams-Bashforth-2) prediction makes the residual second order in dt where the moment is smooth.
-    hinge loads: measured max 0.026 (0.21 without the prediction) -> tolerance 0.05, and at most half.
-    strip loads (the default): the thrust acting on the raised wing switches with the sections' stall, so the
-    moment has corners that no extrapolation follows: measured mean 0.086, max 0.49 (0.25 / 0.79 without)
+    hinge loads (the default): measured max 0.015 (0.17 without the prediction) -> tolerance 0.05, and at most half.
+    strip loads: the thrust acting on the raised wing switches with the sections' stall, so the
+    moment has corners that no extrapolation follows: measured mean 0.084, max 0.47 (0.24 / 0.88 without)
     -> mean below 0.1 and at most half of the unpredicted mean."""
-    ac = AC.replace(**{"wing.load_application": app})
+    # wide actuator limits: the probe plant applies whatever the unlimited inverse asks (strip loads need
+    # i_t beyond -0.8 rad at some instants)
+    ac = AC.replace(**{"wing.load_application": app, "tail.pitch_min_rad": -3.0, "tail.pitch_max_rad": 3.0})
     plant = Plant(ac)
     out = plant.reset()
     outs = [out]

@@ -77,10 +77,12 @@ def sample(tmp_path_factory):
         "pd_tail_half_abc": _spec("pd_tail_half_abc", "pd", fail=[{"t_s": 0.0, "tail_effectiveness": 0.5}]),
         "pd_difference_heavy": _spec("pd_difference_heavy", "pd", adapt=False,
                                      over={"pd": {"derivative_source": "difference", "derivative_cutoff_hz": 5.0}},
-                                     aircraft_overrides={"mass.body_slug": 0.03}),
-        # the PD with Cm_alpha x -1 departs at 2.2 s (docs/model.md sec 9): this lane stops, the others fly on
+                                     aircraft_overrides={"mass.body_lbm": 0.03 * 32.174}),
+        # the PD with Cm_alpha x -1 on the whole alpha-moment of the physical reading's orbit (alpha_0 = -0.07)
+        # departs at 2.1 s (docs/model.md sec 6): this lane stops, the others fly on
         "pd_cma_neg_one_diverges": _spec("pd_cma_neg_one_diverges", "pd", adapt=False,
-                                         fail=[{"t_s": 0.0, "cm_alpha_scale": -1.0}]),
+                                         fail=[{"t_s": 0.0, "cm_alpha_scale": -1.0}],
+                                         aircraft_overrides={"mass.reading": "physical", "tail.cm_alpha_error": "whole"}),
         "pi_abc_options_midflight": _spec("pi_abc_options_midflight",
                                           over={"adaptive_bias": {"dead_zone_radps2": 0.05, "sigma_per_s": 0.1,
                                                                   "projection_limit_radps2": 0.3, "anti_windup": True,
@@ -180,8 +182,8 @@ def test_every_lane_is_bit_identical_to_the_sil_loop(sample, lanes):
         assert np.all(np.isnan(q[last + 1:])) and last + 1 < len(q)
         assert r.series["t_s"][last] == r.divergence_time_s and r.sim_time_s == r.divergence_time_s
         assert r.divergence_reason in ("|theta| > 1.2 rad", "|alpha| > 1.0 rad")
-    assert lanes["pd_cma_neg_one_diverges"].divergence_time_s == pytest.approx(2.215, abs=0.01)
-    assert lanes["lateral_off_diverges"].divergence_time_s == pytest.approx(3.055, abs=0.02)
+    assert lanes["pd_cma_neg_one_diverges"].divergence_time_s == pytest.approx(2.25, abs=0.01)
+    assert lanes["lateral_off_diverges"].divergence_time_s == pytest.approx(3.875, abs=0.02)
     for name, r in lanes.items():
         if name not in diverged:
             assert np.all(np.isfinite(r.series["q_radps"])) and r.sim_time_s == pytest.approx(
@@ -212,8 +214,9 @@ def test_episode_and_orni_sim_are_one_lane(sample, lanes):
         assert small[n].metrics == lanes[n].metrics and small[n].divergence_reason == lanes[n].divergence_reason
     r = run_scenario("default")
     assert r.sim_time_s == pytest.approx(30.0, abs=1e-9) and not r.diverged and r.meta["commands_rejected"] == 0
-    # `orni sim default` before the lane engine (main 9286e93, the Python loop) gave 0.03561264556968548
-    assert r.metrics["rms_tracking_error_radps"] == pytest.approx(0.03561264556968548, rel=1e-12)
+    # `orni sim default` with the issue-22 model (Table 13's masses, hinge loads, Cm_alpha about the trim,
+    # per-step ABC; 2026-12-21): a change of any number of the default run shows here
+    assert r.metrics["rms_tracking_error_radps"] == pytest.approx(0.0024774913719461246, rel=1e-12)
 
 
 def test_metrics_only_gives_the_same_metrics_without_series(sample, lanes):

@@ -27,7 +27,9 @@ def test_default_loads_with_thesis_values():
     assert ac.wing.n_sections == 12
     assert abs(ac.wing.dy_ft - 2.001 / 12) < 1e-15
     assert abs(ac.wing.ys_ft[0] - 0.5 * 2.001 / 12) < 1e-15
-    assert abs(ac.mass.total_slug - 0.9324 / LBM_PER_SLUG) < 1e-12
+    assert ac.mass.reading == "table13" and abs(ac.mass.total_slug - 0.9324) < 1e-12     # Table 13 as given
+    assert abs(ac.replace(**{"mass.reading": "physical"}).mass.total_slug - 0.9324 / LBM_PER_SLUG) < 1e-12
+    assert abs(ac.weight_lbf - 0.9324) < 1e-12
     assert ac.mass.body_inertia_slug_ft2[1][1] == 0.09015876
     assert ac.tail.cm_form == "original" and ac.tail.tail_angle_gain == 1.0
     assert ac.sim.physics_dt_s == 0.005 and ac.sim.substeps == 1

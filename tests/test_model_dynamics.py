@@ -67,7 +67,7 @@ def test_derivative_matches_the_oracle(app):
         xd, L = fd.deriv(x, par)
         assert L["wing"] is not None
         R = np.array(quat_to_dcm(tuple(x[3:7])))
-        gb = R.T @ np.array([0.0, 0.0, ac.air.gravity_fts2])
+        gb = R.T @ np.array([0.0, 0.0, mb.g])
         gam, gd, gdd = G * math.cos(x[13]), -G * OM * math.sin(x[13]), -OM * OM * G * math.cos(x[13])
         Fg, Mg = mb.gravity_loads(gb, gam)
         F = np.add(np.add(L["F_port"], L["F_stbd"]), L["F_tail"]) + Fg
@@ -109,7 +109,7 @@ def test_momentum_and_angular_momentum_conserved(ac):
             x, dt, int(round(2.0 / dt)), (0.0, 0.0, 1.0, 1.0, 0.0))
         assert np.linalg.norm(y[10:13] - rigid[10:13]) > 1e-2, (ac.mass.wing_cg_port_ft, y[10:13], rigid[10:13])
     (p5, h5), (p25, h25) = errs
-    assert p5 < 1e-6 and h5 < 1e-6, errs
+    assert p5 < 3e-6 and h5 < 3e-6, errs      # measured 3.4e-7 / 1.1e-6 (rho != 0, table13 masses, dt 5 ms)
     # the residual drift is integrator error: it shrinks ~16x with half the step (RK4)
     assert h25 < h5 / 8 or h5 < 1e-12, errs
     assert p25 < p5 / 8 or p5 < 1e-12, errs
@@ -128,7 +128,7 @@ def test_applied_loads_integrate_to_the_angular_momentum_change(app):
     om = 2 * math.pi * p.flap_freq_hz
     mb = MultiBody(ac)
     G = ac.wing.flap_amplitude_rad
-    g = np.array([0.0, 0.0, ac.air.gravity_fts2])
+    g = np.array([0.0, 0.0, mb.g])
     out = p.step(it, 0.0)            # the output loads now use the held command
     Hs, Ms = [], []
     for k in range(309):             # ~ one flap period (0.3086 s): 308 intervals (even, for Simpson)
@@ -156,8 +156,12 @@ def test_applied_loads_integrate_to_the_angular_momentum_change(app):
     assert np.linalg.norm(dH) > 0.05 * scale              # something really happened
 
 
-def test_free_fall_gives_g():
-    for ac, flap in ((AC, False), (AC, True), (AC_RHO, True)):
+@pytest.mark.parametrize("reading,g_cg", [("table13", 1.0), ("physical", 32.174)])
+def test_free_fall_gives_the_weight_over_the_inertial_mass(reading, g_cg):
+    """Aero off: the system cg falls at W / m -- 32.174 ft/s^2 for the physical masses, 1.0 for Table 13's
+    numbers used as slugs (the same 0.9324-lbf weight on 32.174 times the inertial mass)."""
+    for ac0, flap in ((AC, False), (AC, True), (AC_RHO, True)):
+        ac = ac0.replace(**{"mass.reading": reading})
         p = Plant(ac, aero=False, flapping=flap)
         p.reset(PlantState(vel_body_fts=(0.0, 0.0, 0.0)))
         x0 = p.state_vector
@@ -168,9 +172,9 @@ def test_free_fall_gives_g():
         P1, _ = _momenta(ac, x, p.flap_freq_hz * 2 * math.pi)
         M = ac.mass.total_slug
         a_cg = (P1 - P0) / M / 1.0          # system cg acceleration over 1 s (NED)
-        assert abs(a_cg[2] - 32.174) < 1e-6 and abs(a_cg[0]) < 1e-6 and abs(a_cg[1]) < 1e-6, a_cg
+        assert abs(a_cg[2] - g_cg) < 1e-6 and abs(a_cg[0]) < 1e-6 and abs(a_cg[1]) < 1e-6, a_cg
         if not flap:
-            assert abs(x[2] - 0.5 * 32.174) < 1e-9 and abs(x[9] - 32.174) < 1e-9
+            assert abs(x[2] - 0.5 * g_cg) < 1e-9 and abs(x[9] - g_cg) < 1e-9
 
 
 def _traj(dt, ns, seconds=5.0):

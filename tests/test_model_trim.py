@@ -47,25 +47,30 @@ def test_periodic_trim_is_a_limit_cycle():
 def test_level_trim_modes():
     lv = periodic_trim(AC, mode="level")
     assert abs(lv.cycle_means["climb_rate_fts"]) < 1e-8
-    assert lv.cycle_means["airspeed_mean_fts"] > 18.0        # level at 3.24 Hz needs ~20 ft/s
+    assert 15.6 < lv.cycle_means["airspeed_mean_fts"] < 15.75    # level at 3.24 Hz: the thesis's speed
     fq = periodic_trim(AC, mode="frequency")
     assert abs(fq.cycle_means["airspeed_mean_fts"] - 15.65) < 1e-8 and abs(fq.cycle_means["climb_rate_fts"]) < 1e-8
-    assert 2.4 < fq.cycle_means["flap_freq_hz"] < 2.9
+    assert 3.23 < fq.cycle_means["flap_freq_hz"] < 3.245                   # Table 9: 3.24 Hz at 15.65 ft/s
+    # the physical mass reading: level at 3.24 Hz only near 20 ft/s; level at 15.65 ft/s needs ~2.7 Hz
+    ph = AC.replace(**{"mass.reading": "physical"})
+    assert periodic_trim(ph, mode="level").cycle_means["airspeed_mean_fts"] > 18.0
+    assert 2.4 < periodic_trim(ph, mode="frequency").cycle_means["flap_freq_hz"] < 2.9
 
 
 def test_floquet_multipliers_of_the_orbits(tmp_path):
-    """Tail held at the trim angle (no controller).  The climbing orbit with the hinge loads is unstable
-    (1.26 per cycle, the previous default); the default level orbit with the strip loads is stable but
-    lightly damped (0.93 per cycle, a 3.24-Hz-sampled oscillatory mode).  The thesis's "cannot trim" is
-    the inverse-only open loop (campaign run ``open_loop``), which departs in every mode."""
-    ev = monodromy_eigenvalues(AC.replace(**{"sim.trim_mode": "airspeed", "wing.load_application": "hinge"}))
+    """Tail held at the trim angle (no controller).  Under the physical mass reading the climbing orbit with
+    the hinge loads is unstable (1.26 per cycle); the default orbit (table13, hinge, level) is weakly unstable
+    (1.017 per cycle, a real mode): from the trim itself it holds for 30 s.  The thesis's "cannot trim" is
+    the inverse-only open loop (campaign run ``open_loop``), which departs."""
+    climbing = AC.replace(**{"mass.reading": "physical", "sim.trim_mode": "airspeed", "wing.load_application": "hinge"})
+    ev = monodromy_eigenvalues(climbing)
     assert np.max(np.abs(ev)) > 1.2
     ev = monodromy_eigenvalues(AC)
-    assert 0.85 < np.max(np.abs(ev)) < 1.0
+    assert 1.0 < np.max(np.abs(ev)) < 1.05
     png = tmp_path / "open_loop.png"
     s, a = open_loop_run(AC, 30.0, png=str(png))
     assert png.stat().st_size > 10000
-    assert s["max_theta_departure_rad"] < 0.05, s      # the stable orbit holds the attitude
+    assert s["max_theta_departure_rad"] < 0.05, s      # the weak mode has not grown from round-off in 30 s
     assert abs(s["theta_first_cycle_mean_rad"] - periodic_trim(AC).cycle_means["theta_mean_rad"]) < 1e-3
-    s, a = open_loop_run(AC.replace(**{"sim.trim_mode": "airspeed", "wing.load_application": "hinge"}), 30.0)
+    s, a = open_loop_run(climbing, 30.0)
     assert s["max_theta_departure_rad"] > 0.5, s      # the unstable one departs (about 1.3 rad at 30 s)

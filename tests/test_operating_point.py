@@ -54,8 +54,8 @@ def test_trim_mode_is_a_periodic_orbit(mode):
     assert abs(climb - tr.cycle_means["climb_rate_fts"]) < 1e-6
     if mode in ("level", "frequency"):
         assert abs(climb) < 1e-6, climb
-    else:
-        assert climb > 1.0      # the airspeed mode climbs
+    if mode in ("airspeed", "frequency"):   # the cycle-mean airspeed is the one asked for
+        assert abs(tr.cycle_means["airspeed_mean_fts"] - ac.sim.trim_airspeed_fts) < 1e-6
     # the plant starts on this orbit (its own trim at its own step)
     p = Plant(ac)
     o0 = p.reset()
@@ -64,12 +64,19 @@ def test_trim_mode_is_a_periodic_orbit(mode):
 
 
 def test_default_operating_point_is_level_at_the_thesis_frequency():
+    """Table 13's masses as given, loads at the hinge: level at 3.24 Hz at the thesis's speed, theta and alpha
+    near 0, i_t at the quasi-steady value; level flight at Table 9's 15.65 ft/s needs Table 9's 3.24 Hz."""
     tr = Plant(AC).trim
     m = tr.cycle_means
     assert AC.sim.trim_mode == "level" and m["flap_freq_hz"] == 3.24
+    assert AC.mass.reading == "table13" and AC.wing.load_application == "hinge"
     assert abs(m["climb_rate_fts"]) < 1e-8
-    assert -0.1 < m["theta_mean_rad"] < 0.0 and -0.1 < m["alpha_mean_rad"] < 0.0   # nose slightly down, alpha < 0
-    assert 18.0 < m["airspeed_mean_fts"] < 22.0
+    assert abs(m["theta_mean_rad"]) < 0.01 and abs(m["alpha_mean_rad"]) < 0.01
+    assert 15.6 < m["airspeed_mean_fts"] < 15.75
+    assert abs(tr.it_rad - tr.quasi_steady.it_rad) < 0.005                      # 0.192 vs 0.1935
+    assert m["u_range_fts"][1] - m["u_range_fts"][0] < 0.1                       # +-0.04 ft/s ripple
+    f = periodic_trim(AC, mode="frequency").cycle_means["flap_freq_hz"]
+    assert abs(f - 3.24) < 0.005, f
 
 
 # ------------------------------------------------------------------ tail limits
@@ -191,7 +198,7 @@ def test_controller_view_is_bit_identical_to_the_ros_round_trip():
 def _run(name, *, diverged=False, t_div=None, rms=0.01, cyc=0.005, uad_pre=0.0):
     return {"name": name, "scenario": {"pilot": {"amplitude_radps": 0.1}}, "diverged": diverged,
             "divergence_time_s": t_div,
-            "metrics": {"rms_tracking_error_radps": None if diverged else rms,
+            "metrics": {"doublet_window_start_s": 20.0, "rms_tracking_error_radps": None if diverged else rms,
                         "rms_tracking_error_cycleavg_radps": None if diverged else cyc,
                         "doublet_window_complete": not diverged, "adaptive_bias_pre_doublet_radps2": uad_pre,
                         "theta_drift_pre_doublet_rad": 0.0}}
@@ -203,7 +210,9 @@ def test_claims_are_computed_from_the_run_data():
     runs["pi_cma_zero"] = _run("pi_cma_zero", rms=0.05, cyc=0.02)          # visible (5x), reduced by the ABC
     runs["pi_cma_zero_abc"] = _run("pi_cma_zero_abc", rms=0.03, cyc=0.01)
     runs["pi_cma_half"] = _run("pi_cma_half", rms=0.05, cyc=0.0045)        # not visible (1.1x)
-    runs["pi_cma_half_abc"] = _run("pi_cma_half_abc", rms=0.0499, cyc=0.0045)   # 0.2 %: not a reduction
+    runs["pi_cma_half_abc"] = _run("pi_cma_half_abc", rms=0.03, cyc=0.0045)   # raw lower, cycle-averaged not
+    runs["pi_cma_neg_half_abc"] = _run("pi_cma_neg_half_abc", cyc=0.0045 * 0.985)   # -1.5 %: reduced, marginal
+    runs["pi_cma_neg_half"] = _run("pi_cma_neg_half", cyc=0.0045)
     runs["pd_cma_zero"] = _run("pd_cma_zero", diverged=True, t_div=3.5)
     runs["pd_cma_zero_abc"] = _run("pd_cma_zero_abc", rms=0.02)            # the ABC saves it
     runs["pd_tail_half"] = _run("pd_tail_half", diverged=True, t_div=24.0)
@@ -212,27 +221,60 @@ def test_claims_are_computed_from_the_run_data():
     c = {r["id"]: r for r in C.claims(runs)}
     assert c["pi_nominal_tracks"]["reproduced"] is True
     assert c["pi_cma_zero_visible"]["reproduced"] is True and c["pi_cma_zero_abc_reduces"]["reproduced"] is True
-    assert c["pi_cma_half_visible"]["reproduced"] is False and c["pi_cma_half_abc_reduces"]["reproduced"] is False
+    assert c["pi_cma_half_visible"]["reproduced"] is False
+    assert c["pi_cma_half_abc_reduces"]["reproduced"] is False         # judged on the cycle-averaged RMS
+    assert "(raw 0.0500 -> 0.0300)" in c["pi_cma_half_abc_reduces"]["ours"]   # the raw figure beside it
+    r = c["pi_cma_neg_half_abc_reduces"]
+    assert r["reproduced"] is True and r["verdict"]["marginal"] and 0 < r["verdict"]["margin"] < 0.1
     assert c["pd_cma_zero_flies"]["reproduced"] is False          # departs without the ABC
-    assert c["pd_cma_zero_visible"]["reproduced"] is True
-    assert c["pd_cma_zero_abc_reduces"]["reproduced"] is True
+    # strict: a departure is never the "visible error" of a figure whose run completes, and the ABC's
+    # "reduction" of a departure is not comparable
+    assert c["pd_cma_zero_visible"]["reproduced"] is False and "where the thesis's run completes" in \
+        c["pd_cma_zero_visible"]["ours"]
+    assert c["pd_cma_zero_abc_reduces"]["reproduced"] is False
+    assert "not comparable" in c["pd_cma_zero_abc_reduces"]["ours"]
     assert "departs at 3.5 s" in c["pd_cma_zero_flies"]["ours"]
-    assert c["pd_tail_half_unstable"]["reproduced"] is True
+    assert c["pd_tail_half_unstable"]["reproduced"] is True       # departs at 24 s, after the doublet (20 s)
+    runs["pd_tail_half"] = _run("pd_tail_half", diverged=True, t_div=17.0)
+    assert {r["id"]: r for r in C.claims(runs)}["pd_tail_half_unstable"]["reproduced"] is False   # before it
     assert c["pd_tail_half_abc_tracks"]["reproduced"] is False    # 0.03 > 20 % of 0.1
     assert c["pd_tail_half_abc_early"]["reproduced"] is True
     assert c["open_loop_no_trim"]["reproduced"] is True
-    assert len(c) == 29
+    # the synthetic runs carry no pre-doublet ranges: those claims are not judged (not counted as agreement)
+    assert c["pi_nominal_pre_doublet_in_axes"]["reproduced"] is None
+    assert c["pi_cma_zero_abc_starts_near_zero"]["reproduced"] is None
+    assert len(c) == 39
     # a missing run leaves its claims out rather than guessing
     del runs["pd_cma_neg_one"], runs["pd_cma_neg_one_abc"]
     ids = {r["id"] for r in C.claims(runs)}
-    assert "pd_cma_neg_one_flies" not in ids and len(ids) == 26
+    assert "pd_cma_neg_one_flies" not in ids and len(ids) == 35
+
+
+def test_inside_axes_and_near_zero_rules():
+    from orni import verdicts as V
+
+    r = _run("x")
+    r["metrics"].update(u_min_pre_doublet_fts=15.0, u_max_pre_doublet_fts=15.4, alpha_min_pre_doublet_rad=-0.02,
+                        alpha_max_pre_doublet_rad=0.01, theta_min_pre_doublet_rad=0.01, theta_max_pre_doublet_rad=0.02,
+                        adaptive_bias_max_abs_pre_doublet_radps2=0.04)
+    ax = {"u": [14.9, 15.5], "alpha": [-0.1, 0.05], "theta": [0.0, 0.15]}
+    v = V.inside_axes(r, ax)
+    assert v.ok and v.margin == pytest.approx(min(0.1 / 0.6, 0.04 / 0.15, 0.01 / 0.15))
+    r["metrics"]["theta_min_pre_doublet_rad"] = -0.003                   # just below the axis: out
+    v = V.inside_axes(r, ax)
+    assert v.ok is False and v.margin == pytest.approx(-0.003 / 0.15) and v.marginal
+    assert V.abc_near_zero(r).ok and V.abc_near_zero(r).margin == pytest.approx(0.2)
+    r["metrics"]["adaptive_bias_max_abs_pre_doublet_radps2"] = 0.06
+    assert V.abc_near_zero(r).ok is False
+    dep = _run("y", diverged=True, t_div=12.0)
+    assert V.abc_near_zero(dep).ok is False and V.inside_axes(dep, ax).ok is False   # departed before 20 s
 
 
 def test_sensitivity_variants_cover_every_choice_of_the_issue():
     vs = C.sensitivity_variants()
     groups = {v.group for v in vs}
-    assert {"trim mode", "tail limits", "PD derivative", "ABC error signal", "wing loads",
-            "PI anti-windup", "ABC update", "tail authority guard"} <= groups
+    assert {"trim mode", "tail limits", "PD derivative", "ABC error signal", "wing loads", "mass reading",
+            "Cm_alpha error", "PI anti-windup", "ABC update", "tail authority guard"} <= groups
     keys = [v.key for v in vs]
     assert len(keys) == len(set(keys)) and keys[0] == "default"
     trims = {v.aircraft.get("sim.trim_mode") for v in vs if v.group == "trim mode"}

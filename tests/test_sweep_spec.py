@@ -125,8 +125,8 @@ def test_each_sample_resolves_to_the_runspec_it_names():
         spec = sw.resolve(vals)
         over = dict(spec.plant.aircraft_overrides)
         assert over == dict(spec.controller.aircraft_overrides)
-        assert over["mass.body_slug"] == pytest.approx(ac.mass.body_slug * vals["mass_scale"], rel=1e-12)
-        assert over["mass.wing_slug"] == pytest.approx(ac.mass.wing_slug * vals["mass_scale"], rel=1e-12)
+        assert over["mass.body_lbm"] == pytest.approx(ac.mass.body_lbm * vals["mass_scale"], rel=1e-12)
+        assert over["mass.wing_lbm"] == pytest.approx(ac.mass.wing_lbm * vals["mass_scale"], rel=1e-12)
         assert over["mass.body_inertia_slug_ft2"][1][1] == pytest.approx(
             ac.mass.body_inertia_slug_ft2[1][1] * vals["inertia"], rel=1e-12)
         assert spec.scenario["pilot"]["amplitude_radps"] == vals["amp"]
@@ -134,7 +134,7 @@ def test_each_sample_resolves_to_the_runspec_it_names():
         assert spec.controller.mapping["adaptive_bias"]["learning_rate"] == vals["eta"]
         assert spec.controller.config().adaptive_bias.learning_rate == vals["eta"]
         # the aircraft the plant builds is the overridden one
-        assert spec.plant.aircraft().mass.body_slug == pytest.approx(over["mass.body_slug"])
+        assert spec.plant.aircraft().mass.body_lbm == pytest.approx(over["mass.body_lbm"])
 
 
 def test_grid_sample_sets_failures_mode_and_abc():

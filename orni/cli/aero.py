@@ -37,7 +37,7 @@ def run(args) -> int:
         "thrust_mean_lbf": float(T.mean()), "thrust_min_lbf": float(T.min()), "thrust_max_lbf": float(T.max()),
         "moment_mean_lbf_ft": float(M.mean()), "moment_min_lbf_ft": float(M.min()), "moment_max_lbf_ft": float(M.max()),
         "attached_fraction_mean": float(cy["attached_fraction"].mean()),
-        "weight_lbf": ac.mass.total_slug * ac.air.gravity_fts2,
+        "weight_lbf": ac.weight_lbf,
         "wing_parameters": {
             "flap_amplitude_deg": math.degrees(w.flap_amplitude_rad),
             "flap_axis_pitch_deg": math.degrees(w.flap_axis_pitch_rad),

@@ -6,9 +6,9 @@
 Two kinds of sweep, told apart by their parameters:
 
 * **a map**: exactly two numeric grid parameters (and no random one).  Figures:
-  ``map_stability.png`` -- for each controller (columns PI, PD) and ABC off / on (rows), the RMS
-  tracking error on the grid, diverged cells in grey with the stability boundary drawn;
-  ``map_abc_benefit.png`` -- RMS without the ABC minus RMS with it, PI against PD (blue: the ABC
+  ``map_stability.png`` -- for each controller (columns PI, PD) and ABC off / on (rows), the
+  cycle-averaged RMS tracking error on the grid, diverged cells in grey with the stability boundary drawn;
+  ``map_abc_benefit.png`` -- cycle-averaged RMS without the ABC minus with it, PI against PD (blue: the ABC
   helps, red: it hurts; markers where it saves or breaks a run).  ``report.md`` reads the map:
   where each controller flies (the Cm_alpha interval at each tail effectiveness), where the ABC
   helps and hurts, PI against PD.
@@ -18,8 +18,8 @@ Two kinds of sweep, told apart by their parameters:
   failure-probability table with 95 % Wilson intervals (departure; not tracking; either).
 
 Any other sweep gets ``report.md`` with the per-configuration table only.  The verdict thresholds
-are the campaign's (:mod:`orni.campaign`): *tracks* = flies and the cycle-averaged RMS of
-q - q_model below 20 % of the doublet amplitude; *the ABC helps / hurts* = the doublet-window RMS
+are :mod:`orni.verdicts`' (the campaign's too): *tracks* = flies and the cycle-averaged RMS of
+q - q_model below 20 % of the doublet amplitude; *the ABC helps / hurts* = the cycle-averaged RMS
 lower / higher with it by at least 1 %.
 """
 from __future__ import annotations
@@ -39,11 +39,9 @@ from matplotlib.colors import LogNorm, SymLogNorm  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from orni.campaign import ABC_REDUCES_MARGIN, TRACK_FRACTION
+from orni import verdicts as V
 from orni.sweep.spec import Sweep
-
-RMS = "rms_tracking_error_radps"
-RMS_AVG = "rms_tracking_error_cycleavg_radps"
+from orni.verdicts import ABC_REDUCES_MARGIN, RMS, RMS_AVG, TRACK_FRACTION
 
 #: axis labels for people (parameter name -> label with unit)
 LABELS = {
@@ -118,8 +116,7 @@ def amplitude(sw: Sweep, cols: dict) -> np.ndarray:
 
 
 def tracks(sw: Sweep, cols: dict) -> np.ndarray:
-    rms = cols[RMS_AVG]
-    return (~cols["diverged"]) & np.isfinite(rms) & (rms < TRACK_FRACTION * amplitude(sw, cols))
+    return V.tracks_mask(cols["diverged"], cols[RMS_AVG], amplitude(sw, cols))
 
 
 def map_axes(sw: Sweep) -> "tuple | None":
@@ -202,7 +199,7 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
     tr_grid = {key: _grid(cols, mask, px, py, "_tracks") for key, mask in groups(cols)}
     for key, mask in groups(cols):
         fly = _grid(cols, mask, px, py, "diverged") == 0
-        rms = _grid(cols, mask, px, py, RMS)
+        rms = _grid(cols, mask, px, py, RMS_AVG)
         grids[key] = (fly, rms)
         res["fly"][gname(key)] = {
             "flies": int(fly.sum()), "of": int(fly.size),
@@ -215,8 +212,8 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
             f1, r1 = grids[(m, True)]
             both = f0 & f1
             d = r0 - r1
-            helps = both & (r1 < r0 * (1 - ABC_REDUCES_MARGIN))
-            hurts = both & (r1 > r0 * (1 + ABC_REDUCES_MARGIN))
+            helps = both & V.helps_mask(r0, r1)
+            hurts = both & V.hurts_mask(r0, r1)
             saves = ~f0 & f1
             breaks = f0 & ~f1
             X, Y = np.meshgrid(xs, ys)
@@ -263,7 +260,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
     figs = []
 
     # -- stability / RMS map ------------------------------------------------------------------
-    fly_rms = cols[RMS][~cols["diverged"] & np.isfinite(cols[RMS])]
+    fly_rms = cols[RMS_AVG][~cols["diverged"] & np.isfinite(cols[RMS_AVG])]
     vmin = max(float(np.min(fly_rms)), 1e-4) if len(fly_rms) else 1e-3
     vmax = max(float(np.max(fly_rms)), vmin * 10) if len(fly_rms) else 1.0
     norm = LogNorm(vmin=vmin, vmax=vmax)
@@ -279,8 +276,8 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                 ax.set_visible(False)
                 continue
             div = _grid(cols, mask, px, py, "diverged") > 0.5
-            rms = np.ma.masked_where(div | ~np.isfinite(_grid(cols, mask, px, py, RMS)),
-                                     _grid(cols, mask, px, py, RMS))
+            rms = np.ma.masked_where(div | ~np.isfinite(_grid(cols, mask, px, py, RMS_AVG)),
+                                     _grid(cols, mask, px, py, RMS_AVG))
             im = ax.imshow(rms, origin="lower", extent=extent, aspect="auto", cmap=cmap, norm=norm,
                            interpolation="nearest")
             _boundary(ax, xs, ys, div, color="white", lw=1.8)
@@ -293,7 +290,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                 ax.set_ylabel(label(py.name))
     fig.subplots_adjust(left=0.08, right=0.86, bottom=0.14, top=0.9, wspace=0.08, hspace=0.22)
     cb = fig.colorbar(im, cax=fig.add_axes((0.88, 0.14, 0.018, 0.76)))
-    cb.set_label("RMS of q − q_model over the doublet window (rad/s, log scale)")
+    cb.set_label("cycle-averaged RMS of q − q_model over the doublet window (rad/s, log scale)")
     handles = [Patch(color="0.55", label="diverged (left the envelope)"),
                Line2D([], [], color="white", lw=1.6, label="stability boundary"),
                Line2D([], [], color="white", ls=":", lw=0.8, label="Cm_α scale 1 (no modelling error)")]
@@ -311,8 +308,8 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
         ds = {}
         for m in modes:
             if (m, False) in gs and (m, True) in gs:
-                r0 = _grid(cols, gs[(m, False)], px, py, RMS)
-                r1 = _grid(cols, gs[(m, True)], px, py, RMS)
+                r0 = _grid(cols, gs[(m, False)], px, py, RMS_AVG)
+                r1 = _grid(cols, gs[(m, True)], px, py, RMS_AVG)
                 f0 = _grid(cols, gs[(m, False)], px, py, "diverged") < 0.5
                 f1 = _grid(cols, gs[(m, True)], px, py, "diverged") < 0.5
                 ds[m] = (r0 - r1, f0, f1, r0)
@@ -337,15 +334,15 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                     ax.plot(X[br], Y[br], "X", ms=6, mfc="#b2182b", mec="white", mew=0.6, ls="none")
                 ax.axvline(1.0, color="k", ls=":", lw=0.8)
                 both = f0 & f1
-                helps = int((both & (d > ABC_REDUCES_MARGIN * r0)).sum())
-                ax.set_title(f"{MODE_TEXT[m]}: ABC benefit (RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
+                helps = int((both & V.helps_mask(r0, r0 - d)).sum())
+                ax.set_title(f"{MODE_TEXT[m]}: ABC benefit (cycle-avg RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
                              f"breaks {int(br.sum())} of {d.size} points", fontsize=10)
                 ax.set_xlabel(label(px.name))
                 if j == 0:
                     ax.set_ylabel(label(py.name))
             fig.subplots_adjust(left=0.08, right=0.85, bottom=0.22, top=0.84, wspace=0.08)
             cb = fig.colorbar(im, cax=fig.add_axes((0.87, 0.22, 0.018, 0.62)))
-            cb.set_label(f"RMS without − with ABC (rad/s), symlog (linear within ±{lin:g})", fontsize=9)
+            cb.set_label(f"cycle-avg RMS without − with ABC (rad/s), symlog (linear within ±{lin:g})", fontsize=9)
             handles = [Patch(color="0.55", label="diverged with and without"),
                        Line2D([], [], marker="P", color="#1b7837", ls="none", label="ABC saves: diverges without, flies with"),
                        Line2D([], [], marker="X", color="#b2182b", ls="none", label="ABC breaks: flies without, diverges with")]
@@ -473,8 +470,8 @@ def report_markdown(sw: Sweep, a: dict, figures: list, summary: "dict | None" = 
         L.append(f"| (every sample) | `{t}` = `{v}` |")
     L += ["", f"Verdicts: *flies* = the run completes without leaving the divergence envelope; *tracks* = flies "
               f"and the cycle-averaged RMS of q − q_model is below {TRACK_FRACTION:.0%} of the doublet amplitude; "
-              f"the ABC *helps* / *hurts* = the doublet-window RMS of q − q_model is lower / higher with it by at "
-              f"least {ABC_REDUCES_MARGIN:.0%} (orni/campaign.py).", ""]
+              f"the ABC *helps* / *hurts* = the cycle-averaged RMS of q − q_model is lower / higher with it by at "
+              f"least {ABC_REDUCES_MARGIN:.0%} (orni/verdicts.py).", ""]
     for f in figures:
         L += [f"![{Path(f).stem}]({Path(f).name})", ""]
     if "map" in a:

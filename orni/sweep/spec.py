@@ -433,7 +433,7 @@ class Sweep:
 
 
 def aircraft_diff(base: Aircraft, new: Aircraft) -> dict:
-    """The dotted ``Aircraft.replace`` keys that turn ``base`` into ``new`` (``{"mass.body_slug": ...}``)."""
+    """The dotted ``Aircraft.replace`` keys that turn ``base`` into ``new`` (``{"mass.body_lbm": ...}``)."""
     import dataclasses
 
     out = {}

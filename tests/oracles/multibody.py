@@ -58,7 +58,10 @@ class MultiBody:
         self.r = (np.array(m.hinge_port_ft, dtype=float), np.array(m.hinge_stbd_ft, dtype=float))
         self.rho = (np.array(m.wing_cg_port_ft, dtype=float), np.array(m.wing_cg_stbd_ft, dtype=float))
         self.sigma = (1.0, -1.0)
-        self.g = aircraft.air.gravity_fts2
+        # the weight (lbf) of Table 13's pound-mass figures at gravity g, over the inertial mass of the reading
+        m = aircraft.mass
+        weight_lbf = (m.body_lbm + 2.0 * m.wing_lbm) * aircraft.air.gravity_fts2 / 32.174
+        self.g = weight_lbf / self.M      #: the weight's acceleration of the inertial mass (ft/s^2)
         self.rho_zero = all(not np.any(p) for p in self.rho)
         self._Jb_w_cache = None
 

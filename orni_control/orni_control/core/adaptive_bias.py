@@ -1,13 +1,14 @@
 """Adaptive Bias Corrector (ABC), thesis section 5.5, eq 82-83.
 
-    du_ad/dt = eta * e_m,      e_m = v - dq/dt_measured     (rad/s^2)
+    u_ad[k+1] = u_ad[k] + eta * e_m[k]      (every control step; eta = 0.02, Tables 15/16)
 
-``e_m`` is the modelling error: the pseudo-control ``v`` the inverse was asked for minus
-the pitch acceleration the aircraft actually produced.  The thesis does not say
-whether eq 82 is discrete or continuous; MODEL_NOTES section 9 shows that only the
-continuous integral reproduces the size of its "ANN input" plots (a per-step discrete
-update u_ad += eta e_m would be 1/dt = 200 times larger at 200 Hz).  We integrate it
-by forward Euler at the control step: u_ad[k+1] = u_ad[k] + dt * du_ad/dt.
+``e_m`` is the modelling error (rad/s^2): the pitch acceleration asked for minus the one the
+aircraft produced (``error_signal``, docs/model.md sec 9).  The thesis prints eq 82 with two
+terms on its right-hand side and has the ABC act within the 3-s doublet ("re-adapting to the
+change in direction", "behaved like a first order system"): the per-step recursion
+(``update: discrete``, the default) is a first-order filter with time constant dt / eta =
+0.25 s at 200 Hz.  ``update: continuous`` reads eq 82 as du_ad/dt = eta e_m (forward Euler,
+u_ad += dt eta e_m): a 50-s integrator, 1/200 as strong (docs/model.md sec 9 compares both).
 
 Optional robustness extras, ALL OFF by default so that the thesis runs reproduce:
 
@@ -16,8 +17,7 @@ Optional robustness extras, ALL OFF by default so that the thesis runs reproduce
 * sigma-modification ``sigma_per_s`` (> 0 enables): du_ad/dt = eta e_m - sigma u_ad.
 * projection ``limit_radps2`` (> 0 enables): u_ad is kept in [-limit, +limit]; a step
   that would leave the set is clipped (flag ``limited``).
-* ``update: discrete`` -- the other reading of eq 82, u_ad += eta e_m at every control step
-  (for the sensitivity runs in the campaign; not the thesis default).
+* ``update: continuous`` -- the other reading of eq 82 (the campaign's sensitivity runs).
 * anti-windup ``anti_windup`` (bool): while the tail command is saturated (angle or
   rate), adaptation that would push further into the saturation is frozen.
 
@@ -39,28 +39,29 @@ UPDATES = ("continuous", "discrete")
 class ABCConfig:
     """``adaptive_bias:`` section (sec 5.5, eq 82-83)."""
     enabled: bool = param(True, doc="ABC on/off (a scenario's controller.adaptation decides it)")
-    learning_rate: float = param(0.02, unit="1/s", min=0.0, max=1e3, doc="eta (Table 15)")
+    learning_rate: float = param(0.02, unit="per step (discrete) or 1/s (continuous)", min=0.0, max=1e3,
+                                 doc="eta (Tables 15, 16)")
     dead_zone_radps2: float = param(0.0, unit="rad/s^2", min=0.0, doc="dead-zone on e_m (0 = off)")
     sigma_per_s: float = param(0.0, unit="1/s", min=0.0, doc="sigma-modification leak (0 = off)")
     projection_limit_radps2: float = param(0.0, unit="rad/s^2", min=0.0, doc="|u_ad| bound (0 = off)")
     anti_windup: bool = param(False, doc="freeze adaptation pushing further into a tail saturation")
     error_signal: str = param("desired", choices=ERROR_SIGNALS, doc="e_m reading (mrac.py; docs/model.md sec 9)")
-    update: str = param("continuous", choices=UPDATES, doc="eq 82 as a continuous integral or a per-step sum")
+    update: str = param("discrete", choices=UPDATES, doc="eq 82 as a per-step recursion or a continuous integral")
 
 
 class AdaptiveBiasCorrector(StateSlots):
-    """Continuous-integral ABC with optional dead-zone, sigma-mod, projection, anti-windup."""
+    """The ABC (per-step or continuous update) with optional dead-zone, sigma-mod, projection, anti-windup."""
 
     N_STATE = 2      # u_ad (rad/s^2), limited (0/1)
 
     def __init__(self, learning_rate: float, dt_s: float, enabled: bool = True, *,
                  dead_zone_radps2: float = 0.0, sigma_per_s: float = 0.0,
-                 limit_radps2: float = 0.0, anti_windup: bool = False, update: str = "continuous",
+                 limit_radps2: float = 0.0, anti_windup: bool = False, update: str = "discrete",
                  backend: "str | None" = None):
         if update not in UPDATES:
             raise ValueError(f"update must be continuous or discrete, got {update!r}")
-        #: "continuous" (default): u_ad += dt * eta * e_m;  "discrete": u_ad += eta * e_m every step
-        #: (the other reading of eq 82, 1/dt = 200x stronger at 200 Hz; for sensitivity studies only)
+        #: "discrete" (default): u_ad += eta * e_m every step;  "continuous": u_ad += dt * eta * e_m
+        #: (the other reading of eq 82, 1/200 as strong at 200 Hz)
         self.step_gain = float(dt_s) if update == "continuous" else 1.0
         self.eta = float(learning_rate)
         self.dt_s = float(dt_s)

@@ -61,12 +61,16 @@ def kernel(fn):
  I_K_DY_NC, I_SUM_C3Y, I_SUM_C4Y, I_SUM_C, I_MAC_K, I_MOM_FACTOR, I_USE_Q,
  I_T_DENS, I_T_AREA, I_T_CHORD, I_CX0, I_CX_A2, I_CY_AB, I_CZ0, I_CZ_A, I_CZ_B, I_CM0, I_CM0_SCALE, I_CM_A,
  I_CM_AV, I_CM_B, I_CM_B2, I_CN_B, I_MOM_SCALE, I_YAW_ARM, I_CM_SIGN, I_TAIL_K,
- I_MB, I_MW, I_MTOT, I_G, I_DGAMMA, I_AERO, I_RHO_NZ, I_GEOM_GEN, I_ARMS) = range(50)
-I_JB = 50      # 9 values, row-major, body inertia about the body cg (slug ft^2)
-I_JW = 59      # 9 values, wing inertia about the wing cg, wing axes (slug ft^2)
-I_R = 68       # hinge port (3), hinge starboard (3) (ft)
-I_RHOV = 74    # wing cg offset port (3), starboard (3) (ft)
-I_ARR = 80     # start of the per-section arrays
+ I_MB, I_MW, I_MTOT, I_G, I_DGAMMA, I_AERO, I_RHO_NZ, I_GEOM_GEN, I_ARMS,
+ I_CMA_ABOUT, I_CMA_REF) = range(52)
+# I_G: the acceleration the weight gives the inertial mass, W / m (ft/s^2; Aircraft.weight_accel_fts2)
+# I_CMA_ABOUT: 1.0 when a Cm_alpha failure acts about I_CMA_REF, the trim's cycle-mean alpha (rad; set
+# by Plant.reset), 0.0 when it scales the whole alpha_body term (tail.cm_alpha_error)
+I_JB = 52      # 9 values, row-major, body inertia about the body cg (slug ft^2)
+I_JW = 61      # 9 values, wing inertia about the wing cg, wing axes (slug ft^2)
+I_R = 70       # hinge port (3), hinge starboard (3) (ft)
+I_RHOV = 76    # wing cg offset port (3), starboard (3) (ft)
+I_ARR = 82     # start of the per-section arrays
 # per-section arrays (block k starts at I_ARR + k n)
 (A_Y, A_C, A_C075, A_C05, A_C025, A_LOG10CNU, A_NA_C, A_CS_C, A_DF_C) = range(9)
 NARR = 9
@@ -431,11 +435,17 @@ def tail_cm_slope(P, V):
 
 @kernel
 def tail_pitch_moment(P, V, alpha_rad, beta_rad, it_rad, cm_alpha_scale, tail_effectiveness):
-    """(M lbf ft, dM/di_t lbf ft/rad) of the tail at airspeed V; M is affine in i_t."""
+    """(M lbf ft, dM/di_t lbf ft/rad) of the tail at airspeed V; M is affine in i_t.
+
+    The Cm_alpha failure s_A scales the alpha_body term: the whole of it, or (``I_CMA_ABOUT``) its
+    departure from the trim alpha a_0, s_A alpha + (1 - s_A) a_0, which is alpha itself at a_0."""
     qSc = 0.5 * P[I_T_DENS] * V * V * P[I_T_AREA] * P[I_T_CHORD]
     slope = tail_cm_slope(P, V)
     kB = P[I_TAIL_K] * tail_effectiveness
-    cm = (P[I_CM0] * P[I_CM0_SCALE] + slope * (cm_alpha_scale * alpha_rad + kB * it_rad)
+    a_eff = cm_alpha_scale * alpha_rad
+    if P[I_CMA_ABOUT] != 0.0:
+        a_eff = a_eff + (1.0 - cm_alpha_scale) * P[I_CMA_REF]
+    cm = (P[I_CM0] * P[I_CM0_SCALE] + slope * (a_eff + kB * it_rad)
           + P[I_CM_B] * beta_rad + P[I_CM_B2] * beta_rad * beta_rad)
     return P[I_MOM_SCALE] * qSc * cm, P[I_MOM_SCALE] * qSc * slope * kB
 
@@ -1157,6 +1167,7 @@ def pack_tail(tp, P=None) -> np.ndarray:
         I_CM_A: tp.cm_alpha, I_CM_AV: tp.cm_alpha_v_per_fts, I_CM_B: tp.cm_beta, I_CM_B2: tp.cm_beta2,
         I_CN_B: tp.cn_beta, I_MOM_SCALE: tp.moment_scale, I_YAW_ARM: tp.yaw_arm_ft,
         I_CM_SIGN: 1.0 if tp.cm_form == "original" else -1.0, I_TAIL_K: tp.tail_angle_gain,
+        I_CMA_ABOUT: 1.0 if tp.cm_alpha_error == "about_trim" else 0.0, I_CMA_REF: 0.0,
     }
     for k, v in sc.items():
         P[k] = v
@@ -1173,7 +1184,7 @@ def pack_params(ac, *, aero: bool = True, gravity: bool = True, flapping: bool =
     P[I_MB] = m.body_slug
     P[I_MW] = m.wing_slug
     P[I_MTOT] = m.body_slug + 2.0 * m.wing_slug
-    P[I_G] = ac.air.gravity_fts2 if gravity else 0.0
+    P[I_G] = ac.weight_accel_fts2 if gravity else 0.0
     P[I_DGAMMA] = ac.wing.flap_amplitude_rad if flapping else 0.0
     P[I_AERO] = 1.0 if aero else 0.0
     rho_nz = tuple(rho[0]) != (0.0, 0.0, 0.0) or tuple(rho[1]) != (0.0, 0.0, 0.0)

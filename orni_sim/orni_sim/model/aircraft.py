@@ -19,6 +19,10 @@ from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_file
 
 LBM_PER_SLUG = 32.174  #: lbm per slug (standard gravity in ft/s^2)
+#: readings of Table 13's masses (``mass.reading``; docs/model.md sec 3)
+MASS_READINGS = ("table13", "physical")
+#: where a Cm_alpha failure acts (``tail.cm_alpha_error``; docs/model.md sec 2)
+CM_ALPHA_ERRORS = ("about_trim", "whole")
 
 
 @dataclass(frozen=True)
@@ -93,12 +97,16 @@ class TailParams:
     pitch_max_rad: float = 0.8
     pitch_rate_max_radps: float = 30.0
     roll_limit_rad: float = 0.5
+    # where a Cm_alpha failure (s_A != 1) acts: "whole" scales the whole alpha_body term of the moment;
+    # "about_trim" scales it about the trim's cycle-mean alpha, so the failure leaves the trim alone
+    # (sec 11.3.1; docs/model.md sec 2).  The plant sets the reference from its trim.
+    cm_alpha_error: str = "whole"
 
 
 @dataclass(frozen=True)
 class MassParams:
-    body_slug: float
-    wing_slug: float
+    body_lbm: float                  # Table 13's "Mass_body 0.75 lbs" (the printed figure; ``reading`` says how it is used)
+    wing_lbm: float                  # Table 13's "Mass_wing 0.0912 lbs", each wing
     body_inertia_slug_ft2: tuple     # 3x3 nested tuple, body FRD, about body cg
     wing_inertia_slug_ft2: tuple     # 3x3 nested tuple, wing axes, about wing cg
     hinge_port_ft: tuple
@@ -106,9 +114,28 @@ class MassParams:
     wing_cg_port_ft: tuple
     wing_cg_stbd_ft: tuple
     inertia_unit: str
+    #: how Table 13's "lbs" masses are read (docs/model.md sec 3): "physical" = pound-mass, m = lbm / 32.174
+    #: slug; "table13" = the numbers used as given, as inertial masses in slug beside the inertias in
+    #: slug ft^2 (the thesis's model as built).  The weight is the same in both: lbm x g / 32.174 lbf.
+    reading: str = "physical"
+
+    @property
+    def _lbm_per_slug(self) -> float:
+        return LBM_PER_SLUG if self.reading == "physical" else 1.0    # table13: the numbers are the slugs
+
+    @property
+    def body_slug(self) -> float:
+        """Inertial mass of the body (slug): body_lbm / 32.174 (``physical``) or body_lbm (``table13``)."""
+        return self.body_lbm / self._lbm_per_slug
+
+    @property
+    def wing_slug(self) -> float:
+        """Inertial mass of each wing (slug), read as :attr:`body_slug` is."""
+        return self.wing_lbm / self._lbm_per_slug
 
     @property
     def total_slug(self) -> float:
+        """Inertial mass of body + both wings (slug)."""
         return self.body_slug + 2.0 * self.wing_slug
 
 
@@ -128,6 +155,18 @@ class Aircraft:
     mass: MassParams
     sim: SimParams
     source: str = "config/slowhawk.yaml"
+
+    @property
+    def weight_accel_fts2(self) -> float:
+        """The acceleration the weight gives the inertial mass, W / m (ft/s^2): g under the ``physical``
+        mass reading, g / 32.174 under ``table13`` (whose inertial masses are 32.174 x its weights' lbm)."""
+        g = self.air.gravity_fts2
+        return g if self.mass.reading == "physical" else g / LBM_PER_SLUG
+
+    @property
+    def weight_lbf(self) -> float:
+        """Weight of body + both wings (lbf): 0.9324 lbf at standard gravity under either mass reading."""
+        return self.mass.total_slug * self.weight_accel_fts2
 
     def replace(self, **sections: Any) -> "Aircraft":
         """Copy with whole sections or dotted fields replaced, e.g. ``ac.replace(**{"mass.wing_cg_port_ft": (0, 0, .1)})``."""
@@ -202,6 +241,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
         pitch_max_rad=v.number("tail.actuator.pitch_max_rad", min=-3.2, max=3.2),
         pitch_rate_max_radps=v.number("tail.actuator.pitch_rate_max_radps", min=0.0, exclusive_min=True, max=1e4),
         roll_limit_rad=v.number("tail.actuator.roll_limit_rad", min=0.0, max=3.2),
+        cm_alpha_error=v.choice("tail.cm_alpha_error", list(CM_ALPHA_ERRORS), "whole"),
     )
     if not tail.pitch_max_rad > tail.pitch_min_rad:
         raise ConfigError(f"{source}: 'tail.actuator.pitch_max_rad': must be > tail.actuator.pitch_min_rad")
@@ -211,8 +251,8 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
     wi = v.vector("mass.wing_inertia", 3, min=0.0, max=100.0)
     vec = dict(min=-10.0, max=10.0)
     mass = MassParams(
-        body_slug=v.number("mass.body_lbm", min=0.0, exclusive_min=True, max=1000.0) / LBM_PER_SLUG,
-        wing_slug=v.number("mass.wing_lbm", min=0.0, max=1000.0) / LBM_PER_SLUG,
+        body_lbm=v.number("mass.body_lbm", min=0.0, exclusive_min=True, max=1000.0),
+        wing_lbm=v.number("mass.wing_lbm", min=0.0, max=1000.0),
         body_inertia_slug_ft2=_diag([x * iscale for x in bi]),
         wing_inertia_slug_ft2=_diag([x * iscale for x in wi]),
         hinge_port_ft=tuple(v.vector("mass.hinge_port_ft", 3, **vec)),
@@ -220,6 +260,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
         wing_cg_port_ft=tuple(v.vector("mass.wing_cg_port_ft", 3, **vec)),
         wing_cg_stbd_ft=tuple(v.vector("mass.wing_cg_stbd_ft", 3, **vec)),
         inertia_unit=unit,
+        reading=v.choice("mass.reading", list(MASS_READINGS), "physical"),
     )
     sim = SimParams(
         physics_dt_s=v.number("simulation.physics_dt_s", min=1e-5, max=0.1),

@@ -57,10 +57,16 @@ class FastDynamics:
         self._Pk = as_params(self.backend, self.P)
         self.wing = WingMST(ac.wing, ac.air, backend=self.backend)
         self.n = ac.wing.n_sections
-        self.g = ac.air.gravity_fts2 if gravity else 0.0
+        self.g = ac.weight_accel_fts2 if gravity else 0.0    # W / m (ft/s^2)
         self.locate_stall = True
         self._out = np.empty(_kernels.N_OUT)
         self._wc = np.zeros(_kernels.wing_cache_size(self.n))   # step_eval's wing cache (bit-checked per step)
+
+    def set_cm_alpha_reference(self, alpha_rad: float) -> None:
+        """The trim alpha (rad) about which a Cm_alpha failure acts (``tail.cm_alpha_error: about_trim``;
+        no effect under ``whole``, nor at s_A = 1)."""
+        self.P[_kernels.I_CMA_REF] = float(alpha_rad)
+        self._Pk = as_params(self.backend, self.P)
 
     # ------------------------------------------------------------------
     def deriv(self, x, params, mask=None):
@@ -144,6 +150,6 @@ def pitch_inertia_terms(model, out):
     om = 2.0 * math.pi * out.flap_freq_hz
     gam = out.flap_angle_rad
     qw, qx, qy, qz = out.quat_ned_frd
-    g_body = dyn.K.gravity_body(float(qw), float(qx), float(qy), float(qz), float(dyn.ac.air.gravity_fts2))
+    g_body = dyn.K.gravity_body(float(qw), float(qx), float(qy), float(qz), float(dyn.ac.weight_accel_fts2))
     return dyn.pitch_inertia_terms(out.omega_body_radps, out.vel_body_fts, gam, out.flap_rate_radps,
                                    -om * om * gam, g_body)

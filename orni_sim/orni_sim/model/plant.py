@@ -100,6 +100,13 @@ class Plant:
             self._trim_cache = _TRIM_CACHE[key]
         return self._trim_cache
 
+    @property
+    def trim_alpha_rad(self) -> float:
+        """The trim's angle of attack (rad): the cycle mean of the periodic orbit (the quasi-steady
+        trim's alpha without flapping); a Cm_alpha failure ``about_trim`` acts about it."""
+        tr = self.trim
+        return float(tr.cycle_means.get("alpha_mean_rad", tr.alpha_rad)) if tr.kind == "periodic" else tr.alpha_rad
+
     # -- reset / step ------------------------------------------------------
     def reset(self, state=None) -> PlantOutput:
         """Reset to ``state`` (PlantState, PlantOutput or mapping) or, if None, to the periodic trim."""
@@ -108,6 +115,8 @@ class Plant:
             state = tr.state
             if self.flapping and tr.kind == "periodic":
                 self.flap_freq_hz = tr.cycle_means["flap_freq_hz"]
+        if self.ac.tail.cm_alpha_error == "about_trim":
+            self.dyn.set_cm_alpha_reference(self.trim_alpha_rad)
         if isinstance(state, dict):
             state = PlantState(**state)
         q = getattr(state, "quat_ned_frd", None)

@@ -1,12 +1,12 @@
 # PD controller, 50 % tail effectiveness, ABC on.  Thesis Figs 74-75.
-# Schema: orni/scenario.py.  Run: orni sim pd_tail_half_abc
-description: "PD, 50 % tail effectiveness, ABC on, DISCRETE ABC update (sensitivity, not the thesis reading)"
+# Schema: orni/scenario.py.  Run: orni sim pd_tail_half_abc_continuous
+description: "PD, 50 % tail effectiveness, ABC on, CONTINUOUS ABC update (sensitivity, not the thesis reading)"
 case: sensitivity
 controller:
   mode: pd
   adaptation: true
   overrides:
-    adaptive_bias: {update: discrete}   # u_ad += eta e_m every 5 ms step (200x the continuous integral)
+    adaptive_bias: {update: continuous}   # du_ad/dt = eta e_m: u_ad += dt eta e_m (1/200 of the per-step update)
 failures:
   - {t_s: 0.0, tail_effectiveness: 0.5}        # from t = 0, as in the thesis
 duration_s: 30.0

@@ -1,12 +1,12 @@
 # PI controller, Cm_alpha = 0, ABC on.  Thesis Figs 48-49.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_zero_abc
-description: "PI, Cm_alpha = 0, ABC on, DISCRETE ABC update (sensitivity, not the thesis reading)"
+# Schema: orni/scenario.py.  Run: orni sim pi_cma_zero_abc_continuous
+description: "PI, Cm_alpha = 0, ABC on, CONTINUOUS ABC update (sensitivity, not the thesis reading)"
 case: sensitivity
 controller:
   mode: pi
   adaptation: true
   overrides:
-    adaptive_bias: {update: discrete}   # u_ad += eta e_m every 5 ms step (200x the continuous integral)
+    adaptive_bias: {update: continuous}   # du_ad/dt = eta e_m: u_ad += dt eta e_m (1/200 of the per-step update)
 failures:
   - {t_s: 0.0, cm_alpha_scale: 0.0}        # from t = 0, as in the thesis
 duration_s: 30.0
