@@ -36,9 +36,9 @@ import sys
 
 import numpy as np
 
-from orni_sim.model import _episode_kernels as _ek
+from orni_sim.model.kernels import episode as _ek
 from orni_sim.base.kernelkit import KernelSet
-from orni_sim.model import _kernels as _sk
+from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 from orni_sim.ros.frames import FT_TO_M, LBFFT_TO_NM, M_TO_FT, NM_TO_LBFFT
 

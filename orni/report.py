@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 
 from orni.thesis_figures import thesis_figures
 
@@ -353,7 +353,7 @@ def flight_path_lag_s(op: dict, aircraft=None) -> dict:
     A doublet shorter than tau leaves alpha ~ theta (the flight path has not turned yet)."""
     ac = aircraft or load_aircraft()
     V, a = op["airspeed_mean_fts"], op["alpha_mean_rad"]
-    wing = FastDynamics(ac).wing
+    wing = FlightDynamics(ac).wing
     f = op.get("flap_freq_hz") or ac.wing.flap_frequency_hz
     lift = [float(wing.cycle(V, a + d, f, n=180)["lift_lbf"].mean()) for d in (-0.01, 0.01)]
     L_alpha = (lift[1] - lift[0]) / 0.02

@@ -33,7 +33,7 @@ from typing import Iterable, Optional
 
 import numpy as np
 
-from orni_sim.model import _episode_kernels as _ek
+from orni_sim.model.kernels import episode as _ek
 from orni_sim.base.configio import Validator
 from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.base.schema import as_mapping

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orni_sim.model import _episode_kernels as _ek
+from orni_sim.model.kernels import episode as _ek
 from orni_sim.base.configio import Validator, deep_merge, load_yaml  # noqa: F401 (deep_merge re-exported)
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_dir, config_file
@@ -309,7 +309,7 @@ def initial_state_of(plant, ic: dict):
 def diverged_reason(out, lim=None) -> str:
     """Why a PlantOutput left the envelope ``lim`` (default DIVERGENCE_LIMITS); "" if it did not.
 
-    The rule is the kernel ``_episode_kernels.divergence_code`` (the lane loop runs it compiled)."""
+    The rule is the kernel ``kernels.episode.divergence_code`` (the lane loop runs it compiled)."""
     lim = DIVERGENCE_LIMITS if lim is None else lim
     code = _ek.plain.divergence_code(out.alpha_rad, out.euler_rad[1], out.omega_body_radps[1], out.airspeed_fts,
                                      *divergence_limit_values(lim))
@@ -324,7 +324,7 @@ def divergence_limit_values(lim=None) -> tuple:
 
 
 def divergence_message(code: int, lim=None) -> str:
-    """The one-line reason of a ``_episode_kernels.DIV_*`` code ("" for DIV_NONE)."""
+    """The one-line reason of a ``kernels.episode.DIV_*`` code ("" for DIV_NONE)."""
     lim = DIVERGENCE_LIMITS if lim is None else lim
     return {_ek.DIV_NONE: "", _ek.DIV_NONFINITE: "non-finite state",
             _ek.DIV_ALPHA: f"|alpha| > {lim['abs_alpha_rad']} rad",

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from orni_sim.base.kernelkit import KernelSet
-from orni_sim.model import _kernels as _sk
+from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 
 kernel = KernelSet(__name__, __file__, depends_on=(_sk,))

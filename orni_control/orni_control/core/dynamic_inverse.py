@@ -18,8 +18,8 @@ i_t = (M_tail_req - M0) / (dM/di_t) is exact.  Inputs:
 * ``I_yy``, ``dI_yy/dt`` and the coupling term -- the nominal mass properties from the
   aircraft config at the measured flap angle/rate: each wing's inertia rotated by
   R_x(+-gamma).  ``inertia_model: rigid`` uses the closed-form expressions below (1.3 us a
-  call); ``multibody`` calls the flight model's kernel ``_kernels.pitch_inertia_terms`` through
-  ``orni_sim.model.fastdyn.FastDynamics.pitch_inertia_terms`` (the plant's own equations, general
+  call); ``multibody`` calls the flight model's kernel ``kernels.pitch_inertia_terms`` through
+  ``orni_sim.model.dynamics.FlightDynamics.pitch_inertia_terms`` (the plant's own equations, general
   wing-cg offsets, 1.5 us a call; the former numpy 6x6 form took ~500 us); ``auto`` (default)
   picks rigid when the wing cg offsets rho_i are zero, as in Table 14: then the wing cgs stay
   fixed and the two agree to 1e-16 (checked in tests/test_control_inverse.py, both also against
@@ -57,9 +57,9 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from orni_sim.base.schema import param
-from orni_sim.model import _kernels as _sk
+from orni_sim.model import kernels as _sk
 from orni_sim.model import tail as tail_model
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 
 from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
@@ -150,7 +150,7 @@ class DynamicInverse(StateSlots):
         self._design_sign = float(self._ip[K.IP_DESIGN_SIGN])
         #: the nominal flight-model parameter vector (tail model and multibody inertia of the kernels)
         self._Pc = _sk.pack_params(aircraft)
-        self._mb = FastDynamics(aircraft) if self._use_multibody else None
+        self._mb = FlightDynamics(aircraft) if self._use_multibody else None
         self._K = kernels_for(backend)
         self._in = np.empty(K.N_IN)
         self._res = np.empty(K.N_ST)

@@ -3,10 +3,10 @@
     resolve_backend(None)       -> $ORNI_BACKEND if set, else "numba"
     resolve_backend("python")   -> "python" (an explicit argument wins over $ORNI_BACKEND)
     resolve_backend("numpy")    -> "python" ("numpy", the name of the former reference backend, is an alias)
-    kernels("numba" | "python") -> the kernel namespace: orni_sim.model._kernels, or its plain-Python twin
+    kernels("numba" | "python") -> the kernel namespace: orni_sim.model.kernels, or its plain-Python twin
 
-Both run the ONE implementation, :mod:`orni_sim.model._kernels`: ``python`` runs its functions' ``py_func``
-code (tests: bit-identical to ``numba``).  If numba is requested but cannot be imported, ``python`` is used
+Both run the ONE implementation, :mod:`orni_sim.model.kernels`: ``python`` runs its functions' ``py_func``
+code (``kernels.plain``; tests: bit-identical to ``numba``).  If numba is requested but cannot be imported, ``python`` is used
 and ONE warning line is written to stderr (once per process).  A bad name raises OrniError naming
 ``backend`` or ``ORNI_BACKEND``.
 
@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from orni_sim.base.errors import OrniError
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 from orni_sim.model.aircraft import load_aircraft
 
 BACKENDS = ("numba", "python")
@@ -45,7 +45,7 @@ def kernels(backend: str):
     """The kernel namespace of a resolved backend name (see :func:`resolve_backend`)."""
     if backend == "numba" and numba_available():
         return _kernels
-    return _kernels.python_module()
+    return _kernels.plain
 
 
 def resolve_backend(backend: "str | None" = None) -> str:
@@ -92,7 +92,7 @@ def as_params(backend: str, P: np.ndarray):
 def warm_up(aircraft=None) -> dict:
     """Compile (cold cache) or load (warm cache) every kernel entry point; returns timings in s.
 
-    The arguments have the types the wrappers (``FastDynamics``, ``WingMST``, ``tail``) pass, so every
+    The arguments have the types the wrappers (``FlightDynamics``, ``WingMST``, ``tail``) pass, so every
     kernel is compiled once, here.  Run once after installing or editing the kernels
     (``python -m orni_sim.model.backend``) so that the first simulation does not pay the JIT compile.
     """
@@ -102,6 +102,7 @@ def warm_up(aircraft=None) -> dict:
     K = _kernels
     ac = aircraft or load_aircraft()
     P = K.pack_params(ac)
+    c, s = math.cos(0.2), math.sin(0.2)
     n = ac.wing.n_sections
     om = 2.0 * math.pi * ac.wing.flap_frequency_hz
     x = np.array([0, 0, 0, 1, 0, 0, 0, 15.6, 0, 0.5, 0, 0, 0, 0.0])
@@ -111,18 +112,18 @@ def warm_up(aircraft=None) -> dict:
     t_setup = time.perf_counter() - t0
     times = {}
     for name, fn in (
-            ("wing_loads", lambda: K.wing_loads(P, 15.6, 0.1, 0.2, om, 0.0, mask, 0.0, dL, dT)),
+            ("wing_loads", lambda: K.wing_loads(P, 15.6, 0.1, c, s, om, 0.0, mask, 0.0, dL, dT, dL[0:0])),
             ("strip_first_moments", lambda: K.strip_first_moments(P, dL, dT)),
-            ("strip_arm_moment", lambda: K.strip_arm_moment(0.1, 0.2, 0.3, 0.05, 1.0)),
-            ("wing_body_force", lambda: K.wing_body_force(0.5, 0.1, 0.2, 0.05, 1.0)),
-            ("flap_kinematics", lambda: K.flap_kinematics(0.6, 0.2, om)),
+            ("strip_arm_moment", lambda: K.strip_arm_moment(0.1, 0.2, c, s, c, s, 1.0)),
+            ("wing_body_force", lambda: K.wing_body_force(0.5, 0.1, 0.2, c, s, 1.0)),
+            ("flap_kinematics", lambda: K.flap_kinematics(0.6, c, s, om)),
             ("stall_margin", lambda: K.stall_margin(P, 15.6, 0.1, 0.2, om, 0.0, np.empty(n))),
             ("wing_cycle", lambda: K.wing_cycle(P, 15.6, 0.0, om, 8, np.empty((K.N_CYCLE, 8)))),
             ("tail_loads", lambda: K.tail_loads(P, 15.6, 0.0, 0.5, 0.03, 0.0, 0.1, 0.0, 1.0, 1.0)),
             ("tail_pitch_moment", lambda: K.tail_pitch_moment(P, 15.6, 0.03, 0.0, 0.1, 1.0, 1.0)),
             ("tail_cm_slope", lambda: K.tail_cm_slope(P, 15.6)),
             ("pairwise_sum", lambda: K.pairwise_sum(np.ones(12), 12)),
-            ("accelerations", lambda: K.accelerations(P, 15.6, 0.0, 0.5, 0.0, 0.1, 0.0, 0.3, 1.0, 2.0,
+            ("accelerations", lambda: K.accelerations(P, 15.6, 0.0, 0.5, 0.0, 0.1, 0.0, c, s, 1.0, 2.0,
                                                       0.1, 0.0, 0.2, 0.0, 0.01, 0.0)),
             ("pitch_inertia_terms", lambda: K.pitch_inertia_terms(P, 0.0, 0.1, 0.0, 15.6, 0.0, 0.5, 0.3, 1.0, 2.0,
                                                                   0.0, 0.0, 32.0)),

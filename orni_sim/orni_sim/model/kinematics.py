@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 
 
 def quat_to_dcm(q):
@@ -29,10 +29,10 @@ def quat_from_euler(phi, theta, psi):
 
 
 def quat_to_euler(q):
-    """Quaternion -> (phi, theta, psi) ZYX Euler angles (rad): the kernel ``_kernels.quat_to_euler``
+    """Quaternion -> (phi, theta, psi) ZYX Euler angles (rad): the kernel ``kernels.quat_to_euler``
     (its plain-Python form, the same code; the lane loop runs it compiled)."""
     w, x, y, z = q
-    return _kernels.python_module().quat_to_euler(w, x, y, z)
+    return _kernels.plain.quat_to_euler(w, x, y, z)
 
 
 def quat_mul(a, b):

@@ -1,4 +1,4 @@
-"""The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4 (the kernels of orni_sim.model._kernels).
+"""The plant: wing + tail + 2-panel multibody dynamics, fixed-step RK4 (the kernels of orni_sim.model.kernels).
 
 Thesis units (ft, slug, lbf, s, rad), body FRD, world NED.  numpy + the flight-model kernels, no rclpy.
 
@@ -24,7 +24,7 @@ import numpy as np
 
 from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 from orni_sim.model.kinematics import quat_from_euler, quat_to_euler
 from orni_sim.model.state import PlantOutput, PlantState
 from orni_sim.model.tail import command_within_limits
@@ -57,7 +57,7 @@ class Plant:
         self.flapping = bool(flapping)
         f = aircraft.wing.flap_frequency_hz if flap_freq_hz is None else float(flap_freq_hz)
         self.flap_freq_hz = f if flapping else 0.0
-        self.dyn = FastDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping,
+        self.dyn = FlightDynamics(aircraft, aero=self.aero, gravity=self.gravity, flapping=self.flapping,
                                 backend=backend)
         self.backend = self.dyn.backend          # the backend actually used ("numba" or "python")
         self._cm_alpha_scale = 1.0

@@ -1,6 +1,6 @@
 """Grauer tail / body aerodynamics (thesis sec. 2.4, eq 45-48, Appendix B ``mdlOutputs``): the Python API.
 
-The equations are :mod:`orni_sim.model._kernels` (``tail_loads``, ``tail_pitch_moment``, ``tail_cm_slope``);
+The equations are :mod:`orni_sim.model.kernels.tail` (``tail_loads``, ``tail_pitch_moment``, ``tail_cm_slope``);
 these functions wrap them (the kernels of the default backend, :func:`orni_sim.model.backend.default_kernels`).
 
 Units: ft/s, rad, lbf, lbf ft.  Axes: body FRD.  Moments are about the body cg (Grauer's
@@ -36,7 +36,7 @@ s_A = cm_alpha_scale (the "A-matrix" error), s_B = tail_effectiveness (the "B-ma
 """
 from __future__ import annotations
 
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 from orni_sim.model.aircraft import TailParams
 from orni_sim.model.backend import default_kernels
 
@@ -73,8 +73,8 @@ def command_within_limits(it_rad: float, roll_rad: float, pitch_min_rad: float, 
                           roll_limit_rad: float) -> bool:
     """The actuator rule, shared by ``Plant.step``, the plant node and the lane loop: a command ON a limit
     is accepted, one beyond it (or NaN / inf) is rejected.  Angles in rad.  The kernel
-    ``_kernels.command_within_limits`` (its plain-Python form, the same code)."""
-    return bool(_kernels.python_module().command_within_limits(it_rad, roll_rad, pitch_min_rad, pitch_max_rad,
+    ``kernels.command_within_limits`` (its plain-Python form, the same code)."""
+    return bool(_kernels.plain.command_within_limits(it_rad, roll_rad, pitch_min_rad, pitch_max_rad,
                                                                 roll_limit_rad))
 
 

@@ -11,7 +11,7 @@ Two levels (docs/model.md "Trim"):
    Jacobian, started from level 1.  Deterministic (fixed iteration count limits, fixed steps).
 
 ``periodic_trim`` is cached per (aircraft, step) by :class:`orni_sim.model.plant.Plant`.  The loads and the
-integration are the kernels of :mod:`orni_sim.model._kernels` (through ``FastDynamics`` / ``WingMST``).
+integration are the kernels of :mod:`orni_sim.model.kernels` (through ``FlightDynamics`` / ``WingMST``).
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import Aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 from orni_sim.model.kinematics import quat_from_euler
 from orni_sim.model.state import PlantState
 
@@ -54,15 +54,15 @@ class TrimResult:
         return d
 
 
-def cycle_mean_loads(ac: Aircraft, V, alpha, it, n=180, dyn: "FastDynamics | None" = None):
+def cycle_mean_loads(ac: Aircraft, V, alpha, it, n=180, dyn: "FlightDynamics | None" = None):
     """Cycle-mean body-axis (X, Z, M) of wings + tail + weight, body frozen at theta = alpha (lbf, lbf ft)."""
-    dyn = dyn or FastDynamics(ac)
+    dyn = dyn or FlightDynamics(ac)
     cy = dyn.wing.cycle(V, alpha, ac.wing.flap_frequency_hz, n=n)
     L = cy["lift_lbf"].mean()
     T = cy["thrust_lbf"].mean()
     Mw = cy["moment_lbf_ft"].mean()
-    Fx, _, Fz = dyn.K.wing_body_force(float(L), 0.0, float(T), float(alpha), 1.0)
     ca, sa = math.cos(alpha), math.sin(alpha)
+    Fx, _, Fz = dyn.K.wing_body_force(float(L), 0.0, float(T), ca, sa, 1.0)
     Ft, Mt = dyn.tail_loads((V * ca, 0.0, V * sa), alpha, 0.0, it, 0.0)
     W = ac.weight_lbf
     X = Fx + Ft[0] - W * math.sin(alpha)
@@ -73,7 +73,7 @@ def cycle_mean_loads(ac: Aircraft, V, alpha, it, n=180, dyn: "FastDynamics | Non
 
 
 def quasi_steady_trim(ac: Aircraft, V0=None, tol=1e-11, max_iter=30, backend: "str | None" = None) -> TrimResult:
-    dyn = FastDynamics(ac, backend=backend)
+    dyn = FlightDynamics(ac, backend=backend)
     z = np.array([V0 or ac.sim.trim_airspeed_fts, 0.0, 0.1])
     scale = np.array([1e-6, 1e-7, 1e-7])
     it_count = 0
@@ -152,7 +152,7 @@ def periodic_trim(ac: Aircraft, physics_dt_s=None, mode: "str | None" = None, ai
         return qs
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / f0 / dt)))
-    dyn = FastDynamics(ac, backend=backend)
+    dyn = FlightDynamics(ac, backend=backend)
     trim_V = float(airspeed_fts or ac.sim.trim_airspeed_fts)
     z = np.array([qs.u_fts, qs.w_fts, 0.0, qs.theta_rad, qs.it_rad] + ([f0] if mode == "frequency" else []))
     r, _ = _orbit(dyn, z, mode, n_steps, f0, trim_V)
@@ -207,7 +207,7 @@ def monodromy_eigenvalues(ac: Aircraft, tr: "TrimResult | None" = None, physics_
     f = tr.cycle_means["flap_freq_hz"]
     dt = physics_dt_s or ac.sim.physics_dt_s
     n_steps = max(8, int(math.ceil(1.0 / ac.wing.flap_frequency_hz / dt)))
-    dyn = FastDynamics(ac, backend=backend)
+    dyn = FlightDynamics(ac, backend=backend)
     trim_V = ac.sim.trim_airspeed_fts
     z0 = np.array([tr.u_fts, tr.w_fts, tr.q_radps, tr.theta_rad, tr.it_rad] + ([f] if tr.cycle_means["mode"] == "frequency" else []))
     mode = tr.cycle_means["mode"]

@@ -1,7 +1,8 @@
 """DeLaurier modified strip theory wing (thesis ch. 2, Appendix A ``Lift_wing_mov``): the Python API.
 
-The equations are :mod:`orni_sim.model._kernels` (``wing_loads``, ``stall_margin``, ``wing_cycle``,
-``strip_arm_moment``, ``wing_body_force``); this module only wraps them.  Their test oracle, the
+The equations are :mod:`orni_sim.model.kernels.wing` (``wing_loads``, ``stall_margin``, ``wing_cycle``,
+``strip_arm_moment``, ``wing_body_force``, ``flap_kinematics``); this module only wraps them.  The kernels
+take the flap phase, the flap angle and alpha_b as (cos, sin) pairs; the wrappers take the angles.  Their test oracle, the
 statement-by-statement transcription of Appendix A, is ``tests/oracles/appendix_a_plain.py``.
 
 Units: ft, lbf, s, rad (Beta0 in deg/ft as the thesis).
@@ -34,7 +35,7 @@ import math
 
 import numpy as np
 
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 from orni_sim.model.aircraft import AirParams, WingParams
 from orni_sim.model.backend import as_params, default_kernels, kernels, resolve_backend
 
@@ -58,11 +59,13 @@ class WingMST:
         self._dL = np.empty(n)
         self._dT = np.empty(n)
         self._mask = np.zeros(n, dtype=np.bool_)
+        self._nomarg = self._dL[0:0]                # no stall margins wanted
 
     # ------------------------------------------------------------------
     def flap_kinematics(self, phase_rad, omega_radps):
         """(gamma_rad, gamma_dot_radps, gamma_ddot_radps2) for constant omega."""
-        return self.K.flap_kinematics(float(self.Gamma), float(phase_rad), float(omega_radps))
+        ph = float(phase_rad)
+        return self.K.flap_kinematics(float(self.Gamma), math.cos(ph), math.sin(ph), float(omega_radps))
 
     def stall_margin(self, U, alpha_b, phase, omega, q_radps=0.0):
         """Appendix A criterion minus the stall angle (rad) per section: > 0 means separated."""
@@ -79,8 +82,9 @@ class WingMST:
             m, use = self._mask, 0.0
         else:
             m, use = np.ascontiguousarray(mask, dtype=np.bool_), 1.0
-        r = self.K.wing_loads(self._Pk, float(U), float(alpha_b), float(phase), float(omega), float(q_radps),
-                              m, use, self._dL, self._dT)
+        ph = float(phase)
+        r = self.K.wing_loads(self._Pk, float(U), float(alpha_b), math.cos(ph), math.sin(ph), float(omega),
+                              float(q_radps), m, use, self._dL, self._dT, self._nomarg)
         return (r if self._compiled else tuple(map(float, r))), m
 
     def loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None, with_arms=False):
@@ -107,16 +111,15 @@ class WingMST:
         """Both-wing totals over one flapping cycle at n equally spaced phases (Appendix A outputs)."""
         out = np.empty((_kernels.N_CYCLE, int(n)))
         self.K.wing_cycle(self._Pk, float(U), float(alpha_b), float(2 * math.pi * freq_hz), int(n), out)
-        K = _kernels
-        return dict(phase_rad=out[K.C_PHASE], lift_lbf=out[K.C_LIFT], thrust_lbf=out[K.C_THRUST],
-                    moment_lbf_ft=out[K.C_MOMENT], flap_angle_rad=out[K.C_GAMMA],
-                    attached_fraction=out[K.C_ATTACHED])
+        return {f.name: out[_kernels.CYCLE.offset(f.name)] for f in _kernels.CYCLE.fields}   # rows by name
 
 
 def strip_arm_moment(yL, yT, gamma, alpha_b, sy):
     """Moment (lbf ft, body FRD, about the hinge) of one wing's strip forces at their own positions
-    (``sy`` = -1 port, +1 starboard; see ``_kernels.strip_arm_moment``)."""
-    return default_kernels().strip_arm_moment(float(yL), float(yT), float(gamma), float(alpha_b), float(sy))
+    (``sy`` = -1 port, +1 starboard; see ``kernels.strip_arm_moment``)."""
+    g, a = float(gamma), float(alpha_b)
+    return default_kernels().strip_arm_moment(float(yL), float(yT), math.cos(g), math.sin(g), math.cos(a),
+                                              math.sin(a), float(sy))
 
 
 def wing_body_loads(lift, side, thrust, moment, alpha_b, sign):
@@ -125,5 +128,7 @@ def wing_body_loads(lift, side, thrust, moment, alpha_b, sign):
     Force = thrust along the flight path (cos a, 0, sin a) + lift perpendicular, up (sin a, 0, -cos a)
     + dihedral side force sign*side along +y (sign +1 port, -1 starboard).  Moment = (0, moment, 0).
     """
-    F = default_kernels().wing_body_force(float(lift), float(side), float(thrust), float(alpha_b), float(sign))
+    a = float(alpha_b)
+    F = default_kernels().wing_body_force(float(lift), float(side), float(thrust), math.cos(a), math.sin(a),
+                                          float(sign))
     return (tuple(F), (0.0, moment, 0.0))

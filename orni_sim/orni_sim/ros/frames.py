@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from orni_sim.model import _episode_kernels as _ek
+from orni_sim.model.kernels import episode as _ek
 from orni_sim.model.kinematics import quat_from_euler, quat_mul
 from orni_sim.model.plant import PlantOutput
 

@@ -1,6 +1,7 @@
-"""The plant's derivative, integrator and loads: a thin Python API over :mod:`orni_sim.model._kernels`.
+"""The aircraft's flight dynamics -- derivative, integrator, control step, loads: a thin Python API over
+the kernels of :mod:`orni_sim.model.kernels` (its ``dynamics``, ``multibody`` and ``tail`` modules).
 
-No equation lives here.  ``FastDynamics(aircraft, backend=)`` packs the parameter vector once and calls
+No equation lives here.  ``FlightDynamics(aircraft, backend=)`` packs the parameter vector once and calls
 the kernels of its backend (:mod:`orni_sim.model.backend`): ``"numba"`` (compiled, default) or
 ``"python"`` (the same kernel code as plain Python).  One control step (all RK4 sub-steps, the
 stall-switch location and the output evaluation) is ONE kernel call (``step_eval``).
@@ -18,7 +19,7 @@ import math
 
 import numpy as np
 
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.model.backend import as_params, kernels, resolve_backend
 from orni_sim.model.wing_mst import WingMST
@@ -30,18 +31,27 @@ def _fparams(params):
     return (float(a), float(b), float(c), float(d), float(e))
 
 
-def _loads_dict(out):
-    """The kernel's output array (``_kernels.O_*`` layout) -> the loads dict of FastDynamics.deriv."""
+#: the loads dict's names of the output fields whose names differ (the rest are the field names)
+LOADS_KEYS = {"vdot": "vel_dot", "wdot": "omega_dot"}
+#: the output fields the loads dict leaves out (xdot is deriv's first result; wing_ok makes "wing" None)
+_NOT_IN_LOADS = ("wing_ok", "xdot")
+#: (key, offset, size) of every loads-dict entry, in the output layout's order (``kernels.OUTPUT``)
+_LOAD_SLOTS = tuple((LOADS_KEYS.get(f.name, f.name), _kernels.OUTPUT.offset(f.name), f.size)
+                    for f in _kernels.OUTPUT.fields if f.name not in _NOT_IN_LOADS)
+
+
+def loads_dict(out) -> dict:
+    """The kernels' output array (layout ``kernels.OUTPUT``, ``O_*``) -> the loads dict of
+    :meth:`FlightDynamics.deriv`, by field name: scalars as floats, vectors as tuples; ``wing`` (one
+    wing's lift, side, thrust, moment) is None when the wing was not evaluated (``wing_ok`` 0)."""
     o = out.tolist()
-    return dict(V=o[0], alpha=o[1], beta=o[2], gamma=o[3], gd=o[4], gdd=o[5], gb=(o[6], o[7], o[8]),
-                F_port=(o[9], o[10], o[11]), M_port=(o[12], o[13], o[14]),
-                F_stbd=(o[15], o[16], o[17]), M_stbd=(o[18], o[19], o[20]),
-                F_tail=(o[21], o[22], o[23]), M_tail=(o[24], o[25], o[26]),
-                wing=(o[27], o[28], o[29], o[30]) if o[31] != 0.0 else None,
-                vel_dot=(o[32], o[33], o[34]), omega_dot=(o[35], o[36], o[37]))
+    d = {k: (o[a] if n == 1 else tuple(o[a:a + n])) for k, a, n in _LOAD_SLOTS}
+    if o[_kernels.O_WING_OK] == 0.0:
+        d["wing"] = None
+    return d
 
 
-class FastDynamics:
+class FlightDynamics:
     """Derivative of the 14-state plant, a fixed-step RK4 integrator with stall location, and the loads.
 
     ``aero``, ``gravity``, ``flapping`` switch parts off (invariant tests).  ``locate_stall`` (default
@@ -78,7 +88,7 @@ class FastDynamics:
         out = np.empty(_kernels.N_OUT)
         self.K.deriv(self._Pk, xa, _fparams(params), m, 0.0 if mask is None else 1.0, np.empty(n), np.empty(n),
                      xd, out)
-        return xd.tolist(), _loads_dict(out)
+        return xd.tolist(), loads_dict(out)
 
     def loads(self, x, params, mask=None):
         """External loads at state x: dict with per-part FRD forces/moments about O, flow angles, accelerations."""
@@ -88,7 +98,7 @@ class FastDynamics:
         """Loads + accelerations at state x (for outputs): dict (keys as ``loads``)."""
         out = self._out
         self.K.evaluate(self._Pk, np.ascontiguousarray(x, dtype=np.float64), _fparams(params), out)
-        return _loads_dict(out)
+        return loads_dict(out)
 
     def integrate(self, x, dt, n, params):
         """n RK4 steps of size dt (s) with params held; returns the new state (numpy array)."""
@@ -101,7 +111,7 @@ class FastDynamics:
         out = self._out
         xn = self.K.step_eval_cached(self._Pk, np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n),
                                      _fparams(params), bool(self.locate_stall), out, self._wc)
-        return xn, _loads_dict(out)
+        return xn, loads_dict(out)
 
     def wing_loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None):
         """ONE wing (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft) (= WingMST.loads)."""
@@ -118,9 +128,10 @@ class FastDynamics:
 
     def accelerations(self, v, w, gamma, gd, gdd, F, Mo):
         """(vdot, wdot) (body axes) for total external force F (lbf) and moment about O Mo (lbf ft)."""
+        g = float(gamma)
         r = self.K.accelerations(self._Pk, float(v[0]), float(v[1]), float(v[2]), float(w[0]), float(w[1]),
-                                 float(w[2]), float(gamma), float(gd), float(gdd), float(F[0]), float(F[1]),
-                                 float(F[2]), float(Mo[0]), float(Mo[1]), float(Mo[2]))
+                                 float(w[2]), math.cos(g), math.sin(g), float(gd), float(gdd), float(F[0]),
+                                 float(F[1]), float(F[2]), float(Mo[0]), float(Mo[1]), float(Mo[2]))
         return tuple(r[:3]), tuple(r[3:])
 
     def pitch_inertia_terms(self, omega_body_radps, vel_body_fts, gamma, gdot, gddot, g_body_fts2=None):
@@ -142,11 +153,11 @@ class FastDynamics:
 def pitch_inertia_terms(model, out):
     """(I_eff_slug_ft2, other_moment_lbf_ft) at a PlantOutput-like ``out`` (thesis units).
 
-    ``model`` is an Aircraft or a FastDynamics.  Uses out.omega_body_radps, out.vel_body_fts,
+    ``model`` is an Aircraft or a FlightDynamics.  Uses out.omega_body_radps, out.vel_body_fts,
     out.flap_angle_rad, out.flap_rate_radps, out.flap_freq_hz (gddot = -(2 pi f)^2 gamma) and
     the attitude (out.quat_ned_frd) for the wing-weight moment.
     """
-    dyn = model if isinstance(model, FastDynamics) else FastDynamics(model)
+    dyn = model if isinstance(model, FlightDynamics) else FlightDynamics(model)
     om = 2.0 * math.pi * out.flap_freq_hz
     gam = out.flap_angle_rad
     qw, qx, qy, qz = out.quat_ned_frd

@@ -8,8 +8,9 @@
   (sign flips are exact): ``ros.frames.controller_view`` and the lane loop's controller view.
 
 The actuator rule (``command_within_limits``) and the attitude (``quat_to_euler``) are flight-model
-kernels (``orni_sim.model._kernels``).  Python callers use the plain form (:data:`plain`, the same
-code objects); the lane loop (``orni._lane_kernels``) calls them compiled.
+kernels (:mod:`orni_sim.model.kernels`; this module is not part of that namespace).  Python callers use
+the plain form (:data:`plain`, the same code objects); the lane loop (``orni._lane_kernels``) calls them
+compiled.
 """
 from __future__ import annotations
 
