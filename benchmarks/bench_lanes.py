@@ -47,7 +47,7 @@ ensure_ros_env()
 
 from numba import njit  # noqa: E402
 
-from orni_sim.model import _kernels as SK  # noqa: E402
+from orni_sim.model import kernels as SK  # noqa: E402
 from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 
@@ -78,7 +78,8 @@ def _replay(P, x0, dt, nsub, cmds, om, lo, wc):
 def _wing_loop(P, U, alpha, om, q, n, dL, dT, mask):
     acc = 0.0
     for i in range(n):
-        r = SK.wing_loads(P, U, alpha, 0.37 * i, om, q, mask, 0.0, dL, dT)
+        ph = 0.37 * i
+        r = SK.wing_loads(P, U, alpha, math.cos(ph), math.sin(ph), om, q, mask, 0.0, dL, dT, dL[0:0])
         acc += r[0]
     return acc
 
@@ -313,12 +314,13 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
     cmds = np.stack([s["tail_pitch_rad"][1:], s["tail_roll_rad"][1:], s["cm_alpha_scale"][:-1],
                      s["tail_effectiveness"][:-1]], axis=1)
     PK = physics_kernels("python")
-    g = vars(PK)
     # as the lane and Plant.step run the model (step_eval_cached): every derivative goes through
-    # deriv_c and every wing evaluation through _wing_loads_sc (reported as "deriv" / "wing_loads")
-    names = ("deriv_c", "_wing_loads_sc", "stall_margin", "_margin_at_one", "_rk4", "evaluate_c", "tail_loads")
+    # deriv_c and every wing evaluation through wing_loads (reported as "deriv" / "wing_loads"); each
+    # counted in the plain module that defines it (the others call it there, through their aliases)
+    names = ("deriv_c", "wing_loads", "stall_margin", "_margin_at_one", "_rk4", "evaluate_c", "tail_loads")
+    owner = {k: vars(p.plain) for p in SK.KERNEL_PARTS for k in p.kernel.names if k in names}
     tally = dict.fromkeys(names, 0)
-    orig = {k: g[k] for k in names}
+    orig = {k: owner[k][k] for k in names}
 
     def wrap(k):
         f = orig[k]
@@ -328,7 +330,7 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
             return f(*a)
         return w
     for k in names:
-        g[k] = wrap(k)
+        owner[k][k] = wrap(k)
     lf = lane.lf
     lo = np.empty(SK.N_OUT)
     wc = np.zeros(SK.wing_cache_size(int(lane.P[SK.I_N])))
@@ -340,8 +342,8 @@ def counts(scenario: str = "default", steps: int = 600) -> dict:
                                     (cmds[k, 0], cmds[k, 1], cmds[k, 2], cmds[k, 3], lf[LK.LF_OMEGA]), True, lo, wc)
     finally:
         for k in names:
-            g[k] = orig[k]
-    label = {"deriv_c": "deriv", "_wing_loads_sc": "wing_loads", "evaluate_c": "evaluate"}
+            owner[k][k] = orig[k]
+    label = {"deriv_c": "deriv", "evaluate_c": "evaluate"}
     per = {label.get(k, k): tally[k] / steps for k in names}
     per["rk4_splits"] = per["_rk4"] - float(lf[LK.LF_SUBSTEPS])
     per["flops"] = _flops(PK, P, lane, cmds, steps=min(steps, 40))
@@ -356,10 +358,11 @@ def _flops(PK, P, lane, cmds, steps: int) -> dict:
     floating-point operations) and libm calls per control step, by tracing the plain-Python kernels."""
     import dis
 
-    code_ids = {id(getattr(PK, k).__code__) for k in SK.KERNEL_NAMES}
+    plain = [getattr(p.plain, k) for p in SK.KERNEL_PARTS for k in p.kernel.names]
+    code_ids = {id(f.__code__) for f in plain}
     ops = {}
-    for k in SK.KERNEL_NAMES:
-        co = getattr(PK, k).__code__
+    for f in plain:
+        co = f.__code__
         for ins in dis.get_instructions(co):
             if ins.opname in ("BINARY_OP", "UNARY_NEGATIVE"):
                 ops[(id(co), ins.offset)] = ins.argrepr or "neg"

@@ -1,4 +1,4 @@
-"""Benchmark of the flight model, ONE implementation (orni_sim/model/_kernels.py) run two ways: compiled
+"""Benchmark of the flight model, ONE implementation (orni_sim/model/kernels/) run two ways: compiled
 by numba, and the same code as plain Python (the ``python`` backend = the numba-less fallback).  Prints figures.
 
     python benchmarks/bench_model.py [--json] [--seconds 30] [--no-startup]
@@ -7,7 +7,7 @@ Figures (best of a few repetitions where it is cheap; the machine is shared, so 
 * wing evaluation (one wing, one instant, 12 sections): the plain Appendix A transcription (the test
   oracle tests/oracles/appendix_a_plain.py, the speed baseline), ``WingMST.loads`` on each backend, and
   the raw numba kernel call
-* physics step: ``FastDynamics.integrate`` for one 5-ms step (RK4 + stall-switch location), per backend
+* physics step: ``FlightDynamics.integrate`` for one 5-ms step (RK4 + stall-switch location), per backend
 * control step: ``Plant.step`` (integration + output evaluation + PlantOutput), per backend
 * real-time factor of a 30-s open-loop run from the periodic trim, holding the trim tail angle, per backend
   (and whether the two trajectories are bit-identical)
@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 
 from oracles.appendix_a_plain import lift_wing_mov, slowhawk_args  # noqa: E402
 from orni_sim.model.aircraft import load_aircraft  # noqa: E402
-from orni_sim.model.fastdyn import FastDynamics  # noqa: E402
+from orni_sim.model.dynamics import FlightDynamics  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 
 _STARTUP_SNIPPET = r"""
@@ -129,21 +129,23 @@ def main(argv=None):
     om = 2 * math.pi * 3.24
     res = {}
     # ---- wing evaluation
-    fn = FastDynamics(ac, backend="numba")
+    fn = FlightDynamics(ac, backend="numba")
     if fn.backend != "numba":
         print("bench_model: error: numba is not importable; install numba==0.68.1 llvmlite==0.50.0", file=sys.stderr)
         return 2
-    fp = FastDynamics(ac, backend="python")
+    fp = FlightDynamics(ac, backend="python")
     K, P = fn.K, fn.P
     n_sec = fn.n
     mask = np.zeros(n_sec, dtype=np.bool_)
     dL, dT = np.empty(n_sec), np.empty(n_sec)
-    K.wing_loads(P, 15.65, 0.02, 0.1, om, 0.0, mask, 0.0, dL, dT)
+    nomarg = dL[0:0]
+    K.wing_loads(P, 15.65, 0.02, math.cos(0.1), math.sin(0.1), om, 0.0, mask, 0.0, dL, dT, nomarg)
     t_plain = _best(lambda i: lift_wing_mov(*slowhawk_args(i * 1e-3)), 2000)
     t_py = _best(lambda i: fp.wing_loads(15.65, 0.02, i * 0.02, om), 20000)
     t_nb = _best(lambda i: fn.wing_loads(15.65, 0.02, i * 0.02, om), 50000)
     # the kernel alone (no Python wrapper): one call of the raw dispatcher
-    t_nb_raw = _best(lambda i: K.wing_loads(P, 15.65, 0.02, i * 0.02, om, 0.0, mask, 0.0, dL, dT), 50000)
+    t_nb_raw = _best(lambda i: K.wing_loads(P, 15.65, 0.02, math.cos(i * 0.02), math.sin(i * 0.02), om, 0.0, mask,
+                                            0.0, dL, dT, nomarg), 50000)
     res.update(wing_eval_plain_us=t_plain * 1e6, wing_eval_python_us=t_py * 1e6, wing_eval_numpy_us=t_py * 1e6,
                wing_eval_numba_us=t_nb * 1e6, wing_eval_numba_raw_call_us=t_nb_raw * 1e6,
                wing_speedup_python_vs_plain=t_plain / t_py, wing_speedup_numba_vs_python=t_py / t_nb)

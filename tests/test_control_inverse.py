@@ -111,7 +111,7 @@ def test_rigid_inertia_terms_equal_multibody():
 
 
 def test_multibody_inertia_model_is_the_kernel_and_equals_the_oracle():
-    """``inertia_model: multibody`` evaluates the flight model's kernel (FastDynamics.pitch_inertia_terms);
+    """``inertia_model: multibody`` evaluates the flight model's kernel (FlightDynamics.pitch_inertia_terms);
     it equals the 6x6 oracle (rho = 0 and rho != 0), and for rho = 0 the rigid closed form to 1e-16."""
     ac_rho = AC.replace(**{"mass.wing_cg_port_ft": (0.05, -0.6, 0.03), "mass.wing_cg_stbd_ft": (-0.02, 0.5, -0.04)})
     om = 2 * math.pi * 3.24

@@ -34,7 +34,7 @@ ensure_ros_env()
 from orni_sim.base import kernelkit  # noqa: E402
 from orni_sim.base.errors import ConfigError  # noqa: E402
 from orni_sim.episode import CommandGate, StepResult, TailLimits  # noqa: E402
-from orni_sim.model import _episode_kernels as EK  # noqa: E402
+from orni_sim.model.kernels import episode as EK  # noqa: E402
 from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
@@ -375,13 +375,24 @@ def test_classes_call_the_kernels(sample):
 
 
 def test_kernel_caches_depend_on_the_kernels_they_call():
-    """numba keys a cache on its own file only: the controller and lane kernels' caches are stamped with
-    the content of every kernel file they call (editing the flight model recompiles them)."""
-    deps = {p.split("/")[-1] for p in kernelkit.dependency_files(LK.__file__)}
-    assert {"_kernels.py", "_episode_kernels.py"} <= deps and len(kernelkit.dependency_files(LK.__file__)) == 3
-    assert len(kernelkit.dependency_files(CK.__file__)) == 1
-    loc = LK.run_lanes._cache._impl.locator
-    assert type(loc).__name__ == "_DependentLocator"
-    stamp = loc.get_source_stamp()
-    assert len(stamp[1]) == 3 and all(len(h) == 64 for _, h in stamp[1])
+    """numba keys a cache on its own file only: every kernel module's cache is stamped with the content of
+    every kernel file it calls, transitively: editing any file of the flight model (orni_sim/model/kernels/)
+    recompiles the controller and the lane loop, editing the wing or the layouts recompiles the dynamics."""
+    SK = physics_kernels("numba")
+    f = {p.__name__.rsplit(".", 1)[1]: os.path.abspath(p.__file__) for p in SK.PARTS}
+    offsets = str(Path(kernelkit.__file__).resolve().with_name("layout.py"))    # orni_sim.base.layout
+    model = set(f.values()) | {os.path.abspath(SK.__file__), offsets}
+    assert len(model) == 7 and len({Path(p).parent for p in model}) == 2
+    assert set(kernelkit.dependency_files(CK.__file__)) >= model
+    assert set(kernelkit.dependency_files(LK.__file__)) >= model | {os.path.abspath(EK.__file__),
+                                                                    os.path.abspath(CK.__file__)}
+    assert set(kernelkit.dependency_files(f["dynamics"])) == {f["layout"], f["wing"], f["tail"], f["multibody"],
+                                                              offsets}
+    assert set(kernelkit.dependency_files(f["wing"])) == {f["layout"], offsets}
+    for k, n in ((LK.run_lanes, 9), (SK.step_eval_cached, 5), (SK.wing_loads, 2)):
+        loc = k._cache._impl.locator
+        assert type(loc).__name__ == "_DependentLocator"
+        stamp = loc.get_source_stamp()
+        assert len(stamp[1]) == n and all(len(h) == 64 for _, h in stamp[1])
+        assert {p for p, _ in stamp[1]} == set(kernelkit.dependency_files(k.py_func.__code__.co_filename))
     assert math.isfinite(LK.TWO_PI)

@@ -49,21 +49,29 @@ OPTIONAL = {"numba", "matplotlib"}
 
 
 def _model_graph():
-    """{model module: set of model modules it imports, at any depth of the file}."""
-    mods = {f.stem: f for f in MODEL.glob("*.py") if f.stem != "__init__"}
+    """{model module: set of model modules it imports, at any depth of the file}; the modules of
+    subpackages by dotted name (``kernels`` = its ``__init__``, ``kernels.wing``, ...)."""
+    mods = {}
+    for f in MODEL.rglob("*.py"):
+        parts = f.relative_to(MODEL).with_suffix("").parts
+        parts = parts[:-1] if parts[-1] == "__init__" else parts
+        if parts:
+            mods[".".join(parts)] = f
     graph = {}
     for name, f in mods.items():
         deps = set()
         tree = ast.parse(f.read_text(encoding="utf-8"), filename=str(f))
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                if node.module.startswith("orni_sim.model."):
-                    deps.add(node.module.split(".")[2])
-                elif node.module == "orni_sim.model":
-                    deps.update(a.name for a in node.names)
+                if node.module == "orni_sim.model" or node.module.startswith("orni_sim.model."):
+                    base = node.module[len("orni_sim.model."):] if node.module != "orni_sim.model" else ""
+                    for a in node.names:
+                        sub = f"{base}.{a.name}" if base else a.name
+                        deps.add(sub if sub in mods else base)
             elif isinstance(node, ast.Import):
-                deps.update(a.name.split(".")[2] for a in node.names if a.name.startswith("orni_sim.model."))
-        graph[name] = deps & set(mods)
+                deps.update(a.name[len("orni_sim.model."):] for a in node.names
+                            if a.name.startswith("orni_sim.model."))
+        graph[name] = (deps & set(mods)) - {name}
     return graph
 
 
@@ -87,18 +95,25 @@ def _assert_no_circles(graph, skip=lambda n, d: False):
 
 
 def test_model_has_no_import_circles():
-    """orni_sim.model imports form a DAG (no backend <-> fastdyn, plant <-> trim, ...), lazy imports included."""
+    """orni_sim.model imports form a DAG (no backend <-> dynamics, plant <-> trim, kernels.wing <->
+    kernels.dynamics, ...), lazy imports included."""
     graph = _model_graph()
-    assert {"_kernels", "backend", "fastdyn", "plant", "trim", "wing_mst", "tail", "state"} <= set(graph)
+    parts = {"kernels." + p for p in ("layout", "wing", "tail", "multibody", "dynamics", "episode")}
+    assert {"kernels", "backend", "dynamics", "plant", "trim", "wing_mst", "tail", "state"} | parts <= set(graph)
     _assert_no_circles(graph)
-    assert graph["_kernels"] == set()          # the implementation depends on nothing of the project
+    # the implementation depends on nothing of the project above it: its modules import only each other
+    for n in {"kernels"} | parts:
+        assert all(d.startswith("kernels.") for d in graph[n]), (n, graph[n])
+    assert graph["kernels.layout"] == set() and graph["kernels.episode"] == set()
+    assert graph["kernels.dynamics"] == {"kernels.layout", "kernels.wing", "kernels.tail", "kernels.multibody"}
 
 
-@pytest.mark.parametrize("path", sorted(MODEL.glob("*.py")) + [ROOT / "orni_control" / "orni_control" / "core" /
-                                                                 "dynamic_inverse.py"], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(MODEL.rglob("*.py")) + [ROOT / "orni_control" / "orni_control" / "core" /
+                                                                  "dynamic_inverse.py"],
+                         ids=lambda p: str(p.relative_to(ROOT)))
 def test_imports_at_module_top(path):
     """Every import of the flight model (and of the inverse that uses it) is at module level, except the
-    optional dependencies (numba inside _kernels' try block is module level too; matplotlib for plots)."""
+    optional dependencies (numba inside kernelkit's try block is module level too; matplotlib for plots)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     top = set(id(n) for n in tree.body)
     for n in tree.body:                        # module-level try/except blocks count as top
@@ -115,7 +130,7 @@ def test_imports_at_module_top(path):
 
 def test_oracles_stay_in_the_tests():
     """The independent oracles (tests/oracles) are test code: no package module imports them, and the
-    package holds no copy of them (one physics source: orni_sim/model/_kernels.py)."""
+    package holds no copy of them (one physics source: orni_sim/model/kernels/)."""
     assert (ROOT / "tests" / "oracles" / "multibody.py").is_file()
     assert (ROOT / "tests" / "oracles" / "appendix_a_plain.py").is_file()
     assert not (MODEL / "multibody.py").exists() and not (ROOT / "benchmarks" / "appendix_a_plain.py").exists()

@@ -1,4 +1,4 @@
-"""The two ways of running the ONE implementation (orni_sim/model/_kernels.py): compiled by numba and the
+"""The two ways of running the ONE implementation (orni_sim/model/kernels/): compiled by numba and the
 same code as plain Python (the ``python`` backend, the numba-less fallback).  Bit-identical results
 (wing, stall margins, tail, derivative, integration, trim, 2-s trajectory), the python backend really is
 the kernels' own code, backend selection (argument, ORNI_BACKEND, the ``numpy`` alias, bad names), the
@@ -20,10 +20,10 @@ import pytest
 
 from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import OrniError
-from orni_sim.model import _kernels
+from orni_sim.model import kernels as _kernels
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.backend import kernels
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 from orni_sim.model.plant import Plant
 from orni_sim.model.tail import tail_loads, tail_pitch_moment
 from orni_sim.model.trim import periodic_trim
@@ -46,9 +46,9 @@ def _same(a, b):
 
 
 def _pair(ac, **kw):
-    nb = FastDynamics(ac, backend="numba", **kw)
+    nb = FlightDynamics(ac, backend="numba", **kw)
     assert nb.backend == "numba"          # numba is a project dependency: its absence is a failure here
-    py = FastDynamics(ac, backend="python", **kw)
+    py = FlightDynamics(ac, backend="python", **kw)
     assert py.backend == "python" and py.K is not nb.K
     return nb, py
 
@@ -65,17 +65,31 @@ def _random_state(rng, V=15.0):
 
 
 def test_python_backend_runs_the_kernels_own_code():
-    """The python backend is not a transcription: every plain kernel has the compiled kernel's own code
-    object (its py_func), and calls the plain twins of the other kernels."""
+    """The python backend is not a transcription: every plain kernel (of every module of the package) has
+    the compiled kernel's own code object (its py_func), calls the plain twins of its own module's kernels
+    and, through the module aliases (``_w``, ``_t``, ``_mb``), the plain twins of the other modules; the
+    package's namespace holds the plain twins too."""
     py = kernels("python")
     nb = kernels("numba")
-    assert nb is _kernels and py is not nb and len(_kernels.KERNEL_NAMES) >= 25
-    for name in _kernels.KERNEL_NAMES:
-        f, d = getattr(py, name), getattr(nb, name)
-        assert f.__code__ is d.py_func.__code__, name
-        for callee in f.__code__.co_names:
-            if callee in _kernels.KERNEL_NAMES:
-                assert f.__globals__[callee] is getattr(py, callee), (name, callee)     # plain, not compiled
+    assert nb is _kernels and py is _kernels.plain and py is not nb and len(_kernels.KERNELS) >= 30
+    plain_of = {p.__name__: p.plain for p in _kernels.KERNEL_PARTS}
+    aliases = set()
+    for part in _kernels.KERNEL_PARTS:
+        names = part.kernel.names
+        for name in names:
+            f, d = getattr(part.plain, name), getattr(part, name)
+            assert f.__code__ is d.py_func.__code__, name
+            if not name.startswith("_"):
+                assert getattr(py, name) is f and getattr(nb, name) is d, name    # the package's namespace
+            for callee in f.__code__.co_names:
+                if callee in names:
+                    assert f.__globals__[callee] is getattr(part.plain, callee), (name, callee)   # plain
+                g = part.__dict__.get(callee)
+                if isinstance(g, type(_kernels)) and g.__name__ in plain_of:
+                    assert f.__globals__[callee] is plain_of[g.__name__], (name, callee)
+                    aliases.add(callee)
+    assert aliases == {"_w", "_t", "_mb"}                    # dynamics calls the wing, tail and multibody
+    assert py.dynamics is _kernels.dynamics.plain and py.wing is _kernels.wing.plain
     assert not hasattr(py.deriv, "signatures") and hasattr(nb.deriv, "signatures")
 
 
@@ -176,7 +190,7 @@ def test_integrate_equal_and_stall_location_is_active(locate):
         x0 = x + np.concatenate([np.zeros(7), rng.normal(size=6) * 0.2, [rng.uniform(0, 6)]])
         assert _same(nb.integrate(x0, 0.005, 20, par), py.integrate(x0, 0.005, 20, par))
     # the flag really reaches the kernel: with and without stall location the results differ
-    other = FastDynamics(AC, backend="numba")
+    other = FlightDynamics(AC, backend="numba")
     other.locate_stall = not locate
     assert np.max(np.abs(other.integrate(x, 0.005, 62, par) - nb.integrate(x, 0.005, 62, par))) > 1e-9
 
@@ -213,7 +227,7 @@ def test_wing_cache_keeps_every_bit(ac, locate, nsub):
             assert xa.tobytes() == xb.tobytes() and oa.tobytes() == ob.tobytes(), (be, k)
         assert wc[K.WC_VALID] == 1.0 and wc[K.WC_X:K.WC_X + 14].tobytes() == xb.tobytes()
     # the cache is read: the same state with a doctored wing lift in it gives another step
-    wc[K.WC_WING] += 0.1
+    wc[K.WC_WING_LIFT] += 0.1
     xc = _kernels.step_eval_cached(np.asarray(K.pack_params(ac)), xb, 0.005, 1, par, locate, ob, wc)
     xd = _kernels.step_eval(np.asarray(K.pack_params(ac)), xb, 0.005, 1, par, locate, oa)
     assert np.max(np.abs(xc - xd)) > 1e-6
@@ -312,9 +326,10 @@ def test_fallback_to_python_without_numba(tmp_path):
     env = _env()
     env["PYTHONPATH"] = str(tmp_path / "fake") + os.pathsep + env["PYTHONPATH"]
     code = _RUN + textwrap.dedent("""
-        from orni_sim.model import _kernels
+        from orni_sim.model import kernels as _kernels
         from orni_sim.model.backend import kernels
         assert _kernels.NUMBA_ERROR and kernels("numba") is _kernels and kernels("python") is _kernels
+        assert _kernels.dynamics.plain is _kernels.dynamics and _kernels.plain is _kernels
         assert not hasattr(_kernels.deriv, "py_func")           # plain functions: the decorator returned them
         print(json.dumps(dict(numba_error=_kernels.NUMBA_ERROR)))
     """)
@@ -342,12 +357,12 @@ def test_deterministic_across_processes_and_backends():
 
 
 _STATS = textwrap.dedent("""
-    from orni_sim.model import _kernels as K
-    st = {n: getattr(K, n).stats for n in K.KERNEL_NAMES}
+    from orni_sim.model import kernels as K
+    st = {n: k.stats for n, k in K.KERNELS.items()}
     print(json.dumps(dict(wall=time.perf_counter() - t0,
                           hits=sum(sum(s.cache_hits.values()) for s in st.values()),
                           misses=sum(sum(s.cache_misses.values()) for s in st.values()),
-                          max_signatures=max(len(getattr(K, n).signatures) for n in K.KERNEL_NAMES))))
+                          max_signatures=max(len(k.signatures) for k in K.KERNELS.values()))))
 """)
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from orni_sim.ros.env import ensure_ros_env
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.fastdyn import FastDynamics, pitch_inertia_terms
+from orni_sim.model.dynamics import FlightDynamics, pitch_inertia_terms
 from orni_sim.model.kinematics import quat_to_dcm
 from orni_sim.model.plant import Plant, PlantState
 
@@ -32,7 +32,7 @@ def test_fast_equations_match_general_solve():
     oracle's general 6x6 solve / inverse on random states, rho = 0 and rho != 0."""
     rng = np.random.default_rng(1)
     for ac in (AC, AC_RHO):
-        fd, mb = FastDynamics(ac), MultiBody(ac)
+        fd, mb = FlightDynamics(ac), MultiBody(ac)
         for _ in range(20):
             v, w = rng.normal(size=3) * 5, rng.normal(size=3)
             g, gd, gdd = rng.normal(), rng.normal() * 10, rng.normal() * 100
@@ -53,7 +53,7 @@ def test_derivative_matches_the_oracle(app):
     oracle's 6x6 solve for the loads it reports plus the oracle's gravity loads (1e-11), and the position
     rate is R(q) v."""
     ac = AC_RHO.replace(**{"wing.load_application": app})
-    fd, mb = FastDynamics(ac), MultiBody(ac)
+    fd, mb = FlightDynamics(ac), MultiBody(ac)
     rng = np.random.default_rng(4)
     G = ac.wing.flap_amplitude_rad
     for _ in range(40):
@@ -95,7 +95,7 @@ def test_momentum_and_angular_momentum_conserved(ac):
     behind the distance to the NED origin) are conserved to integrator accuracy."""
     errs = []
     for dt in (0.005, 0.0025):
-        fd = FastDynamics(ac, aero=False, gravity=False, flapping=True)
+        fd = FlightDynamics(ac, aero=False, gravity=False, flapping=True)
         x = np.array([1.0, -2.0, 0.5, 1, 0, 0, 0, 3.0, 1.0, -2.0, 0.3, -0.5, 0.7, 0.4])
         x[3:7] = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
         P0, H0 = _momenta(ac, x, OM)
@@ -105,7 +105,7 @@ def test_momentum_and_angular_momentum_conserved(ac):
         S1 = H1 - np.cross(_cm_ned(ac, y, OM), P1)
         errs.append((np.linalg.norm(P1 - P0) / np.linalg.norm(P0), np.linalg.norm(S1 - S0) / np.linalg.norm(S0)))
         # the flapping body really moves differently from a rigid one: same start, no flapping
-        rigid = FastDynamics(ac, aero=False, gravity=False, flapping=False).integrate(
+        rigid = FlightDynamics(ac, aero=False, gravity=False, flapping=False).integrate(
             x, dt, int(round(2.0 / dt)), (0.0, 0.0, 1.0, 1.0, 0.0))
         assert np.linalg.norm(y[10:13] - rigid[10:13]) > 1e-2, (ac.mass.wing_cg_port_ft, y[10:13], rigid[10:13])
     (p5, h5), (p25, h25) = errs

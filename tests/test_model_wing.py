@@ -1,5 +1,5 @@
 """Wing (Appendix A) validation: Table 9, Figs 26-28 ranges, C(k) limits, symmetry, and the kernels
-(orni_sim/model/_kernels.py, through WingMST) against the independent oracle, the statement-by-statement
+(orni_sim/model/kernels/wing.py, through WingMST) against the independent oracle, the statement-by-statement
 Appendix A transcription tests/oracles/appendix_a_plain.py (loads, sections, stall branch, cycle)."""
 import math
 

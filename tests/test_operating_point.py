@@ -10,7 +10,7 @@ from orni_sim.ros import frames
 from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 from orni_sim.model.plant import Plant
 from orni_sim.model.tail import command_within_limits
 from orni_sim.model.trim import TRIM_MODES, periodic_trim
@@ -43,7 +43,7 @@ def test_trim_mode_is_a_periodic_orbit(mode):
     x[3:7] = quat_from_euler(*st.euler_rad)
     x[7:10] = st.vel_body_fts
     x[10:13] = st.omega_body_radps
-    dyn = FastDynamics(ac)
+    dyn = FlightDynamics(ac)
     ref = (x[7], x[9], x[11], st.euler_rad[1])
     for k in range(1, 4):
         x = dyn.integrate(x, T / n, n, (tr.it_rad, 0.0, 1.0, 1.0, 2 * math.pi * f))
@@ -174,10 +174,10 @@ def test_strip_arms_numba_equals_python_and_changes_only_the_moment():
         x[3] = 1.0
         x[7], x[9], x[11], x[13] = 15 + rng.normal(), rng.normal(), 0.1 * rng.normal(), rng.uniform(0, 6.28)
         par = (0.2, 0.01, 1.0, 1.0, 2 * math.pi * 3.24)
-        a, La = FastDynamics(ac_s, backend="numba").deriv(x, par)
-        b, Lb = FastDynamics(ac_s, backend="python").deriv(x, par)
+        a, La = FlightDynamics(ac_s, backend="numba").deriv(x, par)
+        b, Lb = FlightDynamics(ac_s, backend="python").deriv(x, par)
         assert a == b and La["M_port"] == Lb["M_port"] and La["M_stbd"] == Lb["M_stbd"]
-        _, Lh = FastDynamics(ac_h, backend="numba").deriv(x, par)
+        _, Lh = FlightDynamics(ac_h, backend="numba").deriv(x, par)
         assert La["F_port"] == Lh["F_port"] and La["F_tail"] == Lh["F_tail"]   # forces unchanged
         assert La["M_port"] != Lh["M_port"]
 

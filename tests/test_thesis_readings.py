@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from orni_sim.model import _kernels as K
+from orni_sim.model import kernels as K
 from orni_sim.model.aircraft import LBM_PER_SLUG, load_aircraft
-from orni_sim.model.fastdyn import FastDynamics
+from orni_sim.model.dynamics import FlightDynamics
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import periodic_trim
 
@@ -39,7 +39,7 @@ def test_mass_readings_keep_the_weight_and_change_the_inertial_mass():
 @pytest.mark.parametrize("ac,expect", [(AC, 1.0), (PHYS, 32.174)])
 def test_free_fall_accelerates_the_inertial_mass_with_the_weight(ac, expect):
     """Aero off, level, at rest: the system accelerates down at W / m (1 ft/s^2 under table13)."""
-    dyn = FastDynamics(ac, aero=False, flapping=False)
+    dyn = FlightDynamics(ac, aero=False, flapping=False)
     x = np.zeros(14)
     x[3] = 1.0
     xd, loads = dyn.deriv(x, (0.0, 0.0, 1.0, 1.0, 0.0))

@@ -482,7 +482,8 @@ def check(venv: Path) -> int:
 
 def kernels_key(venv: Path) -> str:
     model = ROOT / "orni_sim" / "orni_sim" / "model"
-    files = sorted(model.glob("*.py")) + [ROOT / "orni_sim" / "orni_sim" / "base" / "kernelkit.py",
+    base = ROOT / "orni_sim" / "orni_sim" / "base"
+    files = sorted(model.rglob("*.py")) + [base / "kernelkit.py", base / "layout.py",
                                            ROOT / "orni" / "_lane_kernels.py"]
     files += sorted((ROOT / "orni_control" / "orni_control" / "core").glob("*.py"))
     return hash_files([f for f in files if f.is_file()], extra=lock_key(venv))

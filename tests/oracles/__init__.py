@@ -1,6 +1,6 @@
 """Independent test oracles of the flight model -- used by tests (and benchmarks) only, never by the package.
 
-The implementation is ``orni_sim/orni_sim/model/_kernels.py`` (numba-compiled, or the same code as plain
+The implementation is ``orni_sim/orni_sim/model/kernels/`` (numba-compiled, or the same code as plain
 Python).  These are separate transcriptions of the same physics, written in another form, so that an
 error in the kernels shows up as a disagreement:
 

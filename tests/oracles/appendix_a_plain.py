@@ -3,7 +3,7 @@
 
 This is the *baseline*: the MATLAB function evaluated at one time instant over the
 section arrays, statement by statement, with no precomputation.  The implementation, the strip loop
-of ``orni_sim.model._kernels.wing_loads``, is tested against it (tests/test_model_wing.py) and
+of ``orni_sim.model.kernels.wing_loads``, is tested against it (tests/test_model_wing.py) and
 benchmarked against it (benchmarks/bench_model.py).
 
 Units: US customary (ft, lbf, s); angles as in the MATLAB (``...In`` in deg, Beta0 in deg/ft).

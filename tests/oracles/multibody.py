@@ -2,7 +2,7 @@
 
 Body + two wings with a prescribed flapping rotation, derived from first principles in docs/model.md
 section 4 (Newton-Euler for the three bodies, hinge reactions eliminated by summing) and solved with
-``np.linalg.solve`` / ``np.linalg.inv``.  The implementation is ``orni_sim.model._kernels``
+``np.linalg.solve`` / ``np.linalg.inv``.  The implementation is ``orni_sim.model.kernels``
 (``accelerations``, ``pitch_inertia_terms``: scalar Schur complement); this independent form checks it
 (tests/test_model_dynamics.py, tests/test_control_inverse.py) and gives the momenta of the invariant tests.
 Units: ft, slug, lbf, s, rad.  Axes: body FRD at the BODY cg O.
