@@ -40,6 +40,10 @@ from orni_sim.model.aircraft import AirParams, WingParams
 from orni_sim.model.backend import as_params, default_kernels, kernels, resolve_backend
 
 
+#: (name, row) of wing_cycle's output (``kernels.CYCLE``): the keys of WingMST.cycle
+_CYCLE_ROWS = tuple((f.name, _kernels.CYCLE.offset(f.name)) for f in _kernels.CYCLE.fields)
+
+
 class WingMST:
     """One wing panel (12 strips) of the DeLaurier model; both wings see the same flow (Appendix A)."""
 
@@ -111,7 +115,7 @@ class WingMST:
         """Both-wing totals over one flapping cycle at n equally spaced phases (Appendix A outputs)."""
         out = np.empty((_kernels.N_CYCLE, int(n)))
         self.K.wing_cycle(self._Pk, float(U), float(alpha_b), float(2 * math.pi * freq_hz), int(n), out)
-        return {f.name: out[_kernels.CYCLE.offset(f.name)] for f in _kernels.CYCLE.fields}   # rows by name
+        return {name: out[row] for name, row in _CYCLE_ROWS}                             # rows by name
 
 
 def strip_arm_moment(yL, yT, gamma, alpha_b, sy):

@@ -28,7 +28,12 @@ import math
 
 import numpy as np
 
+from orni_sim.base import layout as _base_layout
+from orni_sim.base.kernelkit import KernelSet
 from orni_sim.base.layout import Block, F, Layout
+
+#: no kernels here: the cache stamp of every kernel that indexes these layouts covers the offsets' source
+kernel = KernelSet(__name__, __file__, depends_on=(_base_layout,))
 
 #: the wing's scalar slots of P (:func:`pack_wing`; Appendix A's constants, per wing)
 P_WING = Layout("P.wing", [
@@ -107,6 +112,7 @@ SECTIONS = Layout("sections", [
 ])
 SECTIONS.export(globals(), "A_")
 NARR = SECTIONS.size
+_SECTION_ROW = {f.name: SECTIONS.offset(f.name) for f in SECTIONS.fields}
 
 #: one wing's loads at one instant (``wing_loads``'s result)
 WING_LOADS = Layout("wing_loads", [
@@ -172,10 +178,24 @@ _PI = math.pi
 
 
 # ================================================================= packing (plain Python)
+#: {group: ((field, offset in P, size), ...)}: the groups' slots by name, resolved once (packing runs per lane)
+_GROUP_SLOTS = {g.name: tuple((s.path, PARAMS.offset(s.path), s.size) for s in g.slots())
+                for g in (P_WING, P_TAIL, P_BODY)}
+
+
 def _put(P: np.ndarray, group: Layout, values: dict) -> None:
-    """Write one group of P's fixed slots by name (every field of the group, nothing else)."""
-    start = PARAMS.offset(group.fields[0].name)
-    group.pack(values, P[start:start + group.size])
+    """Write one group of P's fixed slots by name: every field of the group, nothing else (a KeyError
+    names what is missing or unknown); a flag from a bool, a field of size > 1 from a sequence."""
+    slots = _GROUP_SLOTS[group.name]
+    if len(values) != len(slots) or any(name not in values for name, _, _ in slots):
+        names = {name for name, _, _ in slots}
+        raise KeyError(f"layout {group.name}: missing {sorted(names - set(values))}, "
+                       f"unknown {sorted(set(values) - names)}")
+    for name, off, size in slots:
+        if size == 1:
+            P[off] = float(values[name])
+        else:
+            P[off:off + size] = np.asarray(values[name], dtype=float).reshape(size)
 
 
 def section_rows(P, n: int) -> np.ndarray:
@@ -217,7 +237,7 @@ def pack_wing(wing, air, P=None) -> np.ndarray:
         raise KeyError(f"layout sections: packed {sorted(rows)}, layout has {sorted(SECTIONS.names)}")
     tab = section_rows(P, n)
     for name, arr in rows.items():
-        tab[SECTIONS.offset(name)] = arr
+        tab[_SECTION_ROW[name]] = arr
     return P
 
 
