@@ -79,7 +79,8 @@ def _wing_loop(P, U, alpha, om, q, n, dL, dT, mask):
     acc = 0.0
     for i in range(n):
         ph = 0.37 * i
-        r = SK.wing_loads(P, U, alpha, math.cos(ph), math.sin(ph), om, q, mask, 0.0, dL, dT, dL[0:0])
+        r = SK.wing_loads(P, U, alpha, math.cos(ph), math.sin(ph), om, q, mask, 0.0, dL, dT, dL[0:0], 0.0, 0.0,
+                          0.0)
         acc += r[0]
     return acc
 

@@ -139,13 +139,13 @@ def main(argv=None):
     mask = np.zeros(n_sec, dtype=np.bool_)
     dL, dT = np.empty(n_sec), np.empty(n_sec)
     nomarg = dL[0:0]
-    K.wing_loads(P, 15.65, 0.02, math.cos(0.1), math.sin(0.1), om, 0.0, mask, 0.0, dL, dT, nomarg)
+    K.wing_loads(P, 15.65, 0.02, math.cos(0.1), math.sin(0.1), om, 0.0, mask, 0.0, dL, dT, nomarg, 0.0, 0.0, 0.0)
     t_plain = _best(lambda i: lift_wing_mov(*slowhawk_args(i * 1e-3)), 2000)
     t_py = _best(lambda i: fp.wing_loads(15.65, 0.02, i * 0.02, om), 20000)
     t_nb = _best(lambda i: fn.wing_loads(15.65, 0.02, i * 0.02, om), 50000)
     # the kernel alone (no Python wrapper): one call of the raw dispatcher
     t_nb_raw = _best(lambda i: K.wing_loads(P, 15.65, 0.02, math.cos(i * 0.02), math.sin(i * 0.02), om, 0.0, mask,
-                                            0.0, dL, dT, nomarg), 50000)
+                                            0.0, dL, dT, nomarg, 0.0, 0.0, 0.0), 50000)
     res.update(wing_eval_plain_us=t_plain * 1e6, wing_eval_python_us=t_py * 1e6, wing_eval_numpy_us=t_py * 1e6,
                wing_eval_numba_us=t_nb * 1e6, wing_eval_numba_raw_call_us=t_nb_raw * 1e6,
                wing_speedup_python_vs_plain=t_plain / t_py, wing_speedup_numba_vs_python=t_py / t_nb)

@@ -166,7 +166,8 @@ def _tail_oracle(tp, vel, alpha, it, roll, sA, sB, a0):
     cm = tp.cm0 * tp.cm0_scale + slope * (a_eff + tp.tail_angle_gain * sB * it) + tp.cm_beta * beta \
         + tp.cm_beta2 * beta ** 2
     qSc = qS * tp.ref_chord_ft
-    return (X, Fy, Fz), (0.0, tp.moment_scale * qSc * cm, tp.moment_scale * qSc * tp.cn_beta * beta + tp.yaw_arm_ft * Fy)
+    N = tp.moment_scale * qSc * tp.cn_beta * beta + tp.yaw_arm_ft * Fy
+    return (X, Fy, Fz), (0.0, tp.moment_scale * qSc * cm, N)
 
 
 def _physics_disagrees(K_, P, ac) -> set:
@@ -178,7 +179,8 @@ def _physics_disagrees(K_, P, ac) -> set:
     for t, U, ab in ((0.03, 15.65, 0.0), (0.11, 12.0, 0.08), (0.2, 20.0, -0.1), (0.0, 15.65, 0.25)):
         oL, oT, oM, *_ = lift_wing_mov(*slowhawk_args(t, U=U, alpha_b=ab))
         ph = OM * t
-        r = K_.wing_loads(P, U, ab, math.cos(ph), math.sin(ph), OM, 0.0, mask, 0.0, dL, dT, dL[0:0])
+        r = K_.wing_loads(P, U, ab, math.cos(ph), math.sin(ph), OM, 0.0, mask, 0.0, dL, dT, dL[0:0], 0.0, 0.0,
+                           0.0)
         if not _close((2 * r[0], 2 * r[2], r[3]), (oL.sum(), oT.sum(), oM)):
             bad.add("wing")
     for vel, it, roll, sA, sB in (((15.0, 0.4, 1.1), 0.12, 0.05, 0.5, 1.0), ((18.0, -0.7, 0.3), -0.05, -0.1, 1.0, 0.5)):
@@ -186,7 +188,8 @@ def _physics_disagrees(K_, P, ac) -> set:
         P[K.I_CMA_REF] = a0
         X, Fy, Fz, M, N = K_.tail_loads(P, *vel, al, 0.0, it, roll, sA, sB)
         P[K.I_CMA_REF] = 0.0
-        if not _close((X, Fy, Fz, M, N), np.concatenate(_tail_oracle(ac.tail, vel, al, it, roll, sA, sB, a0))[[0, 1, 2, 4, 5]]):
+        (oX, oY, oZ), (_, oM, oN) = _tail_oracle(ac.tail, vel, al, it, roll, sA, sB, a0)
+        if not _close((X, Fy, Fz, M, N), (oX, oY, oZ, oM, oN)):
             bad.add("tail")
     mb, rng = MultiBody(ac), np.random.default_rng(2)
     for _ in range(3):

@@ -6,9 +6,9 @@
     kernels("numba" | "python") -> the kernel namespace: orni_sim.model.kernels, or its plain-Python twin
 
 Both run the ONE implementation, :mod:`orni_sim.model.kernels`: ``python`` runs its functions' ``py_func``
-code (``kernels.plain``; tests: bit-identical to ``numba``).  If numba is requested but cannot be imported, ``python`` is used
-and ONE warning line is written to stderr (once per process).  A bad name raises OrniError naming
-``backend`` or ``ORNI_BACKEND``.
+code (``kernels.plain``; tests: bit-identical to ``numba``).  If numba is requested but cannot be imported,
+``python`` is used and ONE warning line is written to stderr (once per process).  A bad name raises
+OrniError naming ``backend`` or ``ORNI_BACKEND``.
 
 ``python -m orni_sim.model.backend [--json]`` compiles (cold cache) or loads (warm cache) every kernel and
 prints the timings; the bootstrap runs it once so that no simulation pays the JIT compile.
@@ -112,7 +112,8 @@ def warm_up(aircraft=None) -> dict:
     t_setup = time.perf_counter() - t0
     times = {}
     for name, fn in (
-            ("wing_loads", lambda: K.wing_loads(P, 15.6, 0.1, c, s, om, 0.0, mask, 0.0, dL, dT, dL[0:0])),
+            ("wing_loads", lambda: K.wing_loads(P, 15.6, 0.1, c, s, om, 0.0, mask, 0.0, dL, dT, dL[0:0], 0.0, 0.0,
+                                                0.0)),
             ("strip_first_moments", lambda: K.strip_first_moments(P, dL, dT)),
             ("strip_arm_moment", lambda: K.strip_arm_moment(0.1, 0.2, c, s, c, s, 1.0)),
             ("wing_body_force", lambda: K.wing_body_force(0.5, 0.1, 0.2, c, s, 1.0)),

@@ -2,8 +2,8 @@
 
 The equations are :mod:`orni_sim.model.kernels.wing` (``wing_loads``, ``stall_margin``, ``wing_cycle``,
 ``strip_arm_moment``, ``wing_body_force``, ``flap_kinematics``); this module only wraps them.  The kernels
-take the flap phase, the flap angle and alpha_b as (cos, sin) pairs; the wrappers take the angles.  Their test oracle, the
-statement-by-statement transcription of Appendix A, is ``tests/oracles/appendix_a_plain.py``.
+take the flap phase, the flap angle and alpha_b as (cos, sin) pairs; the wrappers take the angles.  Their
+test oracle, the statement-by-statement transcription of Appendix A, is ``tests/oracles/appendix_a_plain.py``.
 
 Units: ft, lbf, s, rad (Beta0 in deg/ft as the thesis).
 
@@ -88,7 +88,7 @@ class WingMST:
             m, use = np.ascontiguousarray(mask, dtype=np.bool_), 1.0
         ph = float(phase)
         r = self.K.wing_loads(self._Pk, float(U), float(alpha_b), math.cos(ph), math.sin(ph), float(omega),
-                              float(q_radps), m, use, self._dL, self._dT, self._nomarg)
+                              float(q_radps), m, use, self._dL, self._dT, self._nomarg, 0.0, 0.0, 0.0)
         return (r if self._compiled else tuple(map(float, r))), m
 
     def loads(self, U, alpha_b, phase, omega, q_radps=0.0, mask=None, with_arms=False):

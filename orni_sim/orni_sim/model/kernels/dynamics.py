@@ -24,12 +24,12 @@ from orni_sim.model.kernels import layout
 from orni_sim.model.kernels import multibody as _mb
 from orni_sim.model.kernels import tail as _t
 from orni_sim.model.kernels import wing as _w
-from orni_sim.model.kernels.layout import (I_AERO, I_ARMS, I_DGAMMA, I_G, I_MTOT, I_N, I_R, I_RHO_NZ, N_OUT,
-                                           O_ALPHA, O_BETA, O_F_PORT, O_F_STBD, O_F_TAIL, O_GAMMA, O_GB, O_GD,
-                                           O_GDD, O_M_PORT, O_M_STBD, O_M_TAIL, O_V, O_VDOT, O_WDOT,
-                                           O_WING_LIFT, O_WING_MOMENT, O_WING_OK, O_WING_SIDE, O_WING_THRUST,
-                                           O_XDOT, WC_MARG, WC_OM, WC_VALID, WC_WING_LIFT, WC_WING_MOMENT,
-                                           WC_WING_SIDE, WC_WING_THRUST, WC_X, WC_YL, WC_YT)
+from orni_sim.model.kernels.layout import (I_AERO, I_ARMS, I_DGAMMA, I_G, I_MTOT, I_N, I_R, I_RHO_NZ, I_WGAMMA,
+                                           N_OUT, O_ALPHA, O_BETA, O_F_PORT, O_F_STBD, O_F_TAIL, O_GAMMA, O_GB, O_GD,
+                                           O_GDD, O_M_PORT, O_M_STBD, O_M_TAIL, O_V, O_VDOT, O_WDOT, O_WING_LIFT,
+                                           O_WING_MOMENT, O_WING_OK, O_WING_SIDE, O_WING_THRUST, O_XDOT, WC_MARG,
+                                           WC_OM, WC_VALID, WC_WING_LIFT, WC_WING_MOMENT, WC_WING_SIDE,
+                                           WC_WING_THRUST, WC_X, WC_YL, WC_YT)
 
 kernel = KernelSet(__name__, __file__, depends_on=(layout, _w, _t, _mb))
 
@@ -76,6 +76,7 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
     gamma, gd, gdd = _w.flap_kinematics(G, cph, sph, om)
     cgm = math.cos(gamma)
     sgm = math.sin(gamma)
+    same_gam = 1.0 if P[I_WGAMMA] == G else 0.0       # the wing's flap angle is gamma: it takes (cgm, sgm)
     qw = x[3]
     qx = x[4]
     qy = x[5]
@@ -107,7 +108,8 @@ def deriv_c(P, x, params, mask, use_mask, dL, dT, xd, lo, wc, wmode):
             n = int(P[I_N])
             fill = wmode == 1.0
             marg = wc[WC_MARG:WC_MARG + n] if fill else dL[0:0]
-            lift, side, thrust, mom = _w.wing_loads(P, V, alpha, cph, sph, om, x[11], mask, use_mask, dL, dT, marg)
+            lift, side, thrust, mom = _w.wing_loads(P, V, alpha, cph, sph, om, x[11], mask, use_mask, dL, dT, marg,
+                                                    cgm, sgm, same_gam)
             if arms:
                 yL, yT = _w.strip_first_moments(P, dL, dT)
             if fill:

@@ -4,16 +4,16 @@ Every array the flight-model kernels take or fill is one :class:`~orni_sim.base.
 integer offsets the kernels index with are exported from it as module constants (numba folds them), so
 no slot is numbered by hand:
 
-* ``P`` -- the parameter vector, constants ``I_*`` (``N_I`` slots): the wing's scalars (:data:`P_WING`,
-  :func:`pack_wing`), the tail's (:data:`P_TAIL`, :func:`pack_tail`), the mass properties and the
-  switches (:data:`P_BODY`, :func:`pack_params`), then from ``I_ARR`` = ``N_I`` the per-section table
-  (:data:`SECTIONS`, constants ``A_*``): field ``A_k`` of section i is ``P[I_ARR + A_k n + i]``, n =
+* ``P`` -- the parameter vector (:data:`PARAMS`, constants ``I_*``, ``N_I`` slots): the wing's scalars
+  (:data:`P_WING`, :func:`pack_wing`), the tail's (:data:`P_TAIL`, :func:`pack_tail`), the mass properties
+  and the switches (:data:`P_BODY`, :func:`pack_params`), then from ``I_ARR`` = ``N_I`` the per-section
+  table (:data:`SECTIONS`, constants ``A_*``): field ``A_k`` of section i is ``P[I_ARR + A_k n + i]``, n =
   ``P[I_N]`` sections (a structure of arrays over the sections, ``NARR`` = ``N_A`` rows of n);
-* ``out`` of ``evaluate`` / ``deriv`` -- the loads, accelerations and xdot at a state, ``O_*``
-  (``N_OUT`` values); the Python API reads it by name (``dynamics.loads_dict``);
-* ``wc`` -- the wing cache of ``step_eval_cached``, ``WC_*``; its fixed part (``N_WC`` values) is
-  followed from ``WC_MARG`` = ``N_WC`` by n stall margins and n criterion flags;
-* ``wing_cycle``'s rows, ``C_*`` (``N_CYCLE`` rows); their field names are the keys of ``WingMST.cycle``.
+* ``out`` of ``evaluate`` / ``deriv`` (:data:`OUTPUT`, ``O_*``, ``N_OUT`` values): the loads, accelerations
+  and xdot at a state; the Python API reads it by name (``orni_sim.model.dynamics.loads_dict``);
+* ``wc``, the wing cache of ``step_eval_cached`` (:data:`WING_CACHE`, ``WC_*``): its fixed part (``N_WC``
+  values) is followed from ``WC_MARG`` = ``N_WC`` by n stall margins and n criterion flags;
+* ``wing_cycle``'s rows (:data:`CYCLE`, ``C_*``, ``N_CYCLE`` rows): their names are ``WingMST.cycle``'s keys.
 
 Lanes: one lane's arrays are 1-D (``P[I]``); the lane engine stacks them lane-major (``P[lane, I]``,
 zero-padded to the widest lane).  A structure-of-arrays batch (``P[I, lane]``, one field contiguous over

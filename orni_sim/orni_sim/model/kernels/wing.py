@@ -140,7 +140,7 @@ def _strip_flow(P, i, U, q_radps, inst):
 
 
 @kernel
-def wing_loads(P, U, alpha_b, cph, sph, omega, q_radps, mask, use_mask, dL, dT, marg):
+def wing_loads(P, U, alpha_b, cph, sph, omega, q_radps, mask, use_mask, dL, dT, marg, cgam, sgam, have_gam):
     """ONE wing at one instant -> (lift_lbf, side_lbf, thrust_lbf, moment_lbf_ft).
 
     lift = cos(gamma) sum dL (vertical part, + up), side = sin(gamma) sum dL (inboard dihedral component),
@@ -150,7 +150,9 @@ def wing_loads(P, U, alpha_b, cph, sph, omega, q_radps, mask, use_mask, dL, dT, 
     criterion's flags are written INTO ``mask``.
     ``dL``, ``dT``: work arrays (n) that receive the section lift/thrust (lbf).  ``marg``: empty, or n
     values that receive the stall margins (rad; :func:`stall_margin`'s values, the same operations).
-    ``cph``, ``sph``: cos, sin of the flap phase.
+    ``cph``, ``sph``: cos, sin of the flap phase; ``have_gam`` (float flag) != 0: ``cgam``, ``sgam`` are cos,
+    sin of this wing's flap angle P[I_WGAMMA] cph (the derivative has them for the 3-body system), else the
+    wing computes them.
     """
     n = int(P[I_N])
     o = I_ARR
@@ -204,9 +206,10 @@ def wing_loads(P, U, alpha_b, cph, sph, omega, q_radps, mask, use_mask, dL, dT, 
             dFx = 0.0
         dL[i] = dN * cT + dFx * sT
         dT[i] = dFx * cT - dN * sT
-    gam = P[I_WGAMMA] * cph
-    cgam = math.cos(gam)
-    sgam = math.sin(gam)
+    if have_gam == 0.0:
+        gam = P[I_WGAMMA] * cph
+        cgam = math.cos(gam)
+        sgam = math.sin(gam)
     sL = pairwise_sum(dL, n)
     lift = cgam * sL
     side = sgam * sL
@@ -287,7 +290,7 @@ def wing_cycle(P, U, alpha_b, omega, npts, out):
     for j in range(npts):
         ph = j * step
         lift, side, thrust, mom = wing_loads(P, U, alpha_b, math.cos(ph), math.sin(ph), omega, 0.0, mask, 0.0,
-                                             dL, dT, dL[0:0])
+                                             dL, dT, dL[0:0], 0.0, 0.0, 0.0)
         na = 0
         for i in range(n):
             if mask[i]:
