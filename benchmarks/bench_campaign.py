@@ -28,7 +28,7 @@ def step_split(n=600):
 
     from orni.episode import Episode
     from orni.runspec import resolve_run
-    from orni_control.core.mrac import controller_input_from_model
+    from orni_control.core.controller import controller_input_from_model
 
     ep = Episode(resolve_run("pi_cma_half_abc"))
     plant, ctrl, pilot = ep.plant, ep.controller, ep.pilot

@@ -166,7 +166,7 @@ def step_cost(scenario: str = "default", repeats: int = 5) -> dict:
     t_plant = _best(py_open, max(2, repeats // 2))
     # the Python loop the lanes replaced, for scale: Plant.step + frames view + MRAC.update (compiled)
     from orni_sim.ros import frames
-    from orni_control.core.mrac import controller_input_from_model
+    from orni_control.core.controller import controller_input_from_model
 
     def py_closed():
         ps = spec.plant.episode(spec.plant.build_plant(ac))
@@ -248,9 +248,9 @@ def pieces(repeats: int = 5, n: int = 20000) -> dict:
     ctrl = spec.controller.build(ac)
     cp, cs, Pc = ctrl.kernel_arrays()
     from orni_sim.ros import frames
-    from orni_control.core.mrac import controller_input_from_model
+    from orni_control.core.controller import controller_input_from_model, pack_input
 
-    inp = CK.pack_input(controller_input_from_model(frames.controller_view(out)))
+    inp = pack_input(controller_input_from_model(frames.controller_view(out)))
     st = np.zeros(CK.N_ST)
     rows = np.zeros((64, LK.N_SERIES))
     col = np.arange(LK.N_SERIES, dtype=np.int64)

@@ -22,12 +22,12 @@ loop and the packing layout.  The plain-Python form (:func:`kernels` ``("python"
 objects calling the plain twins of every kernel module.
 
 Per-lane inputs (rows of 2-D arrays; lanes may differ in every value):
-``lf`` (``LF_*`` floats), ``P`` (flight-model parameter vector, zero-padded to the widest lane: the
+``step`` (the controller's step function), ``lf`` (:data:`LANE_FLOATS`), ``P`` (flight-model parameter vector, zero-padded to the widest lane: the
 kernels read only their ``n`` sections), ``Pc`` (the controller's nominal vector), ``cp`` / ``cs``
 (controller parameters / state), ``x`` (the initial 14-state), ``pp`` / ``tab`` (pilot), ``fail``
 (``[t_s, cm_alpha_scale, tail_effectiveness]`` rows sorted by onset, NaN = unchanged).
 Outputs: ``rows[row0[l] + k]`` for k = 0 .. n_steps (the series; the samples a lane never reached are set
-to NaN), ``res`` (``LR_*``).
+to NaN), ``res`` (:data:`LANE_RESULTS`).  Every offset comes from a declared layout (``orni_sim.base.layout``).
 """
 from __future__ import annotations
 
@@ -40,28 +40,45 @@ from orni_sim.model import _episode_kernels as _ek
 from orni_sim.base.kernelkit import KernelSet
 from orni_sim.model import _kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
-from orni_sim.ros.frames import FT_TO_M, LBFFT_TO_NM, M_TO_FT, NM_TO_LBFFT
+from orni_sim.base.layout import F, Layout
+from orni_sim.ros.frames import FT_TO_M, LBFFT_TO_NM, M_TO_FT, NM_TO_LBFFT, STATUS_FLAGS, STATUS_SCHEMA
 
 from orni_control.core import _kernels as _ck
+from orni_control.core.controller import STATUS, STEP_SIGNATURE
+
+from orni.results import SERIES
 
 kernel = KernelSet(__name__, __file__, depends_on=(_sk, _ek, _ck))
 
 TWO_PI = 2.0 * math.pi
 
-# ---------------------------------------------------------------- per-lane floats
-(LF_DT, LF_SUBSTEPS, LF_CDT, LF_OMEGA, LF_FLAP_HZ, LF_NSTEPS, LF_T0, LF_IT0, LF_ROLL0,
- LF_PITCH_MIN, LF_PITCH_MAX, LF_ROLL_LIMIT, LF_NFAIL, LF_STOP_ON_DIVERGENCE, LF_LOCATE_STALL,
- LF_DIV_ALPHA, LF_DIV_THETA, LF_DIV_Q, LF_DIV_VMIN, LF_DIV_VMAX) = range(20)
-N_LF = 20
-
-# ---------------------------------------------------------------- per-lane results
-(LR_ROWS, LR_END, LR_DIV_CODE, LR_DIV_T, LR_REJECTED, LR_T_LAST, LR_BAD_IT, LR_BAD_ROLL) = range(8)
-N_LR = 8
+# ---------------------------------------------------------------- per-lane floats and results
+LANE_FLOATS = Layout("lane floats", [
+    F("dt", unit="s", doc="physics step"), F("substeps", kind="int"), F("cdt", unit="s", doc="control step"),
+    F("omega", unit="rad/s", doc="flap angular frequency 2 pi f, exactly Plant._params"), F("flap_hz", unit="Hz"),
+    F("nsteps", kind="int"), F("t0", unit="s"), F("it0", unit="rad"), F("roll0", unit="rad"),
+    F("pitch_min", unit="rad"), F("pitch_max", unit="rad"), F("roll_limit", unit="rad"),
+    F("nfail", kind="int"), F("stop_on_divergence", kind="flag"), F("locate_stall", kind="flag"),
+    F("div_alpha", unit="rad"), F("div_theta", unit="rad"), F("div_q", unit="rad/s"),
+    F("div_vmin", unit="ft/s"), F("div_vmax", unit="ft/s")])
+LANE_RESULTS = Layout("lane results", [
+    F("rows", kind="int", doc="samples written"), F("end", kind="code", doc="END_*"), F("div_code", kind="code"),
+    F("div_t", unit="s"), F("rejected", kind="int"), F("t_last", unit="s"), F("bad_it", unit="rad"),
+    F("bad_roll", unit="rad")])
+LANE_FLOATS.export(globals(), "LF_")
+LANE_RESULTS.export(globals(), "LR_")
 #: how a lane ended (LR_END)
 END_SCENARIO, END_DIVERGENCE, END_BAD_COMMAND, END_PLANT_ERROR = range(4)
 
-#: number of recorded series (orni.results.SERIES_UNITS, in order)
-N_SERIES = 41
+# ---------------------------------------------------------------- the recorded series
+SERIES.export(globals(), "S_")
+N_SERIES = N_S
+#: the series a step's status fills: (STATUS offset, series column), from the one ROS mapping
+#: (orni_sim.ros.frames.STATUS_SCHEMA: status field -> series key; the flags keep their names)
+_ST_PAIRS = [(STATUS.offset(attr), SERIES.offset(key)) for _w, attr, key, _s, _f in STATUS_SCHEMA if key] + \
+    [(STATUS.offset(f), SERIES.offset(f)) for f in STATUS_FLAGS]
+ST_SRC = np.array([a for a, _ in _ST_PAIRS], dtype=np.int64)
+ST_COL = np.array([b for _, b in _ST_PAIRS], dtype=np.int64)
 
 
 @kernel
@@ -73,86 +90,72 @@ def _put(rows, r, col, j, value):
 
 @kernel
 def _view(x, lo, euler, k, t, flap_hz, it_app, roll_app, inp):
-    """The controller input of state k as the mrac node rebuilds it from the State message (IN_*)."""
+    """The controller input of state k as the mrac node rebuilds it from the State message (INPUT)."""
     rt = _ek.ros_round_trip
     inp[_ck.IN_STEP] = k
-    inp[_ck.IN_T] = t
-    inp[_ck.IN_U] = rt(x[7], FT_TO_M, M_TO_FT)
-    inp[_ck.IN_V] = rt(x[8], FT_TO_M, M_TO_FT)
-    inp[_ck.IN_W] = rt(x[9], FT_TO_M, M_TO_FT)
-    inp[_ck.IN_P] = x[10]
-    inp[_ck.IN_Q] = x[11]
-    inp[_ck.IN_R] = x[12]
-    inp[_ck.IN_PDOT] = lo[_sk.O_WDOT]
-    inp[_ck.IN_QDOT] = lo[_sk.O_WDOT + 1]
-    inp[_ck.IN_RDOT] = lo[_sk.O_WDOT + 2]
-    inp[_ck.IN_PHI] = euler[0]
-    inp[_ck.IN_THETA] = euler[1]
-    inp[_ck.IN_PSI] = euler[2]
-    inp[_ck.IN_AIRSPEED] = rt(lo[_sk.O_V], FT_TO_M, M_TO_FT)
-    inp[_ck.IN_ALPHA] = lo[_sk.O_ALPHA]
-    inp[_ck.IN_BETA] = lo[_sk.O_BETA]
-    inp[_ck.IN_FLAP] = lo[_sk.O_GAMMA]
-    inp[_ck.IN_FLAP_RATE] = lo[_sk.O_GD]
-    inp[_ck.IN_FLAP_PHASE] = x[13] % TWO_PI
-    inp[_ck.IN_FLAP_FREQ] = flap_hz
+    inp[_ck.IN_T_S] = t
+    inp[_ck.IN_VEL_BODY_FTS_U] = rt(x[7], FT_TO_M, M_TO_FT)
+    inp[_ck.IN_VEL_BODY_FTS_V] = rt(x[8], FT_TO_M, M_TO_FT)
+    inp[_ck.IN_VEL_BODY_FTS_W] = rt(x[9], FT_TO_M, M_TO_FT)
+    inp[_ck.IN_OMEGA_BODY_RADPS_P] = x[10]
+    inp[_ck.IN_OMEGA_BODY_RADPS_Q] = x[11]
+    inp[_ck.IN_OMEGA_BODY_RADPS_R] = x[12]
+    inp[_ck.IN_OMEGA_DOT_BODY_RADPS2_P] = lo[_sk.O_WDOT]
+    inp[_ck.IN_OMEGA_DOT_BODY_RADPS2_Q] = lo[_sk.O_WDOT + 1]
+    inp[_ck.IN_OMEGA_DOT_BODY_RADPS2_R] = lo[_sk.O_WDOT + 2]
+    inp[_ck.IN_EULER_RAD_PHI] = euler[0]
+    inp[_ck.IN_EULER_RAD_THETA] = euler[1]
+    inp[_ck.IN_EULER_RAD_PSI] = euler[2]
+    inp[_ck.IN_AIRSPEED_FTS] = rt(lo[_sk.O_V], FT_TO_M, M_TO_FT)
+    inp[_ck.IN_ALPHA_RAD] = lo[_sk.O_ALPHA]
+    inp[_ck.IN_BETA_RAD] = lo[_sk.O_BETA]
+    inp[_ck.IN_FLAP_ANGLE_RAD] = lo[_sk.O_GAMMA]
+    inp[_ck.IN_FLAP_RATE_RADPS] = lo[_sk.O_GD]
+    inp[_ck.IN_FLAP_PHASE_RAD] = x[13] % TWO_PI
+    inp[_ck.IN_FLAP_FREQ_HZ] = flap_hz
     for i in range(3):
-        inp[_ck.IN_MPORT_X + i] = rt(lo[_sk.O_M_PORT + i], LBFFT_TO_NM, NM_TO_LBFFT)
-        inp[_ck.IN_MSTBD_X + i] = rt(lo[_sk.O_M_STBD + i], LBFFT_TO_NM, NM_TO_LBFFT)
-        inp[_ck.IN_MTAIL_X + i] = rt(lo[_sk.O_M_TAIL + i], LBFFT_TO_NM, NM_TO_LBFFT)
-    inp[_ck.IN_IT] = it_app
-    inp[_ck.IN_ROLL] = roll_app
+        inp[_ck.IN_MOMENT_PORT_LBF_FT + i] = rt(lo[_sk.O_M_PORT + i], LBFFT_TO_NM, NM_TO_LBFFT)
+        inp[_ck.IN_MOMENT_STBD_LBF_FT + i] = rt(lo[_sk.O_M_STBD + i], LBFFT_TO_NM, NM_TO_LBFFT)
+        inp[_ck.IN_MOMENT_TAIL_LBF_FT + i] = rt(lo[_sk.O_M_TAIL + i], LBFFT_TO_NM, NM_TO_LBFFT)
+    inp[_ck.IN_TAIL_PITCH_RAD] = it_app
+    inp[_ck.IN_TAIL_ROLL_RAD] = roll_app
 
 
 @kernel
 def _record(rows, r, col, t, x, lo, euler, it_app, roll_app, st, cma, te):
-    """One sample of every series (orni.results.SERIES_UNITS order; thesis units, FRD)."""
-    _put(rows, r, col, 0, t)
-    _put(rows, r, col, 1, x[7])
-    _put(rows, r, col, 2, x[8])
-    _put(rows, r, col, 3, x[9])
-    _put(rows, r, col, 4, lo[_sk.O_V])
-    _put(rows, r, col, 5, lo[_sk.O_ALPHA])
-    _put(rows, r, col, 6, lo[_sk.O_BETA])
-    _put(rows, r, col, 7, euler[0])
-    _put(rows, r, col, 8, euler[1])
-    _put(rows, r, col, 9, euler[2])
-    _put(rows, r, col, 10, x[10])
-    _put(rows, r, col, 11, x[11])
-    _put(rows, r, col, 12, x[12])
-    _put(rows, r, col, 13, lo[_sk.O_WDOT + 1])
-    _put(rows, r, col, 14, x[0])
-    _put(rows, r, col, 15, x[1])
-    _put(rows, r, col, 16, x[2])
-    _put(rows, r, col, 17, lo[_sk.O_GAMMA])
-    _put(rows, r, col, 18, lo[_sk.O_M_PORT + 1] + lo[_sk.O_M_STBD + 1])
-    _put(rows, r, col, 19, lo[_sk.O_M_TAIL + 1])
-    _put(rows, r, col, 20, it_app)
-    _put(rows, r, col, 21, roll_app)
-    _put(rows, r, col, 22, st[_ck.ST_Q_CMD])
-    _put(rows, r, col, 23, st[_ck.ST_Q_M])
-    _put(rows, r, col, 24, st[_ck.ST_QDOT_M])
-    _put(rows, r, col, 25, st[_ck.ST_E])
-    _put(rows, r, col, 26, st[_ck.ST_U_PID])
-    _put(rows, r, col, 27, st[_ck.ST_U_AD])
-    _put(rows, r, col, 28, st[_ck.ST_V])
-    _put(rows, r, col, 29, st[_ck.ST_E_M])
-    _put(rows, r, col, 30, st[_ck.ST_EFFECTIVENESS])
-    _put(rows, r, col, 31, st[_ck.ST_IT_CMD])
-    _put(rows, r, col, 32, st[_ck.ST_ROLL_CMD])
-    _put(rows, r, col, 33, st[_ck.ST_SIDESLIP_ERROR])
-    _put(rows, r, col, 34, st[_ck.ST_SATURATED])
-    _put(rows, r, col, 35, st[_ck.ST_RATE_LIMITED])
-    _put(rows, r, col, 36, st[_ck.ST_ROLL_SATURATED])
-    _put(rows, r, col, 37, st[_ck.ST_GUARD])
-    _put(rows, r, col, 38, st[_ck.ST_ABC_LIMITED])
-    _put(rows, r, col, 39, cma)
-    _put(rows, r, col, 40, te)
+    """One sample of every series (orni.results.SERIES, by name; thesis units, FRD)."""
+    _put(rows, r, col, S_T_S, t)
+    _put(rows, r, col, S_U_FTS, x[7])
+    _put(rows, r, col, S_V_FTS, x[8])
+    _put(rows, r, col, S_W_FTS, x[9])
+    _put(rows, r, col, S_AIRSPEED_FTS, lo[_sk.O_V])
+    _put(rows, r, col, S_ALPHA_RAD, lo[_sk.O_ALPHA])
+    _put(rows, r, col, S_BETA_RAD, lo[_sk.O_BETA])
+    _put(rows, r, col, S_PHI_RAD, euler[0])
+    _put(rows, r, col, S_THETA_RAD, euler[1])
+    _put(rows, r, col, S_PSI_RAD, euler[2])
+    _put(rows, r, col, S_P_RADPS, x[10])
+    _put(rows, r, col, S_Q_RADPS, x[11])
+    _put(rows, r, col, S_R_RADPS, x[12])
+    _put(rows, r, col, S_QDOT_RADPS2, lo[_sk.O_WDOT + 1])
+    _put(rows, r, col, S_X_NED_FT, x[0])
+    _put(rows, r, col, S_Y_NED_FT, x[1])
+    _put(rows, r, col, S_Z_NED_FT, x[2])
+    _put(rows, r, col, S_FLAP_ANGLE_RAD, lo[_sk.O_GAMMA])
+    _put(rows, r, col, S_WING_MOMENT_LBF_FT, lo[_sk.O_M_PORT + 1] + lo[_sk.O_M_STBD + 1])
+    _put(rows, r, col, S_TAIL_MOMENT_LBF_FT, lo[_sk.O_M_TAIL + 1])
+    _put(rows, r, col, S_TAIL_PITCH_RAD, it_app)
+    _put(rows, r, col, S_TAIL_ROLL_RAD, roll_app)
+    for j in range(len(ST_SRC)):
+        _put(rows, r, col, ST_COL[j], st[ST_SRC[j]])
+    _put(rows, r, col, S_CM_ALPHA_SCALE, cma)
+    _put(rows, r, col, S_TAIL_EFFECTIVENESS, te)
 
 
 @kernel
-def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
-    """One lane from its initial state to its end (see the module docstring); results into ``res``."""
+def run_lane(step, lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
+    """One lane from its initial state to its end (see the module docstring); results into ``res``.
+    ``step``: the controller's step (``controller.STEP_SIGNATURE``) on its ``cp`` / ``cs``."""
     dt = lf[LF_DT]
     nsub = np.int64(lf[LF_SUBSTEPS])
     cdt = lf[LF_CDT]
@@ -198,7 +201,7 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
             fi += 1
         # 2.-3. the controller answers state k with the pilot's command for t_k
         _view(x, lo, euler, k, t, flap_hz, it_app, roll_app, inp)
-        _ck.mrac_step(cp, cs, Pc, inp, _ck.pilot_command(pp, tab, t), st)
+        step(cp, cs, Pc, inp, _ck.pilot_command(pp, tab, t), st)
         # 4. the sample
         _record(rows, row0 + k, col, t, x, lo, euler, it_app, roll_app, st, cma, te)
         written = k + 1
@@ -207,8 +210,8 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
         if final or k >= nsteps:
             break
         # 5. the command gate, one control step, the divergence check
-        it_c = st[_ck.ST_IT_CMD]
-        roll_c = st[_ck.ST_ROLL_CMD]
+        it_c = st[_ck.ST_TAIL_PITCH_CMD_RAD]
+        roll_c = st[_ck.ST_TAIL_ROLL_CMD_RAD]
         if _sk.command_within_limits(it_c, roll_c, pmin, pmax, rlim):
             it_app = it_c
             roll_app = roll_c
@@ -246,11 +249,21 @@ def run_lane(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
             rows[row0 + r, c] = np.nan
 
 
-@kernel
-def run_lanes(lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
-    """Every lane of the call (rows of the per-lane arrays), each to its own end; ``cs`` is advanced."""
+def _lanes_signature():
+    if STEP_SIGNATURE is None:
+        return None
+    from numba import types
+    f1, f2, f3, i1 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1], types.int64[::1]
+    return types.void(types.FunctionType(STEP_SIGNATURE), f2, f2, f2, f2, f2, f2, f2, f3, f3, i1, f2, i1, f2)
+
+
+@kernel.typed(_lanes_signature())
+def run_lanes(step, lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
+    """Every lane of the call (rows of the per-lane arrays), each to its own end; ``cs`` is advanced.
+    ``step``: the lanes' controller step, a compiled function of ``controller.STEP_SIGNATURE`` (the
+    signature is explicit, so this loop compiles and caches once for every controller)."""
     for lane in range(lf.shape[0]):
-        run_lane(lf[lane], P[lane], Pc[lane], cp[lane], cs[lane], x0[lane], pp[lane], tab[lane], fail[lane], col,
+        run_lane(step, lf[lane], P[lane], Pc[lane], cp[lane], cs[lane], x0[lane], pp[lane], tab[lane], fail[lane], col,
                  rows, row0[lane], res[lane])
 
 
@@ -259,3 +272,13 @@ def kernels(backend: "str | None" = None):
     if resolve_backend(backend) == "numba":
         return sys.modules[__name__]
     return kernel.plain_module({"_sk": _physics_kernels("python"), "_ek": _ek.plain, "_ck": _ck.kernels("python")})
+
+
+def python_lanes():
+    """The loop as plain Python calling the COMPILED flight model, episode rules and pilot: the lanes of a
+    controller without a compiled step (its Python ``update`` is the ``step``).  The same code objects
+    as :func:`kernels`; without numba, the plain twin."""
+    if resolve_backend(None) != "numba" and resolve_backend("numba") != "numba":
+        return kernels("python")
+    return kernel.plain_module({"_sk": _physics_kernels("numba"), "_ek": _ek, "_ck": _ck.kernels("numba")},
+                               variant="python lanes")

@@ -34,14 +34,19 @@ from orni.episode import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
-from orni_control.core.mrac import controller_config_path
+from orni_control.core import registry
+from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import deep_merge, load_yaml
 from orni_sim.base.errors import ConfigError
+from orni_sim.base.resources import config_file
 from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
 
-MODES = ("pi", "pd")
+#: every shipped controller (the registry's names): each runs the cases of the matrix it has scenarios for
+MODES = registry.names()
+#: the thesis's controllers: its claims are about these two
+THESIS_MODES = ("pi", "pd")
 CASES = ("nominal", "cma_half", "cma_zero", "cma_neg_half", "cma_neg_one", "tail_half")
 CMA_CASES = CASES[1:5]
 EXTRA = ("open_loop", "pi_tail_half_midflight_abc", "pi_cma_zero_abc_continuous", "pd_tail_half_abc_continuous")
@@ -53,8 +58,17 @@ CASE_TEXT = {"nominal": "nominal", "cma_half": "Cm_alpha x 0.5", "cma_zero": "Cm
 
 
 def matrix_scenarios() -> list[str]:
-    """The thesis's 24 closed-loop runs (PI/PD x 6 cases x ABC off/on) and the open loop."""
-    return [f"{m}_{c}{s}" for m in MODES for c in CASES for s in ("", "_abc")] + ["open_loop"]
+    """The thesis's 24 closed-loop runs (PI/PD x 6 cases x ABC off/on), the open loop, and every other
+    shipped controller (the registry) on each case it has a scenario for (``<mode>_<case>[_abc]``)."""
+    out = [f"{m}_{c}{s}" for m in THESIS_MODES for c in CASES for s in ("", "_abc")] + ["open_loop"]
+    for m in MODES:
+        if m not in THESIS_MODES:
+            out += [f"{m}_{c}{s}" for c in CASES for s in ("", "_abc") if scenario_exists(f"{m}_{c}{s}")]
+    return out
+
+
+def scenario_exists(name: str) -> bool:
+    return config_file(f"scenarios/{name}.yaml").is_file()
 
 
 def campaign_scenarios() -> list[str]:
@@ -108,6 +122,7 @@ _PD = tuple(n for n in matrix_scenarios() if n.startswith("pd_"))
 _ABC = tuple(n for n in matrix_scenarios() if n.endswith("_abc"))
 _PI = tuple(n for n in matrix_scenarios() if n.startswith("pi_"))
 _CMA = tuple(n for n in matrix_scenarios() if "_cma_" in n or n.endswith("_nominal") or n.endswith("_nominal_abc"))
+_INDI = tuple(n for n in matrix_scenarios() if n.startswith("indi_"))
 
 
 def _pd(label, key, **pd):
@@ -167,6 +182,19 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
     other = "pseudo_control" if em == "desired" else "desired"
     out.append(Variant(f"e_m={other}", "ABC error signal", f"ABC modelling error e_m: {other}",
                        controller={"*": {"adaptive_bias": {"error_signal": other}}}, scenarios=_ABC))
+    cur = (_cfg("indi", "indi.filter"), _cfg("indi", "indi.cutoff_hz"), _cfg("indi", "indi.notch_q"))
+    for label, key, kw in (("no filter", "none", dict(filter="none")),
+                           ("low-pass 1 Hz", "lp1", dict(filter="lowpass", cutoff_hz=1.0)),
+                           ("low-pass 2 Hz", "lp2", dict(filter="lowpass", cutoff_hz=2.0)),
+                           ("low-pass 4 Hz", "lp4", dict(filter="lowpass", cutoff_hz=4.0)),
+                           ("low-pass 8 Hz", "lp8", dict(filter="lowpass", cutoff_hz=8.0)),
+                           ("notch 3.24 Hz, Q 0.5", "notch_q0.5", dict(filter="notch", notch_hz=3.24, notch_q=0.5)),
+                           ("notch 3.24 Hz, Q 1", "notch_q1", dict(filter="notch", notch_hz=3.24, notch_q=1.0)),
+                           ("notch 3.24 Hz, Q 2", "notch_q2", dict(filter="notch", notch_hz=3.24, notch_q=2.0))):
+        this = (kw["filter"], kw.get("cutoff_hz", cur[1]), kw.get("notch_q", cur[2]))
+        if this != cur and _INDI:
+            out.append(Variant(f"indi_filter={key}", "INDI filter", f"INDI: {label} on dq/dt and i_t",
+                               controller={"indi": {"indi": kw}}, scenarios=_INDI))
     other = next(r for r in MASS_READINGS if r != ac.mass.reading)
     out.append(Variant(f"mass={other}", "mass reading", f"Table 13's masses read as {other} (docs/model.md sec 3)",
                        aircraft={"mass.reading": other}))
@@ -181,7 +209,7 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
 
 
 def _cfg(mode: str, key: str):
-    node = load_yaml(controller_config_path(mode))
+    node, _ = controller_mapping(mode)
     for part in key.split("."):
         node = node.get(part) if isinstance(node, dict) else None
     return node
@@ -315,6 +343,7 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
     summary = {"wall_time_s": wall, "jobs": jobs, "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
                "operating_point": operating_point(variant),
                "runs": runs, "rows": judge(runs), "claims": claims(runs),
+               "controllers": controllers_side_by_side(runs),
                "figure_comparison": figure_comparison(runs)}
     if sens_cols:
         summary["sensitivity"] = {"columns": sens_cols}
@@ -421,7 +450,7 @@ def claims(runs: dict) -> list[dict]:
         rows.append({"id": cid, "claim": claim, "figures": figs, "ours": ours,
                      "reproduced": None if v.ok is None else bool(v.ok), "verdict": v.as_dict()})
 
-    for mode in MODES:
+    for mode in THESIS_MODES:
         r = g(f"{mode}_nominal")
         if r is not None:
             v = V.tracks(r)
@@ -433,7 +462,7 @@ def claims(runs: dict) -> list[dict]:
             add(f"{mode}_nominal_pre_doublet_in_axes",
                 f"{mode.upper()} nominal: the flight before the doublet lies inside {fig}'s u, alpha, theta axes",
                 fig, v.note, v)
-    for mode in MODES:
+    for mode in THESIS_MODES:
         nom = g(f"{mode}_nominal")
         for case, figs in zip(CMA_CASES, CMA_FIGS[mode]):
             a, b = g(f"{mode}_{case}"), g(f"{mode}_{case}_abc")
@@ -502,6 +531,30 @@ def count(claims_: list) -> tuple:
     """(reproduced, marginal among them, total) of a claims table."""
     ok = [c for c in claims_ if c["reproduced"]]
     return len(ok), sum(1 for c in ok if c["verdict"]["marginal"]), len(claims_)
+
+
+def controllers_side_by_side(runs: dict) -> list[dict]:
+    """One row per case: for every controller of the campaign (the registry's modes) its runs without /
+    with the ABC -- flies, tracks, the cycle-averaged RMS (rad/s) or the departure time, the tail's range."""
+    rows = []
+    for case in CASES:
+        row = {"case": case, "text": CASE_TEXT[case], "modes": {}}
+        for mode in MODES:
+            cells = {}
+            for suffix in ("", "_abc"):
+                r = runs.get(f"{mode}_{case}{suffix}")
+                if r is None:
+                    continue
+                f, t = V.flies(r), V.tracks(r)
+                cells["abc" if suffix else "no_abc"] = {
+                    "run": f"{mode}_{case}{suffix}", "flies": f.ok, "tracks": t.ok,
+                    "rms_cycleavg_radps": _met(r, V.RMS_AVG), "rms_radps": _met(r, V.RMS),
+                    "divergence_time_s": r["divergence_time_s"] if r["diverged"] else None,
+                    "tail_pitch_range_rad": [_met(r, "tail_pitch_min_window_rad"), _met(r, "tail_pitch_max_window_rad")]}
+            if cells:
+                row["modes"][mode] = cells
+        rows.append(row)
+    return rows
 
 
 def judge(runs: dict) -> list[dict]:

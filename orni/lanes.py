@@ -39,6 +39,7 @@ import time
 import numpy as np
 
 from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.base.schema import as_mapping
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.model.backend import resolve_backend, warm_up as physics_warm_up
 from orni_sim.ros import frames
@@ -46,7 +47,8 @@ from orni_sim.scenario import DIVERGENCE_LIMITS, divergence_limit_values, diverg
 
 from orni_control.core.adaptive_bias import AdaptiveBiasCorrector
 from orni_control.core.lateral import LateralPI
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model, input_from_array, status_array
+from orni_control.core.registry import engine_of
 from orni_control.core.pid import PDController, PIController
 from orni_control.core.pilot import TimeSeries
 from orni_control.core.reference_model import ReferenceModel
@@ -59,6 +61,9 @@ from orni.runspec import resolve_run
 SERIES_KEYS = tuple(SERIES_UNITS)
 #: which engine this module is (``orni sweep`` and benchmarks/bench_sweep.py record it)
 ENGINE = "compiled: orni._lane_kernels.run_lanes (numba; the same code as plain Python without it)"
+#: how a lane ran (``RunResult.meta["engine"]``): its controller's compiled step in the compiled loop, or
+#: a controller without one as a Python lane (the same loop as plain Python, the flight model compiled)
+ENGINES = {"compiled": "compiled lane", "python": "python lane"}
 assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
 
 DEFAULT_LANES_PER_CALL = 64
@@ -68,7 +73,7 @@ class _Lane:
     """One lane packed for the kernel, and what its RunResult needs."""
 
     __slots__ = ("spec", "lf", "P", "Pc", "cp", "cs", "x0", "pp", "tab", "fail", "n_rows", "window", "meta",
-                 "aircraft", "control_dt_s", "prep_s")
+                 "aircraft", "control_dt_s", "prep_s", "ctrl", "engine")
 
 
 def _aircraft_of(spec, cache: dict, aircraft=None):
@@ -96,7 +101,11 @@ def pack_lane(spec, aircraft=None, cache: "dict | None" = None, divergence_limit
     plant = spec.plant.build_plant(ac)
     out0 = plant.reset(initial_state_of(plant, spec.plant.initial_condition))
     ctrl = spec.controller.build(ac)
-    cp, cs, Pc = ctrl.kernel_arrays()
+    engine = engine_of(type(ctrl))
+    if engine == "compiled":
+        cp, cs, Pc = ctrl.kernel_arrays()
+    else:                          # a Python lane: the controller object steps itself (no arrays of its own)
+        cp, cs, Pc = np.zeros(1), np.zeros(1), np.zeros(1)
     pilot = spec.pilot.build()
     pp, tab = pilot.kernel_args()
     tp = ac.tail
@@ -127,7 +136,10 @@ def pack_lane(spec, aircraft=None, cache: "dict | None" = None, divergence_limit
                          dtype=np.float64).reshape(len(fails), 3)
     lane.n_rows = n + 1
     lane.window = pilot.window_s()
-    lane.meta = {"controller": ctrl.config.as_dict(), "pilot_window_s": list(lane.window)}
+    lane.ctrl = ctrl
+    lane.engine = engine
+    lane.meta = {"controller": as_mapping(ctrl.config), "pilot_window_s": list(lane.window),
+                 "engine": ENGINES[engine]}
     lane.aircraft = ac
     lane.control_dt_s = plant.control_dt_s
     lane.prep_s = time.perf_counter() - t0
@@ -150,9 +162,17 @@ def _column_map(keys) -> np.ndarray:
     return col
 
 
+def _python_step(ctrl):
+    """A Python controller as the loop's ``step``: the INPUT array in, the STATUS array out (by name)."""
+    def step(cp, cs, Pc, inp, q_cmd_radps, st):
+        status_array(ctrl.update(input_from_array(inp), q_cmd_radps).status, st)
+    return step
+
+
 def _call(lanes: list, keys: tuple, backend: str, buffer: "np.ndarray | None" = None) -> tuple:
-    """One compiled call over ``lanes``: (rows, row0, res, kernel wall time).  ``buffer``: a (rows x
-    len(keys)) array to record into when it is large enough (reused across calls: no fresh pages)."""
+    """One call of the loop over ``lanes`` (one controller step function): (rows, row0, res, kernel wall
+    time).  ``buffer``: a (rows x len(keys)) array to record into when it is large enough (reused across
+    calls: no fresh pages)."""
     n = len(lanes)
     ntab = max(ln.tab.shape[1] for ln in lanes)
     tab = np.zeros((n, 2, ntab))
@@ -176,10 +196,32 @@ def _call(lanes: list, keys: tuple, backend: str, buffer: "np.ndarray | None" = 
     args = (_stack([ln.lf for ln in lanes]), _stack([ln.P for ln in lanes]), _stack([ln.Pc for ln in lanes]),
             _stack([ln.cp for ln in lanes]), cs, _stack([ln.x0 for ln in lanes]), _stack([ln.pp for ln in lanes]),
             tab, fail, _column_map(keys), rows, row0, res)
-    K = LK.kernels(backend)
+    if lanes[0].engine == "compiled":
+        K = LK.kernels(backend)
+        step = type(lanes[0].ctrl).step_function(backend)
+    else:
+        K = LK.python_lanes() if backend == "numba" else LK.kernels(backend)
+        step = _python_step(lanes[0].ctrl)
     t0 = time.perf_counter()
-    K.run_lanes(*args)
+    K.run_lanes(step, *args)
     return rows, row0, res, time.perf_counter() - t0
+
+
+def _groups(lanes: list, lanes_per_call: int) -> list:
+    """The lanes cut into calls: compiled lanes of one controller step together (``lanes_per_call`` at
+    most), a Python lane alone (its controller object is the step)."""
+    calls, open_ = [], {}
+    for ln in lanes:
+        if ln.engine != "compiled":
+            calls.append([ln])
+            continue
+        key = type(ln.ctrl).step_function_key()
+        cur = open_.get(key)
+        if cur is None or len(cur) >= lanes_per_call:
+            cur = open_[key] = []
+            calls.append(cur)
+        cur.append(ln)
+    return calls
 
 
 def _reason(lane: _Lane, res: np.ndarray, backend: str) -> str:
@@ -213,33 +255,38 @@ def run_lanes(specs, *, lanes_per_call: int = DEFAULT_LANES_PER_CALL, metrics_on
     b = resolve_backend(backend)
     keys = tuple(METRIC_SERIES) if metrics_only else SERIES_KEYS
     cache: dict = {}
-    out = []
+    done: dict = {}
     buffer = None
     for c0 in range(0, len(specs), lanes_per_call):
-        lanes = [pack_lane(s, aircraft, cache) for s in specs[c0:c0 + lanes_per_call]]
-        rows, row0, res, kwall = _call(lanes, keys, b, buffer)
-        if buffer is None or rows.shape[0] > buffer.shape[0]:
-            buffer = rows.base if rows.base is not None else rows
-        flown = max(1.0, float(res[:, LK.LR_ROWS].sum()))
-        for i, ln in enumerate(lanes):
-            t0 = time.perf_counter()
-            r = res[i]
-            nr = ln.n_rows
-            block = rows[row0[i]:row0[i] + nr]
-            series = {k: block[:, j].copy() for j, k in enumerate(keys)}
-            end = int(r[LK.LR_END])
-            diverged = end != LK.END_SCENARIO
-            div_t = float(r[LK.LR_DIV_T]) if diverged else None
-            metrics = compute_metrics(series, doublet_window_s=ln.window, diverged=diverged, divergence_time_s=div_t)
-            meta = dict(ln.meta)
-            meta["commands_rejected"] = int(r[LK.LR_REJECTED])
-            wall = ln.prep_s + kwall * float(r[LK.LR_ROWS]) / flown + (time.perf_counter() - t0)
-            out.append(RunResult(scenario=dict(ln.spec.scenario), series={} if metrics_only else series,
-                                 metrics=metrics, diverged=diverged, divergence_time_s=div_t,
-                                 divergence_reason=_reason(ln, r, b), wall_time_s=wall,
-                                 sim_time_s=float(r[LK.LR_T_LAST] - ln.lf[LK.LF_T0]), control_dt_s=ln.control_dt_s,
-                                 meta=meta))
-    return out
+        packed = [pack_lane(s, aircraft, cache) for s in specs[c0:c0 + lanes_per_call]]
+        index = {id(ln): c0 + i for i, ln in enumerate(packed)}
+        for lanes in _groups(packed, lanes_per_call):
+            rows, row0, res, kwall = _call(lanes, keys, b, buffer)
+            if buffer is None or rows.shape[0] > buffer.shape[0]:
+                buffer = rows.base if rows.base is not None else rows
+            flown = max(1.0, float(res[:, LK.LR_ROWS].sum()))
+            for i, ln in enumerate(lanes):
+                done[index[id(ln)]] = _result(ln, rows[row0[i]:row0[i] + ln.n_rows], res[i], keys, b,
+                                              kwall * float(res[i, LK.LR_ROWS]) / flown, metrics_only)
+    return [done[i] for i in range(len(specs))]
+
+
+def _result(ln: _Lane, block: np.ndarray, r: np.ndarray, keys: tuple, backend: str, kernel_share_s: float,
+            metrics_only: bool) -> RunResult:
+    t0 = time.perf_counter()
+    series = {k: block[:, j].copy() for j, k in enumerate(keys)}
+    end = int(r[LK.LR_END])
+    diverged = end != LK.END_SCENARIO
+    div_t = float(r[LK.LR_DIV_T]) if diverged else None
+    metrics = compute_metrics(series, doublet_window_s=ln.window, diverged=diverged, divergence_time_s=div_t)
+    meta = dict(ln.meta)
+    meta["commands_rejected"] = int(r[LK.LR_REJECTED])
+    wall = ln.prep_s + kernel_share_s + (time.perf_counter() - t0)
+    return RunResult(scenario=dict(ln.spec.scenario), series={} if metrics_only else series,
+                     metrics=metrics, diverged=diverged, divergence_time_s=div_t,
+                     divergence_reason=_reason(ln, r, backend), wall_time_s=wall,
+                     sim_time_s=float(r[LK.LR_T_LAST] - ln.lf[LK.LF_T0]), control_dt_s=ln.control_dt_s,
+                     meta=meta)
 
 
 def run_lane(spec, *, backend: "str | None" = None, aircraft=None, metrics_only: bool = False) -> RunResult:

@@ -201,6 +201,38 @@ def claims_table(claims: list) -> list:
     return L
 
 
+def controllers_table(rows: list) -> list:
+    """Every controller of the campaign on each case (cells: without ABC / with ABC): the cycle-averaged RMS
+    of q - q_model (rad/s; *tracks* in bold) or the departure time."""
+    modes = []
+    for r in rows:
+        for m in r["modes"]:
+            if m not in modes:
+                modes.append(m)
+    if not modes:
+        return []
+
+    def cell(c):
+        if c is None:
+            return "-"
+        if c["divergence_time_s"] is not None:
+            return f"departs {c['divergence_time_s']:.1f} s"
+        txt = fmt(c["rms_cycleavg_radps"])
+        return f"**{txt}**" if c["tracks"] else txt
+
+    L = ["| case | " + " | ".join(m.upper() for m in modes) + " |", "|---|" + "---|" * len(modes)]
+    for r in rows:
+        cells = []
+        for m in modes:
+            c = r["modes"].get(m, {})
+            parts = [cell(c.get("no_abc"))] + ([cell(c.get("abc"))] if "abc" in c else [])
+            cells.append(" / ".join(parts) if c else "-")
+        L.append(f"| {r['text']} | " + " | ".join(cells) + " |")
+    L += ["", "Cells: the cycle-averaged RMS of q - q_model over 20-25 s (rad/s), without / with the ABC where the "
+          "controller ran both; **bold** = tracks (orni/verdicts.py); or the departure time."]
+    return L
+
+
 def sensitivity_table(columns: list) -> list:
     """Claims (rows) x variants (columns): yes / NO per cell, the count at the bottom."""
     if not columns:
@@ -287,6 +319,10 @@ def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" 
          "## Verdicts at this operating point", ""]
     L += claims_table(summary.get("claims", []))
     L += ["", summary.get("thresholds_text", ""), ""]
+    if summary.get("controllers"):
+        L += ["## The controllers side by side", ""]
+        L += controllers_table(summary["controllers"])
+        L.append("")
     sens = summary.get("sensitivity")
     if sens:
         L += ["## The same claims under each trim mode", ""]

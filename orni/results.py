@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from orni_sim.base.errors import ConfigError
+from orni_sim.base.layout import F, Layout
 
 #: every recorded series and its unit (name suffix carries the unit too)
 SERIES_UNITS = {
@@ -40,6 +41,9 @@ SERIES_UNITS = {
     "inverse_guard_active": "bool", "adaptive_bias_limited": "bool",
     "cm_alpha_scale": "1", "tail_effectiveness": "1",
 }
+
+#: the recorded series as the lane loop's columns (one field per series, in SERIES_UNITS' order)
+SERIES = Layout("series", [F(k, unit=u, kind="flag" if u == "bool" else "float") for k, u in SERIES_UNITS.items()])
 
 
 @dataclass

@@ -12,7 +12,7 @@ from orni_sim.ros import frames
 
 from orni.episode import run_scenario
 from orni.scenario import load_scenario
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.plant import Plant, PlantState
 
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 
 from oracles.multibody import MultiBody
 

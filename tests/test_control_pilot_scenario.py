@@ -86,7 +86,7 @@ def _base():
 
 
 @pytest.mark.parametrize("patch,needle", [
-    ({"controller": {"mode": "pid", "adaptation": True}}, "'controller.mode': 'pid' is not one of pi, pd"),
+    ({"controller": {"mode": "pid", "adaptation": True}}, "'controller.mode': 'pid' is not a controller: one of pi, pd, indi"),
     ({"controller": {"mode": "pi", "adaptation": "yes"}}, "'controller.adaptation': must be true or false"),
     ({"duration_s": "long"}, "'duration_s': must be a number"),
     ({"duration_s": -1}, "'duration_s'"),
@@ -98,10 +98,13 @@ def _base():
     ({"rates": {"substeps": 1.5}}, "'rates.substeps': must be an integer"),
 ])
 def test_scenario_validation_names_the_key(patch, needle):
+    """Parsing and resolving (the controller's name is resolved by the registry, in orni_control)."""
+    from orni.runspec import resolve_run
+
     raw = _base()
     raw.update(patch)
     with pytest.raises(ConfigError) as ei:
-        parse_scenario(raw, source="s.yaml")
+        resolve_run(parse_scenario(raw, source="s.yaml"))
     msg = str(ei.value)
     assert needle in msg and "\n" not in msg
 

@@ -40,7 +40,7 @@ from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
 
 from orni_control.core import _kernels as CK  # noqa: E402
-from orni_control.core.mrac import controller_input_from_model  # noqa: E402
+from orni_control.core.controller import controller_input_from_model  # noqa: E402
 from orni_control.core.pilot import CommandSchedule  # noqa: E402
 
 from orni import _lane_kernels as LK  # noqa: E402
@@ -303,11 +303,11 @@ def test_rejected_commands_are_held_and_counted_like_the_plant_gate(sample):
     spec = _spec("wide", over={"pi": {"kp_per_s": 60.0}}, pilot={"type": "step", "amplitude_radps": 1.5,
                                                                   "start_s": 0.2}, dur=1.5)
     lane = L.pack_lane(spec)
-    lane.cp[CK.CP_INV + CK.IP_MIN], lane.cp[CK.CP_INV + CK.IP_MAX] = -3.0, 3.0
+    lane.cp[CK.CP_INV_MIN_RAD], lane.cp[CK.CP_INV_MAX_RAD] = -3.0, 3.0
     rows, row0, res, _ = L._call([lane], L.SERIES_KEYS, "numba")
     got = {k: rows[:lane.n_rows, j] for j, k in enumerate(L.SERIES_KEYS)}
     ctrl = spec.controller.build()
-    ctrl._cp[CK.CP_INV + CK.IP_MIN], ctrl._cp[CK.CP_INV + CK.IP_MAX] = -3.0, 3.0
+    ctrl._cp[CK.CP_INV_MIN_RAD], ctrl._cp[CK.CP_INV_MAX_RAD] = -3.0, 3.0
     ref, end, gate = sil_loop(spec, controller=ctrl)
     assert gate.rejected > 10 and res[0, LK.LR_REJECTED] == gate.rejected
     assert _same_series(got, ref) == []
@@ -367,11 +367,11 @@ def test_classes_call_the_kernels(sample):
     inp = controller_input_from_model(frames.controller_view(out))
     for _ in range(5):
         ctrl.update(inp, 0.1)
-    assert ctrl.pid.integral_rad == ctrl._cs[CK.CS_PI_INTEGRAL] != 0.0
-    assert ctrl.ref.q_m_radps == ctrl._cs[CK.CS_REF_QM] > 0.0
-    assert ctrl.abc.u_ad_radps2 == ctrl._cs[CK.CS_ABC_U]
+    assert ctrl.pid.integral_rad == ctrl._cs[CK.CS_PI_INTEGRAL_RAD] != 0.0
+    assert ctrl.ref.q_m_radps == ctrl._cs[CK.CS_REF_Q_M_RADPS] > 0.0
+    assert ctrl.abc.u_ad_radps2 == ctrl._cs[CK.CS_ABC_U_AD_RADPS2]
     assert ctrl.inverse._prev[0] == ctrl._cs[CK.CS_INV + CK.IS_PREV] == inp.airspeed_fts
-    assert ctrl.it_prev == ctrl._cs[CK.CS_IT_PREV]
+    assert ctrl.it_prev == ctrl._cs[CK.CS_IT_PREV_RAD]
 
 
 def test_kernel_caches_depend_on_the_kernels_they_call():

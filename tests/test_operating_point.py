@@ -17,7 +17,7 @@ from orni_sim.model.trim import TRIM_MODES, periodic_trim
 from orni_sim.model.wing_mst import WingMST, strip_arm_moment
 
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 
 from orni import campaign as C
 

@@ -12,7 +12,7 @@ from orni_sim.ros.env import ensure_ros_env
 from orni_sim.episode import PlantSpec
 from orni_sim.base.errors import ConfigError
 from orni_control.core import mrac as mrac_mod
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 from orni_control.core.specs import ControllerSpec, PilotSpec
 from orni.episode import Episode
 
@@ -47,7 +47,7 @@ def test_the_spec_file_round_trips_and_loading_parses_nothing_else(tmp_path, mon
     monkeypatch.setattr(R, "load_scenario", no_parse)
     monkeypatch.setattr(mrac_mod, "load_controller_mapping", no_parse)
     import orni_control.core.specs as S
-    monkeypatch.setattr(S, "load_controller_mapping", no_parse)
+    monkeypatch.setattr(S, "controller_mapping", no_parse)
     back = R.load_spec(path)
     assert back == spec
     # what each node builds from its own section (plant: orni_sim, mrac/pilot: orni_control)

@@ -36,7 +36,7 @@ def test_orni_run_missing_scenario(tmp_path, venv_prefix, ros_env):
 
 
 @pytest.mark.parametrize("pkg,node,params,needle", [
-    ("orni_control", "mrac", {"mode": "xyz"}, "'mode': 'xyz' is not one of pi, pd"),
+    ("orni_control", "mrac", {"mode": "xyz"}, "'mode': 'xyz' is not a controller: one of pi, pd, indi"),
     ("orni_control", "mrac", {"pilot_timeout_s": "soon"}, "'pilot_timeout_s'"),
     ("orni_control", "mrac", {"pi.kp_per_s": -1.0}, "'pi.kp_per_s'"),
     ("orni_sim", "plant", {"timing": "sometimes"}, "'timing'"),

@@ -103,11 +103,11 @@ def test_grid_is_the_full_factorial_in_row_order():
 
 def test_shipped_specs():
     g = load_sweep(ROOT / "config" / "sweeps" / "cma_tail_grid.yaml")
-    assert g.n_samples == 1600
+    assert g.n_samples == 2400
     t = g.samples()
     np.testing.assert_allclose(np.unique(t["cm_alpha_scale"]), np.linspace(-1.5, 1.5, 20))
     np.testing.assert_allclose(np.unique(t["tail_effectiveness"]), np.linspace(0.2, 1.0, 20))
-    assert set(t["mode"]) == {"pi", "pd"} and set(t["adaptation"]) == {False, True}
+    assert set(t["mode"]) == {"pi", "pd", "indi"} and set(t["adaptation"]) == {False, True}
     mc = load_sweep("mass_inertia_mc")               # by name, from config/sweeps
     assert mc.n_samples == 1000 and mc.seed == 2026
     t = mc.samples()

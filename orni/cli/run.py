@@ -49,7 +49,7 @@ from orni_sim.ros.network import applied
 from orni_sim.ros.wire import load_series
 from orni_sim.scenario import Failure
 
-from orni_control.core.mrac import MODES
+from orni_control.core.registry import controller_class
 
 from orni.launch import Launcher, claim_domain_id, find_executable
 from orni.metrics import compute_metrics, format_metric
@@ -131,13 +131,14 @@ def _split_p(extra: dict) -> tuple:
 def _resolve(sc, run_p: dict):
     """The run spec of scenario ``sc`` with the -p run values as its last layer."""
     plant, mrac, pilot = run_p.get("plant", {}), run_p.get("mrac", {}), run_p.get("pilot", {})
-    if "mode" in mrac and mrac["mode"] not in MODES:
-        raise ConfigError(f"-p mrac:mode: 'mode': {mrac['mode']!r} is not one of {', '.join(MODES)}")
+    if "mode" in mrac:
+        controller_class(str(mrac["mode"]), where="mode")      # one line naming it if it is none
     names = ", ".join(f"{n}:{k}" for n, kv in run_p.items() for k in kv)
     try:
         changes = {}
         if "mode" in mrac and mrac["mode"] != sc.mode:
-            changes.update(mode=mrac["mode"], controller_config=None)
+            # the scenario's ABC switch and overrides were its own controller's
+            changes.update(mode=mrac["mode"], controller_config=None, adaptation=None, controller_overrides={})
         if "adaptation" in mrac:
             changes["adaptation"] = bool(mrac["adaptation"])
         if "duration_s" in plant:

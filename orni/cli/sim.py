@@ -31,16 +31,17 @@ def run(args: argparse.Namespace) -> int:
     path = res.save(out)
     if args.png:
         plot_run(res.series, args.png, title=sc.description)
-    summary = {"scenario": sc.name, "result_file": str(path), "sim_time_s": res.sim_time_s,
+    summary = {"scenario": sc.name, "controller": sc.mode, "engine": res.meta.get("engine"),
+               "result_file": str(path), "sim_time_s": res.sim_time_s,
                "wall_time_s": round(res.wall_time_s, 3), "real_time_factor": round(res.real_time_factor, 2),
                "divergence_reason": res.divergence_reason or None, "metrics": res.metrics}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         m = res.metrics
-        print(f"{sc.name}: {sc.description}", file=sys.stderr)
+        print(f"{sc.name}: {sc.description} (controller {sc.mode}, {res.meta.get('engine')})")
         for k, v in m.items():
-            print(f"  {k:45s} {format_metric(v)}", file=sys.stderr)
+            print(f"  {k:45s} {format_metric(v)}")
         print(f"  wrote {path} ({res.sim_time_s:.1f} s simulated in {res.wall_time_s:.2f} s, "
               f"{res.real_time_factor:.1f}x real time)", file=sys.stderr)
     return 0

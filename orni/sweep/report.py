@@ -8,10 +8,10 @@ Two kinds of sweep, told apart by their parameters:
 * **a map**: exactly two numeric grid parameters (and no random one).  Figures:
   ``map_stability.png`` -- for each controller (columns PI, PD) and ABC off / on (rows), the
   cycle-averaged RMS tracking error on the grid, diverged cells in grey with the stability boundary drawn;
-  ``map_abc_benefit.png`` -- cycle-averaged RMS without the ABC minus with it, PI against PD (blue: the ABC
+  ``map_abc_benefit.png`` -- cycle-averaged RMS without the ABC minus with it, per controller (blue: the ABC
   helps, red: it hurts; markers where it saves or breaks a run).  ``report.md`` reads the map:
   where each controller flies (the Cm_alpha interval at each tail effectiveness), where the ABC
-  helps and hurts, PI against PD.
+  helps and hurts, the controllers against each other.  The controllers (columns) come from the data.
 * **a Monte Carlo**: random parameters (uniform, normal, Latin hypercube).  Figures:
   ``mc_histograms.png`` (tracking error, cycle-averaged error, airspeed drop, ABC range) and
   ``mc_scatter.png`` (the tracking error against each random parameter, departures marked); a
@@ -41,6 +41,7 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from orni import verdicts as V
 from orni.sweep.spec import Sweep
+from orni_control.core.registry import names as controller_names
 from orni.verdicts import ABC_REDUCES_MARGIN, RMS, RMS_AVG, TRACK_FRACTION
 
 #: axis labels for people (parameter name -> label with unit)
@@ -54,7 +55,18 @@ LABELS = {
     "amplitude_radps": "doublet amplitude (rad/s)",
     "initial_airspeed_fts": "initial forward speed u₀ (ft/s)",
 }
-MODE_TEXT = {"pi": "PI", "pd": "PD"}
+def mode_text(m: str) -> str:
+    """A controller's name for people: ``PI``, ``PD``, ``INDI``; a ``package.module:Class`` by its class."""
+    m = str(m)
+    return m.rsplit(":", 1)[-1] if ":" in m else m.upper()
+
+
+def modes_of(cols: dict) -> list:
+    """The controllers the table holds (its ``controller_mode`` column), the shipped ones in the registry's
+    order first: the report takes its modes from the data."""
+    present = list(dict.fromkeys(str(m) for m in cols["controller_mode"]))
+    order = {m: i for i, m in enumerate(controller_names())}
+    return sorted(present, key=lambda m: (order.get(m, len(order)), m))
 
 
 def label(name: str) -> str:
@@ -87,9 +99,9 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple:
 
 
 def groups(cols: dict) -> list:
-    """[((mode, abc), mask)] in the order PI off, PI on, PD off, PD on (those present)."""
+    """[((mode, abc), mask)] in the order PI off, PI on, PD off, PD on, ... (those present)."""
     out = []
-    for m in ("pi", "pd"):
+    for m in modes_of(cols):
         for a in (False, True):
             mask = (cols["controller_mode"] == m) & (cols["abc"] == a)
             if mask.any():
@@ -99,7 +111,7 @@ def groups(cols: dict) -> list:
 
 def gname(key) -> str:
     m, a = key
-    return f"{MODE_TEXT.get(m, m)}, ABC {'on' if a else 'off'}"
+    return f"{mode_text(m)}, ABC {'on' if a else 'off'}"
 
 
 def amplitude(sw: Sweep, cols: dict) -> np.ndarray:
@@ -193,7 +205,7 @@ def _span(vals) -> str:
 def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
     px, py = axes
     xs, ys = np.array(px.points()), np.array(py.points())
-    res: dict = {"x": px.name, "y": py.name, "xs": xs.tolist(), "ys": ys.tolist(), "fly": {}, "abc": {}, "pi_vs_pd": {}}
+    res: dict = {"x": px.name, "y": py.name, "xs": xs.tolist(), "ys": ys.tolist(), "fly": {}, "abc": {}, "versus": {}}
     grids = {}
     cols = dict(cols, _tracks=tracks(sw, cols))
     tr_grid = {key: _grid(cols, mask, px, py, "_tracks") for key, mask in groups(cols)}
@@ -206,7 +218,8 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
             "by_y": [{"y": float(y), "x_flies": _intervals(xs, fly[j]), "x_tracks": _intervals(xs, tr_grid[key][j] > 0.5)}
                      for j, y in enumerate(ys)],
             "tracks": int((tr_grid[key] > 0.5).sum())}
-    for m in ("pi", "pd"):
+    modes = modes_of(cols)
+    for m in modes:
         if (m, False) in grids and (m, True) in grids:
             f0, r0 = grids[(m, False)]
             f1, r1 = grids[(m, True)]
@@ -219,7 +232,7 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
             X, Y = np.meshgrid(xs, ys)
             best = np.unravel_index(np.nanargmax(np.where(both, d, -np.inf)), d.shape) if both.any() else None
             worst = np.unravel_index(np.nanargmin(np.where(both, d, np.inf)), d.shape) if both.any() else None
-            res["abc"][MODE_TEXT[m]] = {
+            res["abc"][mode_text(m)] = {
                 "both_fly": int(both.sum()), "helps": int(helps.sum()), "hurts": int(hurts.sum()),
                 "neutral": int((both & ~helps & ~hurts).sum()), "saves": int(saves.sum()), "breaks": int(breaks.sum()),
                 "median_benefit_radps": float(np.median(d[both])) if both.any() else None,
@@ -235,15 +248,18 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
                                                      "benefit_radps": float(d[worst]), "off_radps": float(r0[worst]),
                                                      "on_radps": float(r1[worst])},
             }
-    for a in (False, True):
-        if ("pi", a) in grids and ("pd", a) in grids:
-            fi, ri = grids[("pi", a)]
-            fd, rd = grids[("pd", a)]
-            both = fi & fd
-            res["pi_vs_pd"][f"ABC {'on' if a else 'off'}"] = {
-                "only_pi_flies": int((fi & ~fd).sum()), "only_pd_flies": int((fd & ~fi).sum()),
-                "both_fly": int(both.sum()), "pi_lower_rms": int((both & (ri < rd)).sum()),
-                "pd_lower_rms": int((both & (rd < ri)).sum())}
+    for i, ma in enumerate(modes):
+        for mb in modes[i + 1:]:
+            for a in (False, True):
+                if (ma, a) in grids and (mb, a) in grids:
+                    fa, ra = grids[(ma, a)]
+                    fb, rb = grids[(mb, a)]
+                    both = fa & fb
+                    res["versus"][f"{mode_text(ma)} against {mode_text(mb)}, ABC {'on' if a else 'off'}"] = {
+                        "a": mode_text(ma), "b": mode_text(mb),
+                        "only_a_flies": int((fa & ~fb).sum()), "only_b_flies": int((fb & ~fa).sum()),
+                        "both_fly": int(both.sum()), "a_lower_rms": int((both & (ra < rb)).sum()),
+                        "b_lower_rms": int((both & (rb < ra)).sum())}
     return res
 
 
@@ -255,7 +271,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
     dx, dy = (xs[1] - xs[0]) / 2, (ys[1] - ys[0]) / 2
     extent = (xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy)
     gs = dict(groups(cols))
-    modes = [m for m in ("pi", "pd") if any(k[0] == m for k in gs)]
+    modes = [m for m in modes_of(cols) if any(k[0] == m for k in gs)]
     abcs = [a for a in (False, True) if any(k[1] == a for k in gs)]
     figs = []
 
@@ -283,7 +299,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
             _boundary(ax, xs, ys, div, color="white", lw=1.8)
             ax.axvline(1.0, color="w", ls=":", lw=0.8)
             nf = int((~div).sum())
-            ax.set_title(f"{MODE_TEXT[m]}, ABC {'on' if a else 'off'}: flies at {nf} of {div.size}", fontsize=10)
+            ax.set_title(f"{mode_text(m)}, ABC {'on' if a else 'off'}: flies at {nf} of {div.size}", fontsize=10)
             if i == len(abcs) - 1:
                 ax.set_xlabel(label(px.name))
             if j == 0:
@@ -335,7 +351,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                 ax.axvline(1.0, color="k", ls=":", lw=0.8)
                 both = f0 & f1
                 helps = int((both & V.helps_mask(r0, r0 - d)).sum())
-                ax.set_title(f"{MODE_TEXT[m]}: ABC benefit (cycle-avg RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
+                ax.set_title(f"{mode_text(m)}: ABC benefit (cycle-avg RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
                              f"breaks {int(br.sum())} of {d.size} points", fontsize=10)
                 ax.set_xlabel(label(px.name))
                 if j == 0:
@@ -347,7 +363,7 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                        Line2D([], [], marker="P", color="#1b7837", ls="none", label="ABC saves: diverges without, flies with"),
                        Line2D([], [], marker="X", color="#b2182b", ls="none", label="ABC breaks: flies without, diverges with")]
             fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8)
-            fig.suptitle(f"{sw.name}: where the Adaptive Bias Corrector helps (blue) and hurts (red), PI against PD",
+            fig.suptitle(f"{sw.name}: where the Adaptive Bias Corrector helps (blue) and hurts (red), by controller",
                          fontsize=12)
             p = out / "map_abc_benefit.png"
             fig.savefig(p, dpi=dpi)
@@ -544,11 +560,12 @@ def _map_text(m: dict) -> list:
                     + (f" ({s['breaks_x']}, {s['breaks_y']})" if s["breaks"] else "") + ".")
             L.append(txt)
         L.append("")
-    if m["pi_vs_pd"]:
-        L += ["## PI against PD", ""]
-        for k, s in m["pi_vs_pd"].items():
-            L.append(f"- {k}: only PI flies at {s['only_pi_flies']} points, only PD at {s['only_pd_flies']}; where both fly "
-                     f"({s['both_fly']}), PI has the lower RMS at {s['pi_lower_rms']} and PD at {s['pd_lower_rms']}.")
+    if m["versus"]:
+        L += ["## The controllers against each other", ""]
+        for k, s in m["versus"].items():
+            L.append(f"- {k}: only {s['a']} flies at {s['only_a_flies']} points, only {s['b']} at {s['only_b_flies']}; "
+                     f"where both fly ({s['both_fly']}), {s['a']} has the lower RMS at {s['a_lower_rms']} and "
+                     f"{s['b']} at {s['b_lower_rms']}.")
         L.append("")
     return L
 

@@ -82,7 +82,9 @@ def run_chunk(sweep: Sweep, samples: np.ndarray, lanes_per_call: int) -> dict:
     t2 = time.perf_counter()
     cols: dict = {k: (v.tolist() if isinstance(v, np.ndarray) else list(v)) for k, v in table.items()}
     cols["controller_mode"] = [s.scenario["mode"] for s in specs]
-    cols["abc"] = [bool(s.scenario["adaptation"]) for s in specs]
+    cols["abc"] = [bool(s.controller.config().adaptive_bias.enabled) if hasattr(s.controller.config(), "adaptive_bias")
+                   else False for s in specs]
+    cols["engine"] = [r.meta.get("engine", "") for r in results]
     cols["sim_time_s"] = [float(r.sim_time_s) for r in results]
     keys: list = []
     for r in results:
@@ -97,6 +99,14 @@ def run_chunk(sweep: Sweep, samples: np.ndarray, lanes_per_call: int) -> dict:
             "resolve_s": t1 - t0, "lanes_s": t2 - t1, "wall_time_s": time.perf_counter() - t0,
             "lane_wall_time_s": float(sum(r.wall_time_s for r in results)),
             "host": socket.gethostname(), "pid": os.getpid()}
+
+
+def _engines(table) -> dict:
+    """{controller: how its lanes ran (compiled lane | python lane)} of a result table."""
+    if "engine" not in table.column_names:
+        return {}
+    modes = table.column("controller_mode").to_pylist()
+    return dict(sorted({m: e for m, e in zip(modes, table.column("engine").to_pylist())}.items()))
 
 
 def _plain(v):
@@ -302,6 +312,7 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
         "samples": n, "samples_run": run_n, "samples_resumed": int(len(done)), "chunks_run": len(chunks),
         "chunk_size": csize, "lanes_per_call": lanes_per_call, "executor": executor, "jobs": jobs,
         "lane_engine": getattr(lanes, "ENGINE", "orni.lanes"),
+        "engines": _engines(table),
         "sim_time_s_total": sim_total, "sim_time_s_run": run_sim, "wall_time_s": wall, "run_wall_time_s": run_wall,
         "scenario_s_per_wall_s": (run_sim / run_wall) if run_wall > 0 and run_n else None,
         "lane_cost_s": (lane_wall / run_n) if run_n else None,

@@ -58,7 +58,8 @@ import numpy as np
 
 from orni.runspec import RunSpec, resolve_run
 from orni.scenario import parse_scenario, resolve_scenario_path
-from orni_control.core.mrac import MODES, load_controller_mapping
+from orni_control.core.registry import names as controller_names
+from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import Validator, deep_merge, load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_dir, config_file
@@ -339,7 +340,7 @@ class Sweep:
     def _controller_base(self, sc) -> dict:
         key = ("ctrl", sc.controller_config or sc.mode, json.dumps(sc.controller_overrides, sort_keys=True, default=str))
         if key not in self._cache:
-            raw, _ = load_controller_mapping(sc.controller_config or sc.mode)
+            raw, _ = controller_mapping(sc.mode, sc.controller_config)
             self._cache[key] = deep_merge(raw, sc.controller_overrides) if sc.controller_overrides else raw
         return self._cache[key]
 
@@ -373,8 +374,8 @@ class Sweep:
             raise ConfigError(f"{self._culprit(values, 'scenario', exc)}: {exc}") from None
         ctrl: dict = {}
         for parts, val, op, where in ctrl_items:
-            if parts[0] in MODES and parts[0] != sc.mode:
-                continue                     # a pi.* key on a PD sample (and vice versa)
+            if parts[0] in controller_names() and parts[0] != sc.mode:
+                continue                     # a pi.* key on a PD sample (a controller's own section elsewhere)
             if op != "set":
                 cur = _get(ctrl, parts, _get(self._controller_base(sc), parts))
                 if cur is None:
@@ -412,13 +413,16 @@ class Sweep:
             return bool(key) and (key == rel or key.startswith((rel + ".", rel + "[")) or
                                   rel.startswith((key + ".", key + "[")))
 
-        for p in self.parameters:
-            for r, _, text in p.paths:
-                if r == root and hit(text):
-                    return f"{self.source}: 'parameters.{p.name}' ({text} = {values.get(p.name)!r})"
-        for r, _, text, _ in self.fixed:
-            if r == root and hit(text):
-                return f"{self.source}: 'set.{text}'"
+        # the root the error came from first, then the others (a scenario key such as controller.mode is
+        # resolved by the controller's side)
+        for want in [root] + [r for r in ("scenario", "aircraft", "controller") if r != root]:
+            for p in self.parameters:
+                for r, _, text in p.paths:
+                    if r == want and hit(text):
+                        return f"{self.source}: 'parameters.{p.name}' ({text} = {values.get(p.name)!r})"
+            for r, _, text, _ in self.fixed:
+                if r == want and hit(text):
+                    return f"{self.source}: 'set.{text}'"
         names = [p.name for p in self.parameters if any(q[0] == root for q in p.paths)]
         what = ", ".join(f"{n} = {values.get(n)!r}" for n in names)
         return f"{self.source}: sample with {what or 'the set values'}"
@@ -616,8 +620,8 @@ def fingerprint(sw: Sweep) -> str:
     h.update(json.dumps(sw.raw, sort_keys=True, default=str).encode())
     h.update(json.dumps(sw.scenario_raw, sort_keys=True, default=str).encode())
     h.update(json.dumps(sw.aircraft_raw, sort_keys=True, default=str).encode())
-    for mode in MODES:
-        raw, _ = load_controller_mapping(mode)
+    for mode in controller_names():
+        raw, _ = controller_mapping(mode)
         h.update(json.dumps(raw, sort_keys=True, default=str).encode())
     return h.hexdigest()[:16]
 
@@ -637,10 +641,10 @@ def validate(sw: Sweep) -> None:
     for i in range(len(rows)):
         vals = Sweep.sample_values(table, i)
         by_mode.setdefault(sw.row_mode(vals), vals)
-        if len(by_mode) == len(MODES):
+        if len(by_mode) == len(controller_names()):
             break
     for p in sw.parameters:
-        scoped = {parts[0] for root, parts, _ in p.paths if root == "controller" and parts[0] in MODES}
+        scoped = {parts[0] for root, parts, _ in p.paths if root == "controller" and parts[0] in controller_names()}
         for mode in scoped:
             if mode not in by_mode:
                 raise ConfigError(f"{sw.source}: 'parameters.{p.name}': {mode}.* applies only to {mode} samples, "

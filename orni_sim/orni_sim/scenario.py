@@ -135,7 +135,7 @@ class Scenario:
     source: str
     description: str
     mode: str
-    adaptation: bool
+    adaptation: "bool | None"       # None: the controller config decides (controller.adaptation unset)
     feedback: bool
     controller_config: "str | None"
     controller_overrides: dict
@@ -206,8 +206,12 @@ def parse_scenario(raw: dict, source: str = "scenario", name: str = "scenario") 
                 thesis[k] = v.string(f"thesis.{k}")
     nm = v.string("name", name)
 
-    mode = v.choice("controller.mode", ["pi", "pd"])
-    adaptation = v.boolean("controller.adaptation")
+    # the controller's registry name (pi, pd, indi, or package.module:Class); orni_control resolves it
+    # (orni_control.core.registry: the one list of names), this layer cannot
+    mode = v.string("controller.mode")
+    if not mode.strip():
+        raise ConfigError(f"{source}: 'controller.mode': must name a controller (pi, pd, indi, package.module:Class)")
+    adaptation = v.optional("controller.adaptation", v.boolean)
     feedback = v.boolean("controller.feedback", True)
     ctrl_cfg = v.string("controller.config", "") or None
     overrides = copy.deepcopy(v.mapping("controller.overrides", {}))

@@ -17,13 +17,16 @@ Units: thesis units (ft, slug, lbf, s, rad), body FRD (nose-up q > 0).
 
 Flat arrays (float64; flags are 0.0 / 1.0):
 
-* ``cp`` -- parameters, layout ``CP_*``, built once by ``orni_control.core.mrac.pack_controller``;
-* ``cs`` -- state, layout ``CS_*`` (the parts' attributes are views of it);
-* ``inp`` -- the controller input of one step, layout ``IN_*`` (``mrac.ControllerInput``'s fields);
-* ``st`` -- the step's status, layout ``ST_*`` (``mrac.ControllerStatus``'s numbers);
+* ``cp`` -- the MRAC's parameters, layout :data:`MRAC_PARAMS` (``CP_*``; the parts' blocks), built once by
+  ``orni_control.core.mrac.pack_controller``;
+* ``cs`` -- its state, layout :data:`MRAC_STATE` (``CS_*``; the parts' attributes are views of their blocks);
+* ``inp`` -- the controller input of one step, layout ``controller.INPUT`` (``IN_*``);
+* ``st`` -- the step's status, layout ``controller.STATUS`` (``ST_*``; ``ControllerStatus``'s numbers);
 * ``Pc`` -- the NOMINAL flight-model parameter vector (``orni_sim.model._kernels.pack_params`` of the
   controller's aircraft): the tail model the inverse inverts and the multibody inertia;
-* pilot ``pp`` (layout ``PP_*``) and ``tab`` (2 x n: times, commands of a CSV pilot).
+* pilot ``pp`` (layout :data:`PILOT_PARAMS`, ``PP_*``) and ``tab`` (2 x n: times, commands of a CSV pilot).
+
+Every offset is generated from the layouts below (``Layout.export``): no slot is numbered by hand.
 """
 from __future__ import annotations
 
@@ -33,65 +36,81 @@ import sys
 import numpy as np
 
 from orni_sim.base.kernelkit import KernelSet
+from orni_sim.base.layout import Block, F, Layout
 from orni_sim.model import _kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
+
+from orni_control.core.controller import INPUT, STATUS, STEP_SIGNATURE
 
 kernel = KernelSet(__name__, __file__, depends_on=(_sk,))
 
 # ---------------------------------------------------------------- codes
 #: PD derivative sources (index = code; ``pid.DERIVATIVE_SOURCES``)
 SRC_MEASURED_ACCEL, SRC_DIFFERENCE, SRC_MEASUREMENT, SRC_IMPLICIT = range(4)
+#: the MRAC's error-feedback law (``CP_LAW``): PI (Table 15) or PD (Table 16)
+LAW_PI, LAW_PD = range(2)
 #: pilot kinds (``pilot.*.kind``)
 PILOT_NONE, PILOT_DOUBLET, PILOT_STEP, PILOT_RAMP, PILOT_CSV = range(5)
 
-# ---------------------------------------------------------------- cp: parameters
-(CP_DT, CP_MODE_PD, CP_FEEDBACK, CP_DESIRED_ERROR,
- CP_REF_OMEGA, CP_REF_A,
- CP_PI_KP, CP_PI_KI, CP_PI_ANTI_WINDUP,
- CP_PD_KP, CP_PD_KD, CP_PD_SOURCE, CP_PD_B,
- CP_ABC_ENABLED, CP_ABC_ETA, CP_ABC_STEP_GAIN, CP_ABC_DEAD_ZONE, CP_ABC_SIGMA, CP_ABC_LIMIT, CP_ABC_ANTI_WINDUP,
- CP_LAT_ENABLED, CP_LAT_KP, CP_LAT_KI, CP_LAT_KR, CP_LAT_LIMIT, CP_LAT_BETA_REF) = range(26)
-CP_INV = 26           # the dynamic inverse's parameters, layout IP_* (``DynamicInverse`` owns such a block)
-(IP_MIN, IP_MAX, IP_RATE_MAX, IP_FLOOR, IP_COUPLING, IP_MULTIBODY, IP_PREDICT, IP_DESIGN_SIGN,
- IP_IB_XX, IP_IB_YY, IP_IB_ZZ, IP_IW_XX, IP_IW_YY, IP_IW_ZZ, IP_PAR_YY, IP_PAR_XX, IP_PAR_ZZ) = range(17)
-N_IP = 17
-N_CP = CP_INV + N_IP
+# ---------------------------------------------------------------- the parts' parameter and state blocks
+# Each part owns its blocks; a controller's cp / cs are built of them (orni_sim.base.layout).
+REF_PARAMS = Layout("reference model", [F("omega_radps", unit="rad/s", doc="w_m = 2.2 / t_r"),
+                                        F("a", doc="exp(-w_m dt), the exact ZOH pole")])
+REF_STATE = Layout("reference model state", [F("q_m_radps", unit="rad/s")])
+PI_PARAMS = Layout("PI", [F("kp_per_s", unit="1/s"), F("ki_per_s2", unit="1/s^2"),
+                          F("anti_windup", kind="flag", doc="freeze on a tail limit or low authority")])
+PI_STATE = Layout("PI state", [F("integral_rad", unit="rad"), F("freeze", kind="flag")])
+PD_PARAMS = Layout("PD", [F("kp_per_s", unit="1/s"), F("kd"), F("source", kind="code", doc="SRC_*"),
+                          F("b", doc="the derivative low-pass pole exp(-2 pi f_c dt)")])
+PD_STATE = Layout("PD state", [F("e_prev_radps", unit="rad/s"), F("has_e_prev", kind="flag"),
+                               F("y_radps2", unit="rad/s^2", doc="the filtered derivative"), F("has_y", kind="flag")])
+ABC_PARAMS = Layout("ABC", [F("enabled", kind="flag"), F("eta"), F("step_gain", doc="dt (continuous) or 1 (per step)"),
+                            F("dead_zone_radps2", unit="rad/s^2"), F("sigma_per_s", unit="1/s"),
+                            F("limit_radps2", unit="rad/s^2"), F("anti_windup", kind="flag")])
+ABC_STATE = Layout("ABC state", [F("u_ad_radps2", unit="rad/s^2"), F("limited", kind="flag")])
+LAT_PARAMS = Layout("lateral PI", [F("enabled", kind="flag"), F("kp"), F("ki_per_s", unit="1/s"),
+                                   F("kr_s", unit="s", doc="yaw-rate gain"), F("limit_rad", unit="rad"),
+                                   F("beta_ref_rad", unit="rad")])
+LAT_STATE = Layout("lateral PI state", [F("integral_rad_s", unit="rad s"), F("saturated", kind="flag"),
+                                        F("error_rad", unit="rad")])
+INV_PARAMS = Layout("dynamic inverse", [
+    F("min_rad", unit="rad"), F("max_rad", unit="rad"), F("rate_max_radps", unit="rad/s", doc="0 = none"),
+    F("floor_lbf_ft_per_rad", unit="lbf ft/rad"), F("coupling", kind="flag"), F("multibody", kind="flag"),
+    F("predict", kind="flag", doc="mid-step prediction"), F("design_sign", doc="sign of dM/di_t at the design speed"),
+    F("ib_xx", unit="slug ft^2"), F("ib_yy", unit="slug ft^2"), F("ib_zz", unit="slug ft^2"),
+    F("iw_xx", unit="slug ft^2"), F("iw_yy", unit="slug ft^2"), F("iw_zz", unit="slug ft^2"),
+    F("par_yy", unit="slug ft^2", doc="the wing cgs' parallel-axis terms"), F("par_xx", unit="slug ft^2"),
+    F("par_zz", unit="slug ft^2")])
+INV_STATE = Layout("dynamic inverse state", [F("has_prev", kind="flag"),
+                                             F("prev", 6, doc="airspeed, alpha, beta, wing moment, flap angle, flap rate")])
+INV_PARAMS.export(globals(), "IP_")
+INV_STATE.export(globals(), "IS_")
 
-# ---------------------------------------------------------------- cs: state
-(CS_REF_QM,
- CS_PI_INTEGRAL, CS_PI_FREEZE,
- CS_PD_E_PREV, CS_PD_HAS_E_PREV, CS_PD_Y, CS_PD_HAS_Y,
- CS_ABC_U, CS_ABC_LIMITED,
- CS_LAT_INTEGRAL, CS_LAT_SATURATED, CS_LAT_ERROR,
- CS_V_PREV, CS_HAS_V_PREV, CS_UAD_PREV, CS_IT_PREV, CS_HAS_IT_PREV, CS_SAT_SIGN) = range(18)
-CS_INV = 18           # the dynamic inverse's state, layout IS_*
-IS_HAS_PREV = 0
-IS_PREV = 1           # 6: airspeed, alpha, beta, wing moment, flap angle, flap rate of the previous sample
-N_IS = 7
-N_CS = CS_INV + N_IS
-#: each part's slice of cs (a part's state attributes are views of it)
-CS_PI, N_CS_PI = CS_PI_INTEGRAL, 2
-CS_PD, N_CS_PD = CS_PD_E_PREV, 4
-CS_ABC, N_CS_ABC = CS_ABC_U, 2
-CS_LAT, N_CS_LAT = CS_LAT_INTEGRAL, 3
-
-# ---------------------------------------------------------------- inp: the controller input
-(IN_STEP, IN_T, IN_U, IN_V, IN_W, IN_P, IN_Q, IN_R, IN_PDOT, IN_QDOT, IN_RDOT, IN_PHI, IN_THETA, IN_PSI,
- IN_AIRSPEED, IN_ALPHA, IN_BETA, IN_FLAP, IN_FLAP_RATE, IN_FLAP_PHASE, IN_FLAP_FREQ,
- IN_MPORT_X, IN_MPORT_Y, IN_MPORT_Z, IN_MSTBD_X, IN_MSTBD_Y, IN_MSTBD_Z, IN_MTAIL_X, IN_MTAIL_Y, IN_MTAIL_Z,
- IN_IT, IN_ROLL) = range(32)
-N_IN = 32
-
-# ---------------------------------------------------------------- st: the status of a step
-(ST_Q_CMD, ST_Q_M, ST_QDOT_M, ST_Q, ST_U_PID, ST_U_AD, ST_V, ST_E, ST_E_M, ST_EFFECTIVENESS,
- ST_IT_CMD, ST_ROLL_CMD, ST_SIDESLIP_ERROR,
- ST_SATURATED, ST_RATE_LIMITED, ST_ROLL_SATURATED, ST_GUARD, ST_ABC_LIMITED,
- ST_IT_UNLIMITED, ST_M_REQ, ST_IYY, ST_SAT_DIR) = range(22)
-N_ST = 22
+# ---------------------------------------------------------------- the MRAC's cp (parameters) and cs (state)
+MRAC_PARAMS = Layout("MRAC parameters", [
+    F("dt", unit="s"), F("law", kind="code", doc="LAW_PI | LAW_PD"), F("feedback", kind="flag"),
+    F("desired_error", kind="flag", doc="e_m from (dq_m/dt + u_pid), not v"),
+    Block("ref", REF_PARAMS), Block("pi", PI_PARAMS), Block("pd", PD_PARAMS), Block("abc", ABC_PARAMS),
+    Block("lat", LAT_PARAMS), Block("inv", INV_PARAMS)])
+MRAC_STATE = Layout("MRAC state", [
+    Block("ref", REF_STATE), Block("pi", PI_STATE), Block("pd", PD_STATE), Block("abc", ABC_STATE),
+    Block("lat", LAT_STATE),
+    F("v_prev_radps2", unit="rad/s^2", doc="the pseudo-control in force over the last step"),
+    F("has_v_prev", kind="flag"), F("u_ad_prev_radps2", unit="rad/s^2"), F("it_prev_rad", unit="rad"),
+    F("has_it_prev", kind="flag"), F("sat_sign", kind="code", doc="the ABC anti-windup's push direction"),
+    Block("inv", INV_STATE)])
+MRAC_PARAMS.export(globals(), "CP_")
+MRAC_STATE.export(globals(), "CS_")
+# the controller input and the status of a step (orni_control.core.controller)
+INPUT.export(globals(), "IN_")
+STATUS.export(globals(), "ST_")
 
 # ---------------------------------------------------------------- pilot parameters
-(PP_KIND, PP_AMPLITUDE, PP_START, PP_HALF, PP_SLOPE, PP_END, PP_HOLD, PP_N) = range(8)
-N_PP = 8
+PILOT_PARAMS = Layout("pilot", [
+    F("kind", kind="code", doc="PILOT_*"), F("amplitude_radps", unit="rad/s"), F("start_s", unit="s"),
+    F("half_duration_s", unit="s"), F("slope_radps2", unit="rad/s^2"), F("end_s", unit="s"),
+    F("hold", kind="flag", doc="csv: hold between samples"), F("n", kind="int", doc="csv: samples in tab")])
+PILOT_PARAMS.export(globals(), "PP_")
 
 
 # ================================================================= the parts
@@ -198,20 +217,65 @@ def rigid_inertia_terms(ip, flap_angle_rad, flap_rate_radps, p_radps, q_radps, r
 
 
 @kernel
+def guarded_effectiveness(ip, dM):
+    """(dM/di_t to divide by, guard 0/1): dM itself, or the floor with dM's sign (the design sign when dM is
+    exactly 0) when |dM| is below it (lbf ft/rad; ``ip``: INV_PARAMS)."""
+    floor = ip[IP_FLOOR_LBF_FT_PER_RAD]
+    if abs(dM) < floor:
+        sgn = ip[IP_DESIGN_SIGN] if dM == 0.0 else (1.0 if dM > 0.0 else -1.0)
+        return sgn * floor, 1.0
+    return dM, 0.0
+
+
+@kernel
+def limit_tail(ip, it_raw, it_prev_rad, dt_s):
+    """The tail command's limits, in this order: rate (|i_t - i_t_prev| <= rate_max dt, if rate_max > 0),
+    then angle [min, max]; a non-finite demand holds the previous command.  Returns (i_t rad,
+    rate_limited, saturated, saturation direction +1 / -1 / 0); ``ip``: INV_PARAMS."""
+    it = it_raw
+    rate_limited = 0.0
+    sat_dir = 0.0
+    rate_max = ip[IP_RATE_MAX_RADPS]
+    if rate_max > 0.0:
+        dmax = rate_max * dt_s
+        if it > it_prev_rad + dmax:
+            it = it_prev_rad + dmax
+            rate_limited = 1.0
+            sat_dir = 1.0
+        elif it < it_prev_rad - dmax:
+            it = it_prev_rad - dmax
+            rate_limited = 1.0
+            sat_dir = -1.0
+    saturated = 0.0
+    if it > ip[IP_MAX_RAD]:
+        it = ip[IP_MAX_RAD]
+        saturated = 1.0
+        sat_dir = 1.0
+    elif it < ip[IP_MIN_RAD]:
+        it = ip[IP_MIN_RAD]
+        saturated = 1.0
+        sat_dir = -1.0
+    if not math.isfinite(it):
+        it = it_prev_rad if math.isfinite(it_prev_rad) else 0.0
+        saturated = 1.0
+    return it, rate_limited, saturated, sat_dir
+
+
+@kernel
 def inverse_solve(ip, ist, Pc, inp, v_radps2, it_prev_rad, dt_s, res):
-    """Dynamic inverse (eq 81): pseudo-control v (rad/s^2) -> tail angle (rad) into ``res`` (the ST_*
-    slots ST_EFFECTIVENESS, ST_IT_CMD, ST_SATURATED, ST_RATE_LIMITED, ST_GUARD, ST_IT_UNLIMITED, ST_M_REQ,
-    ST_IYY, ST_SAT_DIR).  ``ip``: parameters (IP_*); ``ist``: state (IS_*: the previous sample, for the
+    """Dynamic inverse (eq 81): pseudo-control v (rad/s^2) -> tail angle (rad) into ``res`` (the STATUS
+    slots control_effectiveness, tail_pitch_cmd, the saturation / rate-limit / guard flags and the
+    ``internal`` block).  ``ip``: parameters (IP_*); ``ist``: state (IS_*: the previous sample, for the
     mid-step prediction x_k + (x_k - x_{k-1}) / 2, kept whether the prediction is on or not)."""
-    p = inp[IN_P]
-    q = inp[IN_Q]
-    r = inp[IN_R]
-    V = inp[IN_AIRSPEED]
-    alpha = inp[IN_ALPHA]
-    beta = inp[IN_BETA]
-    Mw = inp[IN_MPORT_Y] + inp[IN_MSTBD_Y]
-    gam = inp[IN_FLAP]
-    gdot = inp[IN_FLAP_RATE]
+    p = inp[IN_OMEGA_BODY_RADPS_P]
+    q = inp[IN_OMEGA_BODY_RADPS_Q]
+    r = inp[IN_OMEGA_BODY_RADPS_R]
+    V = inp[IN_AIRSPEED_FTS]
+    alpha = inp[IN_ALPHA_RAD]
+    beta = inp[IN_BETA_RAD]
+    Mw = inp[IN_MOMENT_PORT_LBF_FT_Y] + inp[IN_MOMENT_STBD_LBF_FT_Y]
+    gam = inp[IN_FLAP_ANGLE_RAD]
+    gdot = inp[IN_FLAP_RATE_RADPS]
     had = ist[IS_HAS_PREV] != 0.0
     pV = ist[IS_PREV]
     pa = ist[IS_PREV + 1]
@@ -234,8 +298,8 @@ def inverse_solve(ip, ist, Pc, inp, v_radps2, it_prev_rad, dt_s, res):
         gam = gam + 0.5 * (gam - pg)
         gdot = gdot + 0.5 * (gdot - pgd)
     if ip[IP_MULTIBODY] != 0.0:
-        om = 2.0 * math.pi * inp[IN_FLAP_FREQ]
-        Iyy, M_other = _sk.pitch_inertia_terms(Pc, p, q, r, inp[IN_U], inp[IN_V], inp[IN_W], gam, gdot,
+        om = 2.0 * math.pi * inp[IN_FLAP_FREQ_HZ]
+        Iyy, M_other = _sk.pitch_inertia_terms(Pc, p, q, r, inp[IN_VEL_BODY_FTS_U], inp[IN_VEL_BODY_FTS_V], inp[IN_VEL_BODY_FTS_W], gam, gdot,
                                                -om * om * gam, 0.0, 0.0, 0.0)
         if ip[IP_COUPLING] == 0.0:
             M_other = 0.0
@@ -243,49 +307,18 @@ def inverse_solve(ip, ist, Pc, inp, v_radps2, it_prev_rad, dt_s, res):
         Iyy, M_other = rigid_inertia_terms(ip, gam, gdot, p, q, r)
     M_req = Iyy * v_radps2 - Mw - M_other
     M0, dM = _sk.tail_pitch_moment(Pc, V, alpha, beta, 0.0, 1.0, 1.0)
-    floor = ip[IP_FLOOR]
-    guard = abs(dM) < floor
-    if guard:
-        sgn = ip[IP_DESIGN_SIGN] if dM == 0.0 else (1.0 if dM > 0.0 else -1.0)
-        d_use = sgn * floor
-    else:
-        d_use = dM
+    d_use, guard = guarded_effectiveness(ip, dM)
     it_raw = (M_req - M0) / d_use
-    it = it_raw
-    rate_limited = 0.0
-    sat_dir = 0.0
-    rate_max = ip[IP_RATE_MAX]
-    if rate_max > 0.0:
-        dmax = rate_max * dt_s
-        if it > it_prev_rad + dmax:
-            it = it_prev_rad + dmax
-            rate_limited = 1.0
-            sat_dir = 1.0
-        elif it < it_prev_rad - dmax:
-            it = it_prev_rad - dmax
-            rate_limited = 1.0
-            sat_dir = -1.0
-    saturated = 0.0
-    if it > ip[IP_MAX]:
-        it = ip[IP_MAX]
-        saturated = 1.0
-        sat_dir = 1.0
-    elif it < ip[IP_MIN]:
-        it = ip[IP_MIN]
-        saturated = 1.0
-        sat_dir = -1.0
-    if not math.isfinite(it):
-        it = it_prev_rad if math.isfinite(it_prev_rad) else 0.0
-        saturated = 1.0
-    res[ST_EFFECTIVENESS] = dM
-    res[ST_IT_CMD] = it
-    res[ST_SATURATED] = saturated
-    res[ST_RATE_LIMITED] = rate_limited
-    res[ST_GUARD] = 1.0 if guard else 0.0
-    res[ST_IT_UNLIMITED] = it_raw
-    res[ST_M_REQ] = M_req
-    res[ST_IYY] = Iyy
-    res[ST_SAT_DIR] = sat_dir
+    it, rate_limited, saturated, sat_dir = limit_tail(ip, it_raw, it_prev_rad, dt_s)
+    res[ST_CONTROL_EFFECTIVENESS_LBF_FT_PER_RAD] = dM
+    res[ST_TAIL_PITCH_CMD_RAD] = it
+    res[ST_TAIL_PITCH_SATURATED] = saturated
+    res[ST_TAIL_PITCH_RATE_LIMITED] = rate_limited
+    res[ST_INVERSE_GUARD_ACTIVE] = guard
+    res[ST_INTERNAL_TAIL_PITCH_UNLIMITED_RAD] = it_raw
+    res[ST_INTERNAL_TAIL_MOMENT_REQUIRED_LBF_FT] = M_req
+    res[ST_INTERNAL_PITCH_INERTIA_SLUG_FT2] = Iyy
+    res[ST_INTERNAL_SATURATION_DIRECTION] = sat_dir
 
 
 @kernel
@@ -308,86 +341,86 @@ def lateral_step(enabled, kp, ki, kr, dt_s, limit, beta_ref_rad, integral, beta_
 
 
 # ================================================================= the MRAC step
-@kernel
+@kernel.typed(STEP_SIGNATURE)
 def mrac_step(cp, cs, Pc, inp, q_cmd_radps, st):
     """One MRAC step (``mrac.MRAC.update``): state ``cs`` advanced, the status into ``st``.
 
     ABC on the modelling error of the pseudo-control in force over the last step, reference model,
     PI/PD, v = dq_m/dt + u_pid + u_ad, dynamic inverse, PI anti-windup, lateral PI."""
     dt = cp[CP_DT]
-    q = inp[IN_Q]
-    qdot_meas = inp[IN_QDOT]
+    q = inp[IN_OMEGA_BODY_RADPS_Q]
+    qdot_meas = inp[IN_OMEGA_DOT_BODY_RADPS2_Q]
     if cs[CS_HAS_IT_PREV] == 0.0:
-        cs[CS_IT_PREV] = inp[IN_IT]
+        cs[CS_IT_PREV_RAD] = inp[IN_TAIL_PITCH_RAD]
         cs[CS_HAS_IT_PREV] = 1.0
     # Adaptive Bias Corrector: modelling error of the pseudo-control in force over the last step
     if cs[CS_HAS_V_PREV] == 0.0:
         e_m = 0.0
     elif cp[CP_DESIRED_ERROR] != 0.0:
-        e_m = cs[CS_V_PREV] - cs[CS_UAD_PREV] - qdot_meas
+        e_m = cs[CS_V_PREV_RADPS2] - cs[CS_U_AD_PREV_RADPS2] - qdot_meas
     else:
-        e_m = cs[CS_V_PREV] - qdot_meas
+        e_m = cs[CS_V_PREV_RADPS2] - qdot_meas
     en = cp[CP_ABC_ENABLED]
-    u_new, lim = abc_step(en, cp[CP_ABC_ETA], cp[CP_ABC_STEP_GAIN], cp[CP_ABC_DEAD_ZONE], cp[CP_ABC_SIGMA],
-                          cp[CP_ABC_LIMIT], cp[CP_ABC_ANTI_WINDUP], cs[CS_ABC_U], e_m, cs[CS_SAT_SIGN])
-    cs[CS_ABC_U] = u_new
+    u_new, lim = abc_step(en, cp[CP_ABC_ETA], cp[CP_ABC_STEP_GAIN], cp[CP_ABC_DEAD_ZONE_RADPS2], cp[CP_ABC_SIGMA_PER_S],
+                          cp[CP_ABC_LIMIT_RADPS2], cp[CP_ABC_ANTI_WINDUP], cs[CS_ABC_U_AD_RADPS2], e_m, cs[CS_SAT_SIGN])
+    cs[CS_ABC_U_AD_RADPS2] = u_new
     cs[CS_ABC_LIMITED] = lim
     u_ad = u_new if en != 0.0 else 0.0
     # reference model and PI/PD
-    q_m = cs[CS_REF_QM]
-    qdot_m, q_next = reference_step(cp[CP_REF_OMEGA], cp[CP_REF_A], q_m, q_cmd_radps)
-    cs[CS_REF_QM] = q_next
+    q_m = cs[CS_REF_Q_M_RADPS]
+    qdot_m, q_next = reference_step(cp[CP_REF_OMEGA_RADPS], cp[CP_REF_A], q_m, q_cmd_radps)
+    cs[CS_REF_Q_M_RADPS] = q_next
     e = q_m - q
     if cp[CP_FEEDBACK] == 0.0:
         u_pid = 0.0
-    elif cp[CP_MODE_PD] == 0.0:
-        u_pid, integ = pi_step(cp[CP_PI_KP], cp[CP_PI_KI], dt, cs[CS_PI_INTEGRAL], cs[CS_PI_FREEZE], e)
-        cs[CS_PI_INTEGRAL] = integ
+    elif cp[CP_LAW] == LAW_PI:
+        u_pid, integ = pi_step(cp[CP_PI_KP_PER_S], cp[CP_PI_KI_PER_S2], dt, cs[CS_PI_INTEGRAL_RAD], cs[CS_PI_FREEZE], e)
+        cs[CS_PI_INTEGRAL_RAD] = integ
     else:
-        u_pid, ep, hep, y, hy = pd_step(cp[CP_PD_KP], cp[CP_PD_KD], dt, cp[CP_PD_SOURCE], cp[CP_PD_B],
-                                        cs[CS_PD_E_PREV], cs[CS_PD_HAS_E_PREV], cs[CS_PD_Y], cs[CS_PD_HAS_Y],
+        u_pid, ep, hep, y, hy = pd_step(cp[CP_PD_KP_PER_S], cp[CP_PD_KD], dt, cp[CP_PD_SOURCE], cp[CP_PD_B],
+                                        cs[CS_PD_E_PREV_RADPS], cs[CS_PD_HAS_E_PREV], cs[CS_PD_Y_RADPS2], cs[CS_PD_HAS_Y],
                                         e, qdot_m, qdot_meas)
-        cs[CS_PD_E_PREV] = ep
+        cs[CS_PD_E_PREV_RADPS] = ep
         cs[CS_PD_HAS_E_PREV] = hep
-        cs[CS_PD_Y] = y
+        cs[CS_PD_Y_RADPS2] = y
         cs[CS_PD_HAS_Y] = hy
     v = qdot_m + u_pid + u_ad
     # dynamic inverse
-    inverse_solve(cp[CP_INV:CP_INV + N_IP], cs[CS_INV:CS_INV + N_IS], Pc, inp, v, cs[CS_IT_PREV], dt, st)
-    it_cmd = st[ST_IT_CMD]
-    sat_dir = st[ST_SAT_DIR]
-    eff = st[ST_EFFECTIVENESS]
+    inverse_solve(cp[CP_INV:CP_INV + N_IP], cs[CS_INV:CS_INV + N_IS], Pc, inp, v, cs[CS_IT_PREV_RAD], dt, st)
+    it_cmd = st[ST_TAIL_PITCH_CMD_RAD]
+    sat_dir = st[ST_INTERNAL_SATURATION_DIRECTION]
+    eff = st[ST_CONTROL_EFFECTIVENESS_LBF_FT_PER_RAD]
     if sat_dir != 0.0 and eff != 0.0:
         cs[CS_SAT_SIGN] = sat_dir if eff > 0.0 else -sat_dir
     else:
         cs[CS_SAT_SIGN] = 0.0
-    if cp[CP_MODE_PD] == 0.0 and cp[CP_PI_ANTI_WINDUP] != 0.0:
+    if cp[CP_LAW] == LAW_PI and cp[CP_PI_ANTI_WINDUP] != 0.0:
         # no integration while the tail is on a limit or its authority is below the floor
-        cs[CS_PI_FREEZE] = 1.0 if (sat_dir != 0.0 or st[ST_GUARD] != 0.0) else 0.0
+        cs[CS_PI_FREEZE] = 1.0 if (sat_dir != 0.0 or st[ST_INVERSE_GUARD_ACTIVE] != 0.0) else 0.0
     # lateral
-    roll, integ, sat, err = lateral_step(cp[CP_LAT_ENABLED], cp[CP_LAT_KP], cp[CP_LAT_KI], cp[CP_LAT_KR], dt,
-                                         cp[CP_LAT_LIMIT], cp[CP_LAT_BETA_REF], cs[CS_LAT_INTEGRAL],
-                                         inp[IN_BETA], inp[IN_R])
-    cs[CS_LAT_INTEGRAL] = integ
+    roll, integ, sat, err = lateral_step(cp[CP_LAT_ENABLED], cp[CP_LAT_KP], cp[CP_LAT_KI_PER_S], cp[CP_LAT_KR_S], dt,
+                                         cp[CP_LAT_LIMIT_RAD], cp[CP_LAT_BETA_REF_RAD], cs[CS_LAT_INTEGRAL_RAD_S],
+                                         inp[IN_BETA_RAD], inp[IN_OMEGA_BODY_RADPS_R])
+    cs[CS_LAT_INTEGRAL_RAD_S] = integ
     cs[CS_LAT_SATURATED] = sat
-    cs[CS_LAT_ERROR] = err
-    cs[CS_V_PREV] = v
+    cs[CS_LAT_ERROR_RAD] = err
+    cs[CS_V_PREV_RADPS2] = v
     cs[CS_HAS_V_PREV] = 1.0
-    cs[CS_UAD_PREV] = u_ad
-    cs[CS_IT_PREV] = it_cmd
-    st[ST_Q_CMD] = q_cmd_radps
-    st[ST_Q_M] = q_m
-    st[ST_QDOT_M] = qdot_m
-    st[ST_Q] = q
-    st[ST_U_PID] = u_pid
-    st[ST_U_AD] = u_ad
-    st[ST_V] = v
-    st[ST_E] = e
-    st[ST_E_M] = e_m
-    st[ST_ROLL_CMD] = roll
-    st[ST_SIDESLIP_ERROR] = err
-    st[ST_ROLL_SATURATED] = sat
-    st[ST_ABC_LIMITED] = lim
+    cs[CS_U_AD_PREV_RADPS2] = u_ad
+    cs[CS_IT_PREV_RAD] = it_cmd
+    st[ST_Q_CMD_RADPS] = q_cmd_radps
+    st[ST_Q_MODEL_RADPS] = q_m
+    st[ST_QDOT_MODEL_RADPS2] = qdot_m
+    st[ST_Q_RADPS] = q
+    st[ST_U_PID_RADPS2] = u_pid
+    st[ST_U_AD_RADPS2] = u_ad
+    st[ST_V_RADPS2] = v
+    st[ST_TRACKING_ERROR_RADPS] = e
+    st[ST_MODELLING_ERROR_RADPS2] = e_m
+    st[ST_TAIL_ROLL_CMD_RAD] = roll
+    st[ST_SIDESLIP_ERROR_RAD] = err
+    st[ST_TAIL_ROLL_SATURATED] = sat
+    st[ST_ADAPTIVE_BIAS_LIMITED] = lim
 
 
 # ================================================================= the pilot
@@ -400,17 +433,17 @@ def pilot_command(pp, tab, t_s):
     first ``PP_N`` columns) interpolated linearly or held, held constant outside; none: 0."""
     kind = pp[PP_KIND]
     if kind == PILOT_DOUBLET:
-        t1 = pp[PP_START] + pp[PP_HALF]
-        t2 = t1 + pp[PP_HALF]
-        if t_s < pp[PP_START] or t_s >= t2:
+        t1 = pp[PP_START_S] + pp[PP_HALF_DURATION_S]
+        t2 = t1 + pp[PP_HALF_DURATION_S]
+        if t_s < pp[PP_START_S] or t_s >= t2:
             return 0.0
-        return pp[PP_AMPLITUDE] if t_s < t1 else -pp[PP_AMPLITUDE]
+        return pp[PP_AMPLITUDE_RADPS] if t_s < t1 else -pp[PP_AMPLITUDE_RADPS]
     if kind == PILOT_STEP:
-        return pp[PP_AMPLITUDE] if t_s >= pp[PP_START] else 0.0
+        return pp[PP_AMPLITUDE_RADPS] if t_s >= pp[PP_START_S] else 0.0
     if kind == PILOT_RAMP:
-        if t_s < pp[PP_START]:
+        if t_s < pp[PP_START_S]:
             return 0.0
-        return pp[PP_SLOPE] * (min(t_s, pp[PP_END]) - pp[PP_START])
+        return pp[PP_SLOPE_RADPS2] * (min(t_s, pp[PP_END_S]) - pp[PP_START_S])
     if kind == PILOT_CSV:
         n = int(pp[PP_N])
         if t_s <= tab[0, 0]:
@@ -462,16 +495,6 @@ def kernels_for(backend: "str | None"):
 
 
 # ================================================================= packing (plain Python)
-def pack_input(inp, out: "np.ndarray | None" = None) -> np.ndarray:
-    """A ``ControllerInput``-like object (thesis units, FRD) as the IN_* array."""
-    a = np.empty(N_IN) if out is None else out
-    a[:] = (inp.step, inp.t_s, *inp.vel_body_fts, *inp.omega_body_radps, *inp.omega_dot_body_radps2,
-            *inp.euler_rad, inp.airspeed_fts, inp.alpha_rad, inp.beta_rad, inp.flap_angle_rad,
-            inp.flap_rate_radps, inp.flap_phase_rad, inp.flap_freq_hz, *inp.moment_port_lbf_ft,
-            *inp.moment_stbd_lbf_ft, *inp.moment_tail_lbf_ft, inp.tail_pitch_rad, inp.tail_roll_rad)
-    return a
-
-
 class StateSlots:
     """A part's state as a float array: its own, or a view of the MRAC's ``cs`` after :meth:`bind_state`
     (so that the part's attributes show the state the compiled MRAC step advances)."""

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
+from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
 
 ERROR_SIGNALS = ("desired", "pseudo_control")
@@ -49,10 +50,14 @@ class ABCConfig:
     update: str = param("discrete", choices=UPDATES, doc="eq 82 as a per-step recursion or a continuous integral")
 
 
+_U, _LIM = K.ABC_STATE.offset("u_ad_radps2"), K.ABC_STATE.offset("limited")
+
+
 class AdaptiveBiasCorrector(StateSlots):
     """The ABC (per-step or continuous update) with optional dead-zone, sigma-mod, projection, anti-windup."""
 
-    N_STATE = 2      # u_ad (rad/s^2), limited (0/1)
+    PARAMS, STATE = K.ABC_PARAMS, K.ABC_STATE      # its blocks of a controller's cp / cs
+    N_STATE = STATE.size
 
     def __init__(self, learning_rate: float, dt_s: float, enabled: bool = True, *,
                  dead_zone_radps2: float = 0.0, sigma_per_s: float = 0.0,
@@ -73,21 +78,27 @@ class AdaptiveBiasCorrector(StateSlots):
         self._K = kernels_for(backend)
         self._init_state()
 
+    def params(self) -> dict:
+        """Its PARAMS block by name."""
+        return {"enabled": self.enabled, "eta": self.eta, "step_gain": self.step_gain,
+                "dead_zone_radps2": self.dead_zone, "sigma_per_s": self.sigma, "limit_radps2": self.limit,
+                "anti_windup": self.anti_windup}
+
     @property
     def u_ad_radps2(self) -> float:
-        return float(self._s[0])
+        return float(self._s[_U])
 
     @u_ad_radps2.setter
     def u_ad_radps2(self, value: float) -> None:
-        self._s[0] = float(value)
+        self._s[_U] = float(value)
 
     @property
     def limited(self) -> bool:
-        return bool(self._s[1] != 0.0)
+        return bool(self._s[_LIM] != 0.0)
 
     def reset(self, u0_radps2: float = 0.0) -> None:
-        self._s[0] = float(u0_radps2)
-        self._s[1] = 0.0
+        self._s[_U] = float(u0_radps2)
+        self._s[_LIM] = 0.0
 
     @property
     def output_radps2(self) -> float:
@@ -103,7 +114,7 @@ class AdaptiveBiasCorrector(StateSlots):
         when dM/di_t > 0; the facade passes the sign already mapped to u_ad's direction.
         """
         s = self._s
-        s[0], s[1] = self._K.abc_step(1.0 if self.enabled else 0.0, self.eta, self.step_gain, self.dead_zone,
-                                      self.sigma, self.limit, 1.0 if self.anti_windup else 0.0, s[0],
-                                      float(e_m_radps2), float(saturation_sign))
-        return float(s[0]) if self.enabled else 0.0
+        s[_U], s[_LIM] = self._K.abc_step(1.0 if self.enabled else 0.0, self.eta, self.step_gain, self.dead_zone,
+                                          self.sigma, self.limit, 1.0 if self.anti_windup else 0.0, s[_U],
+                                          float(e_m_radps2), float(saturation_sign))
+        return float(s[_U]) if self.enabled else 0.0

@@ -63,6 +63,7 @@ from orni_sim.model.fastdyn import FastDynamics
 
 from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core.controller import pack_input
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,32 +115,28 @@ def uses_multibody(aircraft, config: InverseConfig) -> bool:
 
 
 def inverse_params(aircraft, config: InverseConfig) -> np.ndarray:
-    """The inverse's parameter block (``_kernels.IP_*``) of a RESOLVED config and the nominal aircraft."""
+    """The inverse's parameter block (``_kernels.INV_PARAMS``) of a RESOLVED config and the nominal aircraft."""
     m = aircraft.mass
     Ib, Iw = m.body_inertia_slug_ft2, m.wing_inertia_slug_ft2
     hp, hs, mw = m.hinge_port_ft, m.hinge_stbd_ft, m.wing_slug
     # sign used when dM/di_t is exactly zero: its sign at the trim airspeed
     _, d_design = tail_model.tail_pitch_moment(aircraft.sim.trim_airspeed_fts, 0.0, 0.0, 0.0, aircraft.tail)
-    ip = np.zeros(K.N_IP)
-    ip[K.IP_MIN] = config.tail_pitch_min_rad
-    ip[K.IP_MAX] = config.tail_pitch_max_rad
-    ip[K.IP_RATE_MAX] = config.tail_pitch_rate_max_radps
-    ip[K.IP_FLOOR] = config.effectiveness_floor_lbf_ft_per_rad
-    ip[K.IP_COUPLING] = 1.0 if config.include_inertia_coupling else 0.0
-    ip[K.IP_MULTIBODY] = 1.0 if uses_multibody(aircraft, config) else 0.0
-    ip[K.IP_PREDICT] = 1.0 if config.predict_half_step else 0.0
-    ip[K.IP_DESIGN_SIGN] = 1.0 if d_design >= 0.0 else -1.0
-    ip[K.IP_IB_XX], ip[K.IP_IB_YY], ip[K.IP_IB_ZZ] = Ib[0][0], Ib[1][1], Ib[2][2]
-    ip[K.IP_IW_XX], ip[K.IP_IW_YY], ip[K.IP_IW_ZZ] = Iw[0][0], Iw[1][1], Iw[2][2]
-    # parallel-axis terms of the wing cgs (at the hinges) about the body cg
-    ip[K.IP_PAR_YY] = mw * (hp[0] ** 2 + hp[2] ** 2 + hs[0] ** 2 + hs[2] ** 2)
-    ip[K.IP_PAR_XX] = mw * (hp[1] ** 2 + hp[2] ** 2 + hs[1] ** 2 + hs[2] ** 2)
-    ip[K.IP_PAR_ZZ] = mw * (hp[0] ** 2 + hp[1] ** 2 + hs[0] ** 2 + hs[1] ** 2)
-    return ip
+    return K.INV_PARAMS.pack({
+        "min_rad": config.tail_pitch_min_rad, "max_rad": config.tail_pitch_max_rad,
+        "rate_max_radps": config.tail_pitch_rate_max_radps,
+        "floor_lbf_ft_per_rad": config.effectiveness_floor_lbf_ft_per_rad,
+        "coupling": config.include_inertia_coupling, "multibody": uses_multibody(aircraft, config),
+        "predict": config.predict_half_step, "design_sign": 1.0 if d_design >= 0.0 else -1.0,
+        "ib_xx": Ib[0][0], "ib_yy": Ib[1][1], "ib_zz": Ib[2][2], "iw_xx": Iw[0][0], "iw_yy": Iw[1][1], "iw_zz": Iw[2][2],
+        # parallel-axis terms of the wing cgs (at the hinges) about the body cg
+        "par_yy": mw * (hp[0] ** 2 + hp[2] ** 2 + hs[0] ** 2 + hs[2] ** 2),
+        "par_xx": mw * (hp[1] ** 2 + hp[2] ** 2 + hs[1] ** 2 + hs[2] ** 2),
+        "par_zz": mw * (hp[0] ** 2 + hp[1] ** 2 + hs[0] ** 2 + hs[1] ** 2)})
 
 
 class DynamicInverse(StateSlots):
-    N_STATE = K.N_IS   # the previous sample (mid-step prediction)
+    PARAMS, STATE = K.INV_PARAMS, K.INV_STATE    # its blocks of a controller's cp / cs (the previous sample)
+    N_STATE = STATE.size
 
     def __init__(self, aircraft, config: InverseConfig, dt_s: float, *, backend: "str | None" = None):
         self.ac = aircraft
@@ -189,8 +186,11 @@ class DynamicInverse(StateSlots):
 
     def solve(self, inp, v_radps2: float, it_prev_rad: float) -> InverseSolution:
         r = self._res
-        self._K.inverse_solve(self._ip, self._s, self._Pc, K.pack_input(inp, self._in), float(v_radps2),
+        self._K.inverse_solve(self._ip, self._s, self._Pc, pack_input(inp, self._in), float(v_radps2),
                               float(it_prev_rad), self.dt_s, r)
-        return InverseSolution(float(r[K.ST_IT_CMD]), float(r[K.ST_IT_UNLIMITED]), float(r[K.ST_EFFECTIVENESS]),
-                               float(r[K.ST_M_REQ]), float(r[K.ST_IYY]), bool(r[K.ST_SATURATED]),
-                               bool(r[K.ST_RATE_LIMITED]), bool(r[K.ST_GUARD]), int(r[K.ST_SAT_DIR]))
+        return InverseSolution(float(r[K.ST_TAIL_PITCH_CMD_RAD]), float(r[K.ST_INTERNAL_TAIL_PITCH_UNLIMITED_RAD]),
+                               float(r[K.ST_CONTROL_EFFECTIVENESS_LBF_FT_PER_RAD]),
+                               float(r[K.ST_INTERNAL_TAIL_MOMENT_REQUIRED_LBF_FT]),
+                               float(r[K.ST_INTERNAL_PITCH_INERTIA_SLUG_FT2]), bool(r[K.ST_TAIL_PITCH_SATURATED]),
+                               bool(r[K.ST_TAIL_PITCH_RATE_LIMITED]), bool(r[K.ST_INVERSE_GUARD_ACTIVE]),
+                               int(r[K.ST_INTERNAL_SATURATION_DIRECTION]))

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
+from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
 
 
@@ -26,8 +27,12 @@ class LateralConfig:
     yaw_rate_gain_s: float = param(0.0, unit="s", min=-1e3, max=1e3, doc="tail roll per rad/s of yaw rate r")
 
 
+_INT, _SAT, _ERR = (K.LAT_STATE.offset(n) for n in ("integral_rad_s", "saturated", "error_rad"))
+
+
 class LateralPI(StateSlots):
-    N_STATE = 3      # integral (rad s), saturated (0/1), error (rad)
+    PARAMS, STATE = K.LAT_PARAMS, K.LAT_STATE      # its blocks of a controller's cp / cs
+    N_STATE = STATE.size
 
     def __init__(self, kp: float, ki_per_s: float, dt_s: float, roll_limit_rad: float,
                  enabled: bool = True, beta_ref_rad: float = 0.0, kr_s: float = 0.0, *,
@@ -42,17 +47,22 @@ class LateralPI(StateSlots):
         self._K = kernels_for(backend)
         self._init_state()
 
+    def params(self) -> dict:
+        """Its PARAMS block by name."""
+        return {"enabled": self.enabled, "kp": self.kp, "ki_per_s": self.ki, "kr_s": self.kr, "limit_rad": self.limit,
+                "beta_ref_rad": self.beta_ref_rad}
+
     @property
     def integral_rad_s(self) -> float:
-        return float(self._s[0])
+        return float(self._s[_INT])
 
     @property
     def saturated(self) -> bool:
-        return bool(self._s[1] != 0.0)
+        return bool(self._s[_SAT] != 0.0)
 
     @property
     def error_rad(self) -> float:
-        return float(self._s[2])
+        return float(self._s[_ERR])
 
     def reset(self) -> None:
         self._s[:] = 0.0
@@ -60,7 +70,7 @@ class LateralPI(StateSlots):
     def update(self, beta_rad: float, r_radps: float = 0.0) -> float:
         """Return the tail roll command (rad) for measured sideslip beta (rad) and yaw rate r (rad/s)."""
         s = self._s
-        u, s[0], s[1], s[2] = self._K.lateral_step(1.0 if self.enabled else 0.0, self.kp, self.ki, self.kr,
-                                                   self.dt_s, self.limit, self.beta_ref_rad, s[0], float(beta_rad),
-                                                   float(r_radps))
+        u, s[_INT], s[_SAT], s[_ERR] = self._K.lateral_step(1.0 if self.enabled else 0.0, self.kp, self.ki, self.kr,
+                                                            self.dt_s, self.limit, self.beta_ref_rad, s[_INT],
+                                                            float(beta_rad), float(r_radps))
         return float(u)

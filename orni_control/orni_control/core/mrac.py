@@ -1,6 +1,6 @@
 """MRAC facade: reference model + PI/PD + Adaptive Bias Corrector + dynamic inverse + lateral PI.
 
-    from orni_control.core.mrac import MRAC, load_controller_config, ControllerInput
+    from orni_control.core.mrac import MRAC, load_controller_config
     ctrl = MRAC(load_controller_config("pi"), aircraft, dt_s=0.005)
     cmd = ctrl.update(inp, q_cmd_radps)    # ControllerCommand: tail_pitch_rad, tail_roll_rad, status
 
@@ -34,7 +34,7 @@ acceleration at sample k is the response to it.
 ``feedback: false`` (scenario ``controller.feedback``) drops u_pid: the thesis's
 "open loop" (inverse only, section 12.3).
 
-The input is a :class:`ControllerInput` built by :func:`controller_input_from_model`
+The input is a ``controller.ControllerInput`` built by ``controller.controller_input_from_model``
 from whatever ``orni_sim.ros.frames.ros_to_model()`` reconstructs from a State message, so
 the batch runner and the SIL mrac node feed the controller identical numbers.
 
@@ -45,9 +45,8 @@ lane engine (``orni.lanes``) runs the same kernel for every lane.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -58,11 +57,14 @@ from orni_sim.base.schema import as_mapping, load, param, section
 
 from orni_control.core import _kernels as K
 from orni_control.core.adaptive_bias import ABCConfig, AdaptiveBiasCorrector
+from orni_control.core.controller import (Controller, ControllerCommand, ControllerInput, command_from_status,
+                                          pack_input)
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
 from orni_control.core.lateral import LateralConfig, LateralPI
 from orni_control.core.pid import PDConfig, PDController, PIConfig, PIController
 from orni_control.core.reference_model import ReferenceModel, ReferenceModelConfig
 
+#: the registry names the MRAC answers to (``orni_control.core.registry``): its error-feedback law
 MODES = ("pi", "pd")
 
 
@@ -154,101 +156,6 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
 
 
 # ---------------------------------------------------------------------------------------------
-# input / output
-def _vec3(x) -> tuple:
-    return (float(x[0]), float(x[1]), float(x[2]))
-
-
-@dataclass(frozen=True)
-class ControllerInput:
-    """What the controller reads each step.  Thesis units, body FRD, nose-up q > 0."""
-    step: int
-    t_s: float
-    vel_body_fts: tuple            # (u, v, w) ft/s
-    omega_body_radps: tuple        # (p, q, r) rad/s
-    omega_dot_body_radps2: tuple   # (pdot, qdot, rdot) rad/s^2 (measured / published by the plant)
-    euler_rad: tuple               # (phi, theta, psi) rad
-    airspeed_fts: float
-    alpha_rad: float
-    beta_rad: float
-    flap_angle_rad: float
-    flap_rate_radps: float
-    flap_phase_rad: float
-    flap_freq_hz: float
-    moment_port_lbf_ft: tuple      # port wing moment about the body cg, FRD (lbf ft)
-    moment_stbd_lbf_ft: tuple      # starboard wing moment about the body cg, FRD (lbf ft)
-    moment_tail_lbf_ft: tuple      # tail moment about the body cg, FRD (lbf ft)
-    tail_pitch_rad: float          # applied i_t during the last step (rad)
-    tail_roll_rad: float           # applied tail roll during the last step (rad)
-
-
-_VEC_FIELDS = {"vel_body_fts", "omega_body_radps", "omega_dot_body_radps2", "euler_rad",
-               "moment_port_lbf_ft", "moment_stbd_lbf_ft", "moment_tail_lbf_ft"}
-
-
-_INPUT_FIELDS = tuple(f.name for f in fields(ControllerInput))
-
-
-def controller_input_from_model(obj: Any) -> ControllerInput:
-    """Build a ControllerInput from a PlantOutput-like object or mapping (thesis units, FRD).
-
-    Used on the result of ``orni_sim.ros.frames.ros_to_model()`` by both the batch runner and the
-    SIL mrac node.  Missing fields raise ConfigError naming the field.
-    """
-    if isinstance(obj, dict):
-        get = obj.get
-    else:
-        def get(k, d=None):
-            return getattr(obj, k, d)
-    vals = []
-    for name in _INPUT_FIELDS:
-        val = get(name, None)
-        if val is None:
-            raise ConfigError(f"controller input: missing field '{name}'")
-        if name in _VEC_FIELDS:
-            vals.append((float(val[0]), float(val[1]), float(val[2])))
-        elif name == "step":
-            vals.append(int(val))
-        else:
-            vals.append(float(val))
-    return ControllerInput(*vals)
-
-
-@dataclass(frozen=True)
-class ControllerStatus:
-    """Every orni_msgs/ControllerStatus field, thesis units (FRD: nose-up +); the node converts."""
-    step: int
-    t_s: float
-    mode: str
-    adaptation_enabled: bool
-    q_cmd_radps: float
-    q_model_radps: float
-    qdot_model_radps2: float
-    q_radps: float
-    u_pid_radps2: float
-    u_ad_radps2: float
-    v_radps2: float
-    tracking_error_radps: float
-    modelling_error_radps2: float
-    control_effectiveness_lbf_ft_per_rad: float
-    tail_pitch_cmd_rad: float
-    tail_roll_cmd_rad: float
-    sideslip_error_rad: float
-    tail_pitch_saturated: bool
-    tail_pitch_rate_limited: bool
-    tail_roll_saturated: bool
-    inverse_guard_active: bool
-    adaptive_bias_limited: bool
-
-
-@dataclass(frozen=True)
-class ControllerCommand:
-    tail_pitch_rad: float
-    tail_roll_rad: float
-    status: ControllerStatus
-
-
-# ---------------------------------------------------------------------------------------------
 @dataclass
 class ControllerParts:
     """The MRAC's parts built from a config, and its parameter vector (``_kernels.CP_*``)."""
@@ -263,7 +170,8 @@ class ControllerParts:
 
 def pack_controller(config: ControllerConfig, aircraft, dt_s: float, backend: "str | None" = None) -> ControllerParts:
     """THE one place that reads the fields of a ControllerConfig: builds the parts (reference model,
-    PI or PD, ABC, dynamic inverse, lateral PI) and packs their parameters into ``cp`` (``CP_*``)."""
+    PI or PD, ABC, dynamic inverse, lateral PI) and packs their parameter blocks into ``cp`` by name
+    (``_kernels.MRAC_PARAMS``)."""
     c = config
     dt = float(dt_s)
     ref = ReferenceModel(c.reference_model.omega_m_radps, dt, backend=backend)
@@ -280,29 +188,18 @@ def pack_controller(config: ControllerConfig, aircraft, dt_s: float, backend: "s
     lat = c.lateral
     lateral = LateralPI(lat.kp, lat.ki_per_s, dt, aircraft.tail.roll_limit_rad, enabled=lat.enabled,
                         kr_s=lat.yaw_rate_gain_s, backend=backend)
-    f = lambda b: 1.0 if b else 0.0  # noqa: E731
-    cp = np.zeros(K.N_CP)
-    cp[K.CP_DT] = dt
-    cp[K.CP_MODE_PD] = f(c.mode == "pd")
-    cp[K.CP_FEEDBACK] = f(c.feedback)
-    cp[K.CP_DESIRED_ERROR] = f(a.error_signal == "desired")
-    cp[K.CP_REF_OMEGA], cp[K.CP_REF_A] = ref.omega_radps, ref.a
-    if c.mode == "pi":
-        cp[K.CP_PI_KP], cp[K.CP_PI_KI], cp[K.CP_PI_ANTI_WINDUP] = pid.kp, pid.ki, f(c.pi.anti_windup)
-    else:
-        cp[K.CP_PD_KP], cp[K.CP_PD_KD], cp[K.CP_PD_SOURCE], cp[K.CP_PD_B] = pid.kp, pid.kd, pid.source_code, pid.b
-    cp[K.CP_ABC_ENABLED] = f(abc.enabled)
-    cp[K.CP_ABC_ETA], cp[K.CP_ABC_STEP_GAIN] = abc.eta, abc.step_gain
-    cp[K.CP_ABC_DEAD_ZONE], cp[K.CP_ABC_SIGMA], cp[K.CP_ABC_LIMIT] = abc.dead_zone, abc.sigma, abc.limit
-    cp[K.CP_ABC_ANTI_WINDUP] = f(abc.anti_windup)
-    cp[K.CP_LAT_ENABLED] = f(lateral.enabled)
-    cp[K.CP_LAT_KP], cp[K.CP_LAT_KI], cp[K.CP_LAT_KR] = lateral.kp, lateral.ki, lateral.kr
-    cp[K.CP_LAT_LIMIT], cp[K.CP_LAT_BETA_REF] = lateral.limit, lateral.beta_ref_rad
+    blocks = {"ref": ref.params(), "abc": abc.params(), "lat": lateral.params(),
+              "pi": pid.params(c.pi.anti_windup) if c.mode == "pi" else {},
+              "pd": pid.params() if c.mode == "pd" else {}}
+    values = {f"{b}.{k}": v for b, kv in blocks.items() for k, v in kv.items()}
+    values.update({"dt": dt, "law": K.LAW_PD if c.mode == "pd" else K.LAW_PI, "feedback": c.feedback,
+                   "desired_error": a.error_signal == "desired"})
+    cp = K.MRAC_PARAMS.pack(values, complete=False)      # the law's other block stays zero
     cp[K.CP_INV:K.CP_INV + K.N_IP] = inverse._ip
     return ControllerParts(c.mode, ref, pid, abc, inverse, lateral, cp)
 
 
-class MRAC:
+class MRAC(Controller):
     """The pitch-rate MRAC with lateral sideslip hold.  Deterministic: same inputs -> same outputs.
 
     ``update`` is one call of the kernel ``_kernels.mrac_step``; the parts (``ref``, ``pid``, ``abc``,
@@ -311,17 +208,19 @@ class MRAC:
     python (``orni_sim.model.backend``; default ``$ORNI_BACKEND`` or numba).
     """
 
-    def __init__(self, config: ControllerConfig, aircraft, dt_s: float, *, backend: "str | None" = None):
-        self.config = config
-        self.aircraft = aircraft
-        self.dt_s = float(dt_s)
+    Config = None                      # set below (ControllerConfig)
+    config_file = "control_{name}.yaml"
+    step_kernel = None                 # set below (_kernels.mrac_step)
+    supports_adaptation = True
+
+    def __init__(self, config: "ControllerConfig", aircraft, dt_s: float, *, backend: "str | None" = None):
+        super().__init__(config, aircraft, dt_s, backend=backend)
         parts = pack_controller(config, aircraft, self.dt_s, backend)
-        self.mode = parts.mode
         self.ref, self.pid, self.abc, self.inverse, self.lateral = (parts.ref, parts.pid, parts.abc, parts.inverse,
                                                                     parts.lateral)
         self._cp = parts.cp
         self._cs = np.zeros(K.N_CS)
-        self.ref.bind_state(self._cs, K.CS_REF_QM)
+        self.ref.bind_state(self._cs, K.CS_REF)
         self.pid.bind_state(self._cs, K.CS_PI if self.mode == "pi" else K.CS_PD)
         self.abc.bind_state(self._cs, K.CS_ABC)
         self.inverse.bind_state(self._cs, K.CS_INV)
@@ -339,8 +238,34 @@ class MRAC:
         self.lateral.reset()
         self.inverse.reset()
         cs = self._cs
-        cs[K.CS_V_PREV] = cs[K.CS_HAS_V_PREV] = cs[K.CS_UAD_PREV] = 0.0
-        cs[K.CS_IT_PREV] = cs[K.CS_HAS_IT_PREV] = cs[K.CS_SAT_SIGN] = 0.0
+        cs[K.CS_V_PREV_RADPS2] = cs[K.CS_HAS_V_PREV] = cs[K.CS_U_AD_PREV_RADPS2] = 0.0
+        cs[K.CS_IT_PREV_RAD] = cs[K.CS_HAS_IT_PREV] = cs[K.CS_SAT_SIGN] = 0.0
+
+    @property
+    def adaptation(self) -> bool:
+        return self.abc.enabled
+
+    @classmethod
+    def step_function(cls, backend: str):
+        return K.kernels(backend).mrac_step
+
+    @classmethod
+    def base_mapping(cls, name: str, config: "str | None" = None) -> tuple:
+        """config/control_<name>.yaml (or the YAML ``config`` names), its sections checked."""
+        return load_controller_mapping(config or name)
+
+    @classmethod
+    def load_config(cls, mapping: dict, source: str) -> "ControllerConfig":
+        return config_from_mapping(mapping, source)
+
+    @classmethod
+    def configure(cls, config, *, adaptation: "bool | None" = None, feedback: "bool | None" = None):
+        """The scenario's ``adaptation`` (the ABC) and ``feedback`` (PI/PD on or off) applied to the config."""
+        if adaptation is not None:
+            config = replace(config, adaptive_bias=replace(config.adaptive_bias, enabled=bool(adaptation)))
+        if feedback is not None:
+            config = replace(config, feedback=bool(feedback))
+        return config
 
     def kernel_arrays(self) -> tuple:
         """Copies of (cp, cs, Pc): the parameters, the current state and the nominal flight-model vector,
@@ -349,15 +274,15 @@ class MRAC:
 
     @property
     def v_prev(self) -> "float | None":
-        return float(self._cs[K.CS_V_PREV]) if self._cs[K.CS_HAS_V_PREV] != 0.0 else None
+        return float(self._cs[K.CS_V_PREV_RADPS2]) if self._cs[K.CS_HAS_V_PREV] != 0.0 else None
 
     @property
     def u_ad_prev(self) -> float:
-        return float(self._cs[K.CS_UAD_PREV])
+        return float(self._cs[K.CS_U_AD_PREV_RADPS2])
 
     @property
     def it_prev(self) -> "float | None":
-        return float(self._cs[K.CS_IT_PREV]) if self._cs[K.CS_HAS_IT_PREV] != 0.0 else None
+        return float(self._cs[K.CS_IT_PREV_RAD]) if self._cs[K.CS_HAS_IT_PREV] != 0.0 else None
 
     @property
     def sat_sign_uad(self) -> int:
@@ -365,20 +290,9 @@ class MRAC:
 
     def update(self, inp: ControllerInput, q_cmd_radps: float) -> ControllerCommand:
         st = self._st
-        self._K.mrac_step(self._cp, self._cs, self._Pc, K.pack_input(inp, self._in), float(q_cmd_radps), st)
-        return command_from_status(st.tolist(), inp.step, inp.t_s, self.mode, self.abc.enabled)
+        self._K.mrac_step(self._cp, self._cs, self._Pc, pack_input(inp, self._in), float(q_cmd_radps), st)
+        return command_from_status(st, inp.step, inp.t_s, self.mode, self.abc.enabled)
 
 
-def command_from_status(v: list, step: int, t_s: float, mode: str, adaptation_enabled: bool) -> ControllerCommand:
-    """The ControllerCommand of a ``_kernels.mrac_step`` status (``v``: the ST_* values as a list)."""
-    status = ControllerStatus(
-        step=step, t_s=t_s, mode=mode, adaptation_enabled=adaptation_enabled,
-        q_cmd_radps=v[K.ST_Q_CMD], q_model_radps=v[K.ST_Q_M], qdot_model_radps2=v[K.ST_QDOT_M], q_radps=v[K.ST_Q],
-        u_pid_radps2=v[K.ST_U_PID], u_ad_radps2=v[K.ST_U_AD], v_radps2=v[K.ST_V], tracking_error_radps=v[K.ST_E],
-        modelling_error_radps2=v[K.ST_E_M], control_effectiveness_lbf_ft_per_rad=v[K.ST_EFFECTIVENESS],
-        tail_pitch_cmd_rad=v[K.ST_IT_CMD], tail_roll_cmd_rad=v[K.ST_ROLL_CMD],
-        sideslip_error_rad=v[K.ST_SIDESLIP_ERROR],
-        tail_pitch_saturated=v[K.ST_SATURATED] != 0.0, tail_pitch_rate_limited=v[K.ST_RATE_LIMITED] != 0.0,
-        tail_roll_saturated=v[K.ST_ROLL_SATURATED] != 0.0, inverse_guard_active=v[K.ST_GUARD] != 0.0,
-        adaptive_bias_limited=v[K.ST_ABC_LIMITED] != 0.0)
-    return ControllerCommand(v[K.ST_IT_CMD], v[K.ST_ROLL_CMD], status)
+MRAC.Config = ControllerConfig
+MRAC.step_kernel = K.mrac_step

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
+from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
 
 DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")   # index = _kernels.SRC_*
@@ -80,10 +81,16 @@ class PDConfig:
     derivative_cutoff_hz: float = param(0.0, unit="Hz", min=0.0, max=1e4, doc="low-pass cutoff on de/dt (0 = none)")
 
 
-class PIController(StateSlots):
-    """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2."""
+_PI_I, _PI_FREEZE = K.PI_STATE.offset("integral_rad"), K.PI_STATE.offset("freeze")
+_PD_E, _PD_HAS_E, _PD_Y, _PD_HAS_Y = (K.PD_STATE.offset(n) for n in ("e_prev_radps", "has_e_prev", "y_radps2", "has_y"))
 
-    N_STATE = 2      # integral (rad), freeze (0/1)
+
+class PIController(StateSlots):
+    """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2.  Blocks: ``_kernels.PI_PARAMS``,
+    ``_kernels.PI_STATE``."""
+
+    PARAMS, STATE = K.PI_PARAMS, K.PI_STATE
+    N_STATE = STATE.size
 
     def __init__(self, kp_per_s: float, ki_per_s2: float, dt_s: float, *, backend: "str | None" = None):
         self.kp = float(kp_per_s)
@@ -92,37 +99,43 @@ class PIController(StateSlots):
         self._K = kernels_for(backend)
         self._init_state()
 
+    def params(self, anti_windup: bool = False) -> dict:
+        """Its PARAMS block by name."""
+        return {"kp_per_s": self.kp, "ki_per_s2": self.ki, "anti_windup": anti_windup}
+
     @property
     def integral_rad(self) -> float:
-        return float(self._s[0])
+        return float(self._s[_PI_I])
 
     @integral_rad.setter
     def integral_rad(self, value: float) -> None:
-        self._s[0] = float(value)
+        self._s[_PI_I] = float(value)
 
     @property
     def freeze(self) -> bool:
         """Integrator frozen (set by the facade for anti-windup; off by default)."""
-        return bool(self._s[1] != 0.0)
+        return bool(self._s[_PI_FREEZE] != 0.0)
 
     @freeze.setter
     def freeze(self, value: bool) -> None:
-        self._s[1] = 1.0 if value else 0.0
+        self._s[_PI_FREEZE] = 1.0 if value else 0.0
 
     def reset(self) -> None:
-        self._s[0] = 0.0
+        self._s[_PI_I] = 0.0
 
     def update(self, e_radps: float, edot_hint_radps2: float = 0.0, v_ff_radps2: float = 0.0) -> float:
         """Return u_pid (rad/s^2).  The extra arguments are ignored (same call shape as PD)."""
-        u, integ = self._K.pi_step(self.kp, self.ki, self.dt_s, self._s[0], self._s[1], float(e_radps))
-        self._s[0] = integ
+        u, integ = self._K.pi_step(self.kp, self.ki, self.dt_s, self._s[_PI_I], self._s[_PI_FREEZE], float(e_radps))
+        self._s[_PI_I] = integ
         return float(u)
 
 
 class PDController(StateSlots):
-    """u = Kp e + Kd de/dt, de/dt formed per ``derivative_source`` (see module docstring)."""
+    """u = Kp e + Kd de/dt, de/dt formed per ``derivative_source`` (see module docstring).  Blocks:
+    ``_kernels.PD_PARAMS``, ``_kernels.PD_STATE``."""
 
-    N_STATE = 4      # e_prev, has e_prev, filtered derivative, has it
+    PARAMS, STATE = K.PD_PARAMS, K.PD_STATE
+    N_STATE = STATE.size
 
     def __init__(self, kp_per_s: float, kd: float, dt_s: float,
                  derivative_source: str = "measured_accel", derivative_cutoff_hz: float = 0.0, *,
@@ -139,13 +152,17 @@ class PDController(StateSlots):
         self._K = kernels_for(backend)
         self._init_state()
 
+    def params(self) -> dict:
+        """Its PARAMS block by name."""
+        return {"kp_per_s": self.kp, "kd": self.kd, "source": self.source_code, "b": self.b}
+
     @property
     def e_prev(self) -> "float | None":
-        return float(self._s[0]) if self._s[1] != 0.0 else None
+        return float(self._s[_PD_E]) if self._s[_PD_HAS_E] != 0.0 else None
 
     @property
     def edot_filt_radps2(self) -> "float | None":
-        return float(self._s[2]) if self._s[3] != 0.0 else None
+        return float(self._s[_PD_Y]) if self._s[_PD_HAS_Y] != 0.0 else None
 
     def reset(self) -> None:
         self._s[:] = 0.0
@@ -157,7 +174,7 @@ class PDController(StateSlots):
         qdot_meas_radps2: measured body pitch acceleration (rad/s^2, FRD, nose-up +).
         """
         s = self._s
-        u, s[0], s[1], s[2], s[3] = self._K.pd_step(self.kp, self.kd, self.dt_s, self.source_code, self.b, s[0], s[1],
-                                                    s[2], s[3], float(e_radps), float(qdot_m_radps2),
-                                                    float(qdot_meas_radps2))
+        u, s[_PD_E], s[_PD_HAS_E], s[_PD_Y], s[_PD_HAS_Y] = self._K.pd_step(
+            self.kp, self.kd, self.dt_s, self.source_code, self.b, s[_PD_E], s[_PD_HAS_E], s[_PD_Y], s[_PD_HAS_Y],
+            float(e_radps), float(qdot_m_radps2), float(qdot_meas_radps2))
         return float(u)

@@ -33,17 +33,15 @@ from orni_control.core import _kernels as K
 
 
 class _Pilot:
-    """A pilot's command is the kernel ``pilot_command`` on its parameter vector (``PP_*``) and table."""
+    """A pilot's command is the kernel ``pilot_command`` on its parameter vector (``_kernels.PILOT_PARAMS``)
+    and table."""
 
     kind = "none"
     _code = K.PILOT_NONE
 
-    def _pack(self, **slots) -> None:
-        pp = np.zeros(K.N_PP)
-        pp[K.PP_KIND] = self._code
-        for k, v in slots.items():
-            pp[getattr(K, "PP_" + k.upper())] = v
-        self._pp = pp
+    def _pack(self, **fields) -> None:
+        """The parameter vector by field name (``_kernels.PILOT_PARAMS``; unnamed fields 0)."""
+        self._pp = K.PILOT_PARAMS.pack({"kind": self._code, **fields}, complete=False)
         self._tab = K.NO_TABLE
         self._K = K.default_kernels()
 
@@ -74,7 +72,7 @@ class Doublet(_Pilot):
         self.amplitude_radps = float(amplitude_radps)
         self.start_s = float(start_s)
         self.half_duration_s = float(half_duration_s)
-        self._pack(amplitude=self.amplitude_radps, start=self.start_s, half=self.half_duration_s)
+        self._pack(amplitude_radps=self.amplitude_radps, start_s=self.start_s, half_duration_s=self.half_duration_s)
 
     def window_s(self) -> tuple[float, float]:
         """(start, end) of the command activity (s)."""
@@ -88,7 +86,7 @@ class Step(_Pilot):
     def __init__(self, amplitude_radps: float, start_s: float):
         self.amplitude_radps = float(amplitude_radps)
         self.start_s = float(start_s)
-        self._pack(amplitude=self.amplitude_radps, start=self.start_s)
+        self._pack(amplitude_radps=self.amplitude_radps, start_s=self.start_s)
 
     def window_s(self) -> tuple[float, float]:
         return (self.start_s, math.inf)
@@ -104,7 +102,7 @@ class Ramp(_Pilot):
         self.slope_radps2 = float(slope_radps2)
         self.start_s = float(start_s)
         self.end_s = float(end_s)
-        self._pack(slope=self.slope_radps2, start=self.start_s, end=self.end_s)
+        self._pack(slope_radps2=self.slope_radps2, start_s=self.start_s, end_s=self.end_s)
 
     def window_s(self) -> tuple[float, float]:
         return (self.start_s, math.inf)
@@ -125,7 +123,7 @@ class TimeSeries(_Pilot):
             if not self.t[i] > self.t[i - 1]:
                 raise ConfigError(f"{source}: row {i + 2}: 't_s' must be strictly increasing")
         self.interpolation = interpolation
-        self._pack(hold=1.0 if interpolation == "hold" else 0.0, n=float(len(self.t)))
+        self._pack(hold=interpolation == "hold", n=len(self.t))
         self._tab = np.array([self.t, self.q], dtype=np.float64)
 
     @classmethod

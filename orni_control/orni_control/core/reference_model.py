@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
+from orni_control.core import _kernels as K
 from orni_control.core._kernels import StateSlots, kernels_for
 
 #: rise-time factor of a first-order lag (10 % -> 90 %): t_r = 2.2 / w_m  (eq 78)
@@ -43,6 +44,9 @@ class ReferenceModelConfig:
         return omega_from_rise_time(self.rise_time_s)
 
 
+_QM = K.REF_STATE.offset("q_m_radps")
+
+
 class ReferenceModel(StateSlots):
     """First-order model follower on the pitch rate (rad/s), exact ZOH discretisation.
 
@@ -50,7 +54,8 @@ class ReferenceModel(StateSlots):
     and then advances the state by one control step ``dt_s``.
     """
 
-    N_STATE = 1
+    PARAMS, STATE = K.REF_PARAMS, K.REF_STATE      # its blocks of a controller's cp / cs
+    N_STATE = STATE.size
 
     def __init__(self, omega_radps: float, dt_s: float, q0_radps: float = 0.0, *, backend: "str | None" = None):
         if not omega_radps > 0.0:
@@ -64,13 +69,17 @@ class ReferenceModel(StateSlots):
         self._init_state()
         self.q_m_radps = float(q0_radps)
 
+    def params(self) -> dict:
+        """Its PARAMS block by name."""
+        return {"omega_radps": self.omega_radps, "a": self.a}
+
     @property
     def q_m_radps(self) -> float:
-        return float(self._s[0])
+        return float(self._s[_QM])
 
     @q_m_radps.setter
     def q_m_radps(self, value: float) -> None:
-        self._s[0] = float(value)
+        self._s[_QM] = float(value)
 
     @property
     def time_constant_s(self) -> float:
@@ -84,5 +93,5 @@ class ReferenceModel(StateSlots):
         """Return (q_m, dq_m/dt) at this sample (rad/s, rad/s^2), then step the state."""
         q_m = self.q_m_radps
         qdot_m, q_next = self._K.reference_step(self.omega_radps, self.a, q_m, float(q_cmd_radps))
-        self._s[0] = q_next
+        self._s[_QM] = q_next
         return q_m, float(qdot_m)

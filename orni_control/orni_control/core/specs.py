@@ -16,28 +16,52 @@ from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.scenario import PILOT_TYPES, Scenario
 
-from orni_control.core.mrac import MRAC, ControllerConfig, config_from_mapping, load_controller_mapping
 from orni_control.core.pilot import make_pilot
+from orni_control.core.registry import controller_class
 
 
 _CONFIGS: dict = {}     # ControllerSpec.config's cache: (mapping as JSON, source, adaptation, feedback) -> config
 
 
+def controller_mapping(mode: str, config: "str | None" = None, source: str = "") -> tuple[dict, str]:
+    """(raw mapping, source) a controller starts from: the YAML ``config`` names, else a shipped
+    controller's own file (``config/control_<mode>.yaml``), else ``{"mode": mode}`` (its Config's
+    defaults).  The mapping's ``mode`` is the name asked for.  ``source``: the file that names the
+    controller, for the one-line error."""
+    try:
+        cls = controller_class(mode)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}" if source else str(exc)) from None
+    raw, src = cls.base_mapping(mode, config)
+    raw = dict(raw)
+    raw.setdefault("mode", mode)
+    return raw, src
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """The controller's config mapping merged once (file < scenario overrides < run overrides)."""
-    mapping: dict                  # the merged controller-config mapping (config/control_<mode>.yaml keys)
+    mapping: dict                  # the merged controller-config mapping (its Config's keys)
     source: str                    # where it came from, for errors and logs
-    adaptation: bool
-    feedback: bool
+    adaptation: "bool | None"      # the scenario's controller.adaptation (None: the controller's default)
+    feedback: "bool | None"
     aircraft_source: str
     aircraft_overrides: tuple
     control_dt_s: float
 
+    @property
+    def mode(self) -> str:
+        """The controller's registry name (``pi``, ``pd``, ``indi``, or ``package.module:Class``)."""
+        return str(self.mapping.get("mode", ""))
+
+    @property
+    def controller_class(self) -> type:
+        return controller_class(self.mode)
+
     @classmethod
     def from_scenario(cls, sc: Scenario, control_dt_s: float, overrides: "dict | None" = None,
                       aircraft_source: str = "", aircraft_overrides=None) -> "ControllerSpec":
-        raw, src = load_controller_mapping(sc.controller_config or sc.mode)
+        raw, src = controller_mapping(sc.mode, sc.controller_config, sc.source)
         if sc.controller_overrides:
             raw = deep_merge(raw, sc.controller_overrides)
             src += " (+ scenario overrides)"
@@ -48,27 +72,31 @@ class ControllerSpec:
                    aircraft_source=aircraft_source, aircraft_overrides=tuple(sorted(dict(aircraft_overrides or {}).items())),
                    control_dt_s=float(control_dt_s))
         cfg = spec.config()
-        if cfg.mode != sc.mode:
+        if getattr(cfg, "mode", sc.mode) != sc.mode:
             raise ConfigError(f"{sc.source}: 'controller.mode': {sc.mode!r} but the controller config "
-                              f"{cfg.source} is mode {cfg.mode!r}")
+                              f"{src} is mode {cfg.mode!r}")
         return spec
 
-    def config(self) -> ControllerConfig:
+    def config(self):
         """The validated config (frozen; built once per distinct mapping in a process: a sweep packs
         thousands of lanes from a handful of controller mappings, 1 ms each to validate)."""
         key = (json.dumps(self.mapping, sort_keys=True, default=repr), self.source, self.adaptation, self.feedback)
         cfg = _CONFIGS.get(key)
         if cfg is None:
-            cfg = config_from_mapping(copy.deepcopy(self.mapping), self.source, adaptation=self.adaptation,
-                                      feedback=self.feedback)
+            kind = self.controller_class
+            cfg = kind.load_config(copy.deepcopy(self.mapping), self.source)
+            cfg = kind.configure(cfg, adaptation=self.adaptation, feedback=self.feedback)
             if len(_CONFIGS) >= 256:
                 _CONFIGS.clear()
             _CONFIGS[key] = cfg
         return cfg
 
-    def build(self, aircraft=None) -> MRAC:
+    def build(self, aircraft=None, *, backend: "str | None" = None):
+        """The controller (an ``orni_control.core.controller.Controller``)."""
         ac = aircraft or resolve_aircraft(self.aircraft_source, dict(self.aircraft_overrides))
-        return MRAC(self.config(), ac, self.control_dt_s)
+        ctrl = self.controller_class(self.config(), ac, self.control_dt_s, backend=backend)
+        ctrl.name = self.mode
+        return ctrl
 
     def to_dict(self) -> dict:
         return {"mapping": copy.deepcopy(self.mapping), "source": self.source, "adaptation": self.adaptation,
@@ -80,7 +108,8 @@ class ControllerSpec:
     def from_dict(cls, d: dict, source: str = "run spec") -> "ControllerSpec":
         v = Validator({"controller": d}, source=source)
         spec = cls(mapping=copy.deepcopy(v.mapping("controller.mapping")), source=v.string("controller.source"),
-                   adaptation=v.boolean("controller.adaptation"), feedback=v.boolean("controller.feedback"),
+                   adaptation=v.optional("controller.adaptation", v.boolean),
+                   feedback=v.optional("controller.feedback", v.boolean),
                    aircraft_source=v.string("controller.aircraft_source", ""),
                    aircraft_overrides=tuple(sorted(v.mapping("controller.aircraft_overrides", {}).items())),
                    control_dt_s=v.number("controller.control_dt_s", min=1e-5, max=1.0))

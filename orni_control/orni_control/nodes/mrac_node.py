@@ -39,7 +39,7 @@ from orni_sim.ros import topics as T
 from orni_sim.ros.runner import SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, resolve
 
 PROG = "mrac"
@@ -84,7 +84,7 @@ class MracNode(Node):
         self.sub_state = None if self.lockstep else self._subscribe_state()
         self.sub_pilot = self.create_subscription(PilotCommand, T.TOPIC_PILOT_CMD, self._on_pilot, self.qos)
         self.pub_status = self.create_publisher(ControllerStatus, T.TOPIC_STATUS, self.qos)
-        self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.config.mode})
+        self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.mode})
         self.pub_cmd = self.cmd_wire = None
         if not self.lockstep:
             self._create_cmd_publisher()
@@ -185,7 +185,7 @@ class MracNode(Node):
         self.counts["answers"] += 1
         st = cmd.status
         if st.mode != self.status_wire.codec.strings["mode"]:
-            raise OrniError(f"controller mode {st.mode!r} is not the node's {self.ctrl.config.mode!r}")
+            raise OrniError(f"controller mode {st.mode!r} is not the node's {self.ctrl.mode!r}")
         d = frames.status_to_wire(st)
         d["header.stamp.sec"], d["header.stamp.nanosec"] = stamp
         vals = [d[n] for n in self.status_wire.names]
@@ -239,7 +239,7 @@ class MracNode(Node):
               f"mismatches {c['pilot_time_mismatches']}; pilot commands rejected {c['pilot_rejected']}; "
               f"cpu {cpu_s():.2f} s", file=sys.stderr, flush=True)
         if self.log is not None:
-            self.log.save(self.params["status_file"], {**c, "mode": self.ctrl.config.mode})
+            self.log.save(self.params["status_file"], {**c, "mode": self.ctrl.mode})
             self.log.close()
 
 

@@ -6,14 +6,15 @@ name                        default     meaning (unit)
 run_spec                    ""          a resolved run (``orni run`` writes it); when set, the scenario, mode,
                                         config, aircraft, rate and gain parameters must stay unset
 scenario                    default     scenario name or YAML path (mode, adaptation, gains, rates)
-mode                        (scenario)  ``pi`` or ``pd`` (thesis Tables 15 / 16)
+mode                        (scenario)  a controller of the registry (``pi``, ``pd``, ``indi``) or
+                                        ``package.module:Class`` (orni_control.core.registry)
 adaptation                  (scenario)  Adaptive Bias Corrector on/off
 controller_config           (scenario)  gains YAML ("" = config/control_<mode>.yaml)
 aircraft_config             ""          aircraft YAML path ("" = embedded config/slowhawk.yaml)
 physics_dt_s, substeps      (scenario)  rates: the control step is substeps * physics_dt_s (s)
-pi.kp_per_s, pi.ki_per_s2   (config)    gains: the controller file's own keys (one way to set each gain:
-pd.kp_per_s, pd.kd          (config)    file < scenario ``controller.overrides`` < this parameter)
-adaptive_bias.learning_rate (config)    ABC learning rate eta (1/s)
+<section>.<key>             (config)    gains: every number of the shipped controllers' config files, by its
+                                        own key (``pi.kp_per_s``, ``indi.gain_per_s``, ...; one way to set
+                                        each: file < scenario ``controller.overrides`` < this parameter)
 timing                      lockstep    ``lockstep`` or ``realtime``
 pilot_timeout_s             0.5         lockstep: wall time to wait for PilotCommand k (s)
 status_file                 ""          write every ControllerStatus here at exit (.npz; "" = none)
@@ -24,23 +25,47 @@ min_status_subscribers      0           lockstep: /orni/controller_status subscr
 """
 from __future__ import annotations
 
-from orni_control.core.mrac import MODES
-from orni_control.core.specs import ControllerSpec
+import typing
+from dataclasses import fields, is_dataclass
+
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
 from orni_sim.episode import PlantSpec
 from orni_sim.scenario import Rates, load_scenario
 
-#: gain parameters: the controller config's own dotted keys
-GAIN_KEYS = ("pi.kp_per_s", "pi.ki_per_s2", "pd.kp_per_s", "pd.kd", "adaptive_bias.learning_rate")
+from orni_control.core.registry import controller_class, names as controller_names
+from orni_control.core.specs import ControllerSpec
+
+
+def _gain_table() -> dict:
+    """{``section.key``: its Validator range} for every number of every section of the shipped controllers'
+    Configs (the registry's, each key once): the gain parameters the node declares, with the ranges the
+    config files are checked with."""
+    out = {}
+    for name in controller_names():
+        cfg = controller_class(name).Config
+        for sec, sub in typing.get_type_hints(cfg).items():
+            if not is_dataclass(sub):
+                continue
+            hints = typing.get_type_hints(sub)
+            for f in fields(sub):
+                key = f"{sec}.{f.name}"
+                if "orni" in f.metadata and hints[f.name] in (float, int) and key not in out:
+                    out[key] = bounds(sub, f.name)
+    return out
+
+
+#: gain parameters: the controller configs' own dotted keys, with their ranges (from the Config schemas)
+GAIN_RANGES = _gain_table()
+GAIN_KEYS = tuple(GAIN_RANGES)
 #: parameters that define the controller; with ``run_spec`` they come from the spec
 RUN_PARAMS = ("mode", "adaptation", "controller_config", "physics_dt_s", "substeps", *GAIN_KEYS)
 
 PARAMETERS = [
     ("run_spec", "", "resolved run spec YAML (orni run writes it); empty = from the parameters below"),
     ("scenario", "default", "scenario name or YAML path"),
-    ("mode", None, "controller mode: pi | pd; unset = from the scenario"),
+    ("mode", None, f"controller: {' | '.join(controller_names())} | package.module:Class; unset = from the scenario"),
     ("adaptation", None, "Adaptive Bias Corrector on (true) or off (false); unset = from the scenario"),
     ("controller_config", None, "gains YAML path; unset = scenario / embedded config/control_<mode>.yaml"),
     ("aircraft_config", "", "aircraft YAML path; empty = embedded config/slowhawk.yaml"),
@@ -57,12 +82,19 @@ PARAMETERS = [
 ]
 
 
+def _mode(name: "str | None") -> "str | None":
+    """The mode parameter, resolved through the registry now (one line naming 'mode' if it is no controller)."""
+    if name is not None:
+        controller_class(name, where="mode")
+    return name
+
+
 def resolve(v) -> dict:
     """Validated parameter values (raises ConfigError naming the bad parameter)."""
     out = {
         "run_spec": v.string("run_spec"),
         "scenario": v.string("scenario"),
-        "mode": v.optional("mode", v.choice, MODES),
+        "mode": _mode(v.optional("mode", v.string)),
         "adaptation": v.optional("adaptation", v.boolean),
         "controller_config": v.optional("controller_config", v.string),
         "aircraft_config": v.string("aircraft_config"),
@@ -76,7 +108,7 @@ def resolve(v) -> dict:
     }
     for k in GAIN_KEYS:            # flat ROS parameter names with dots (not nested config paths)
         val = v.data.get(k)
-        out[k] = None if val is None else v.check_number(k, val, min=0.0, max=1e4)
+        out[k] = None if val is None else v.check_number(k, val, **GAIN_RANGES[k])
     return out
 
 
@@ -96,8 +128,11 @@ def controller_spec(p: dict) -> ControllerSpec:
     mode = p["mode"] or sc.mode
     changes = {}
     if mode != sc.mode or p["controller_config"]:
-        changes["controller_config"] = p["controller_config"] or mode
+        changes["controller_config"] = p["controller_config"]     # None: the controller's own config file
         changes["mode"] = mode
+    if mode != sc.mode:
+        # the scenario's ABC switch and overrides were its own controller's: the new one starts from its file
+        changes.update(adaptation=None, controller_overrides={})
     if p["adaptation"] is not None:
         changes["adaptation"] = p["adaptation"]
     if changes:

@@ -131,23 +131,38 @@ class KernelSet:
             return fn
         return _njit(cache=True, fastmath=False)(fn)
 
-    def plain_module(self, aliases: "dict | None" = None) -> types.ModuleType:
-        """The kernel module with every kernel as plain Python (built once).
+    def typed(self, signature):
+        """The decorator for a kernel compiled eagerly for one explicit ``signature`` (a numba type, or
+        None without numba): what a first-class function argument needs -- the controller step the lane
+        loop takes (``orni_control.core.controller.STEP_SIGNATURE``)."""
+        def deco(fn):
+            self.names.append(fn.__name__)
+            if _njit is None or signature is None:
+                return fn
+            return _njit(signature, cache=True, fastmath=False)(fn)
+        return deco
 
-        ``aliases``: {global name in the kernel module: the plain twin of that dependency module}.
+    def plain_module(self, aliases: "dict | None" = None, variant: str = "python") -> types.ModuleType:
+        """The kernel module with every kernel as plain Python (built once per ``variant``).
+
+        ``aliases``: {global name in the kernel module: the module that name calls} -- the plain twin of
+        that dependency (``variant`` "python"), or another module (e.g. the lane loop as plain Python
+        calling the COMPILED physics: the Python lanes of a controller without a compiled step).
         Without numba every kernel already is plain and the module itself is returned.
         """
         if self._plain is None:
+            self._plain = {}
+        if variant not in self._plain:
             src = sys.modules[self.module_name]
             if _njit is None:
-                self._plain = src
+                self._plain[variant] = src
             else:
-                mod = types.ModuleType(self.module_name + "[python]", src.__doc__)
+                mod = types.ModuleType(f"{self.module_name}[{variant}]", src.__doc__)
                 g = mod.__dict__
                 g.update({k: v for k, v in vars(src).items() if k not in ("__name__", "__doc__", "__spec__")})
                 g.update(aliases or {})
                 for name in self.names:
                     f = getattr(src, name).py_func
                     g[name] = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
-                self._plain = mod
-        return self._plain
+                self._plain[variant] = mod
+        return self._plain[variant]

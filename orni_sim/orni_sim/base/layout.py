@@ -126,8 +126,8 @@ class Layout:
 
     # -- constants for the kernels --------------------------------------------------------------
     def constants(self, prefix: str) -> dict:
-        """{PREFIX_FIELD: offset} for every field and block (blocks: the block start and its fields as
-        PREFIX_BLOCK_FIELD), plus ``N_<PREFIX without '_'>`` = the size."""
+        """{PREFIX_FIELD: offset} for every field and block (blocks: the block start, ``N_PREFIX_BLOCK`` its
+        size, and its fields as PREFIX_BLOCK_FIELD), plus ``N_<PREFIX without '_'>`` = the size."""
         out = {}
 
         def walk(lay: "Layout", pre: str, base: int):
@@ -136,6 +136,7 @@ class Layout:
                 key = pre + f.name.upper()
                 out[key] = off
                 if isinstance(f, Block):
+                    out["N_" + key] = f.size
                     walk(f.layout, key + "_", off)
         walk(self, prefix, 0)
         out["N_" + prefix.rstrip("_")] = self.size
