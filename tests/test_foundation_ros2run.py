@@ -191,10 +191,47 @@ def test_bad_parameters(ros2_exe, ros_env, args, needle):
 
 
 def test_other_verbs_need_full_ros(ros2_exe, ros_env):
-    r = _run([ros2_exe, "topic", "list"], ros_env)
+    r = _run([ros2_exe, "bag", "record", "-a"], ros_env)
     assert r.returncode != 0
     lines = _nonblank(r.stderr)
-    assert len(lines) == 1 and "full ROS 2 install" in lines[0]
+    assert len(lines) == 1 and "full ROS 2 install" in lines[0] and "ros2 topic" in lines[0]
+
+
+_TALKER = """
+import sys, time, rclpy
+from std_msgs.msg import String
+from orni_sim.ros.env import ensure_ros_env
+ensure_ros_env()
+rclpy.init()
+n = rclpy.create_node("orni_test_talker")
+p = n.create_publisher(String, "/orni_test/chatter", 10)
+end = time.monotonic() + float(sys.argv[1])
+k = 0
+while time.monotonic() < end:
+    m = String(); m.data = f"hello {k}"; p.publish(m); k += 1
+    rclpy.spin_once(n, timeout_sec=0.02)
+"""
+
+
+def test_topic_list_echo_hz_in_the_pip_venv(ros2_exe, ros_env, venv_python):
+    """ros2 topic list / echo / hz (orni/cli/ros2_topic.py) see a publisher on the test's own domain."""
+    talker = subprocess.Popen([str(venv_python), "-c", _TALKER, "25"], env=ros_env)
+    try:
+        r = _run([ros2_exe, "topic", "list", "-t"], ros_env)
+        assert r.returncode == 0, r.stderr
+        assert "/orni_test/chatter [std_msgs/msg/String]" in r.stdout.splitlines()
+        r = _run([ros2_exe, "topic", "echo", "/orni_test/chatter", "--once"], ros_env)
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.startswith("data: hello ") and r.stdout.rstrip().endswith("---")
+        r = _run([ros2_exe, "topic", "hz", "/orni_test/chatter", "--count", "2"], ros_env)
+        assert r.returncode == 0, r.stderr
+        rates = [float(ln.split(":")[1]) for ln in r.stdout.splitlines() if ln.startswith("average rate:")]
+        assert len(rates) == 2 and all(10.0 < x < 100.0 for x in rates), r.stdout     # ~50 Hz, a loaded machine
+        r = _run([ros2_exe, "topic", "echo", "/no/such/topic", "--once"], ros_env)
+        assert r.returncode != 0 and "no topic '/no/such/topic'" in r.stderr and "Traceback" not in r.stderr
+    finally:
+        talker.kill()
+        talker.wait()
 
 
 # -----------------------------------------------------------------------------
