@@ -6,7 +6,12 @@
 ``series`` needs at least ``t_s``, ``q_radps``, ``q_model_radps``, ``alpha_rad``,
 ``airspeed_fts`` (or ``u_fts``), ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``); uses
 ``adaptive_bias_radps2`` and the saturation flags when present.  Thesis units, FRD.
-NaN samples (after a divergence) are ignored.
+NaN samples (after a divergence) are ignored.  A recording with lost parts (a ``"recorded"`` mask,
+see :func:`orni.recording.mcap_reader.to_series`) is never treated as continuous across a gap:
+moving means and rates stay within each recorded range, windowed values use the recorded samples
+only (``doublet_window_complete`` is False when a gap overlaps the window), a gap is not a
+divergence, and the initial values are None when the start was lost (docs/recording.md lists each
+metric's rule).
 
 Windows
 * doublet (tracking) window: from the doublet start to its end + ``settle_s`` (2 s by
@@ -59,6 +64,54 @@ def _finite(x):
     return x[np.isfinite(x)]
 
 
+def recorded_runs(series: dict) -> list:
+    """``[(first, end)]`` index ranges of the samples a recording holds: one range, the whole series,
+    unless the series has a ``"recorded"`` mask (a recording with lost parts, see
+    :func:`orni.recording.mcap_reader.to_series`); the gaps are between the ranges."""
+    n = len(series["t_s"])
+    rec = series.get("recorded")
+    if rec is None:
+        return [(0, n)] if n else []
+    r = np.concatenate([[False], np.asarray(rec, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(r.astype(np.int8)))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def gaps_s(series: dict) -> list:
+    """``[(t_before, t_after)]``: for each gap of a recording, the times of the recorded samples on
+    either side (None for a gap at the start or the end)."""
+    t = np.asarray(series["t_s"], dtype=float)
+    runs = recorded_runs(series)
+    if not runs:
+        return []
+    out = [(None, float(t[runs[0][0]]))] if runs[0][0] > 0 else []
+    out += [(float(t[a[1] - 1]), float(t[b[0]])) for a, b in zip(runs, runs[1:])]
+    if runs[-1][1] < len(t):
+        out.append((float(t[runs[-1][1] - 1]), None))
+    return out
+
+
+def _cycle_avg_error(e: np.ndarray, ncyc: int) -> np.ndarray:
+    """q - q_model averaged over one flapping period (moving mean), up to the last finite sample."""
+    out = np.full_like(e, np.nan)
+    valid = np.isfinite(e)
+    if valid.any():
+        last = np.where(valid)[0][-1] + 1
+        out[:last] = moving_mean(np.where(valid[:last], e[:last], 0.0), ncyc)
+    return out
+
+
+def _per_run(x: np.ndarray, runs: list, sel: np.ndarray, fn) -> np.ndarray:
+    """``fn`` applied to each recorded range of ``x`` (restricted to ``sel``), concatenated: moving
+    means never reach across a gap."""
+    out = []
+    for a, b in runs:
+        piece = x[a:b][sel[a:b]]
+        if len(piece):
+            out.append(fn(piece))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
 def _f(x) -> "float | None":
     return None if x is None or not math.isfinite(x) else float(x)
 
@@ -103,11 +156,13 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
 
     err = q - qm
     ncyc = max(1, int(round(1.0 / (flap_freq_hz * dt))))
-    valid = np.isfinite(err)
+    runs = recorded_runs(series)            # one range unless the recording lost parts
+    recorded = np.zeros(len(t), dtype=bool)
+    for a, b in runs:
+        recorded[a:b] = True
     err_avg = np.full_like(err, np.nan)
-    if valid.any():
-        last = np.where(valid)[0][-1] + 1
-        err_avg[:last] = moving_mean(np.where(valid[:last], err[:last], 0.0), ncyc)
+    for a, b in runs:
+        err_avg[a:b] = _cycle_avg_error(err[a:b], ncyc)
     win = (t >= t0) & (t <= w_end)
     ew = err[win]
     ewf = _finite(ew)
@@ -125,7 +180,7 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     if th is not None:
         pre_all = (t < t0) & np.isfinite(th)
         if pre_all.sum() > 2 * ncyc:
-            tha = moving_mean(th[pre_all], ncyc)
+            tha = _per_run(th, runs, pre_all, lambda x: moving_mean(x, ncyc))
             base = float(np.mean(th[pre_all][:ncyc]))
             m["theta_drift_pre_doublet_rad"] = float(np.max(np.abs(tha[ncyc:] - base)))
         else:
@@ -135,7 +190,9 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     if V is not None:
         vf = _finite(V)
         m["airspeed_final_fts"] = float(vf[-1]) if len(vf) else None
-    if q is not None and len(q) and math.isfinite(q[0]):
+    if q is not None and len(q) and not recorded[0]:      # the start was not recorded
+        m["q_initial_radps"] = m["q_mean_early_radps"] = None
+    elif q is not None and len(q) and math.isfinite(q[0]):
         m["q_initial_radps"] = float(q[0])
         # cycle mean over the third flap period (0.62-0.93 s at 3.24 Hz): a PD loop's steady rate error
         # (time constant (1 + Kd) / Kp = 0.23 s) has settled, a departure has not yet begun
@@ -166,8 +223,11 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     m["max_abs_alpha_rad"] = _f(float(np.max(np.abs(af)))) if len(af) else None
     if V is not None:
         ref = _finite(V[(t >= t0 - ref_s) & (t < t0)])
-        after = V[t >= t0]
-        after_avg = _finite(moving_mean(np.where(np.isfinite(after), after, np.nan), ncyc)) if len(after) else after
+        after_sel = t >= t0
+        after = V[after_sel]
+        after_avg = _finite(_per_run(V, runs, after_sel,
+                                     lambda x: moving_mean(np.where(np.isfinite(x), x, np.nan), ncyc))) \
+            if len(after) else after
         if len(ref) and len(after_avg):
             m["airspeed_ref_fts"] = float(np.mean(ref))
             m["airspeed_min_after_doublet_fts"] = float(np.min(after_avg))
@@ -198,10 +258,10 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
         m["adaptive_bias_final_radps2"] = _f(float(uf[-1])) if len(uf) else None
         pre_u = _finite(uad[(t >= t0 - ref_s) & (t < t0)])
         m["adaptive_bias_pre_doublet_radps2"] = _f(float(np.mean(pre_u))) if len(pre_u) else None
-    if diverged is None:
-        diverged = not bool(np.all(np.isfinite(q)))
+    if diverged is None:                     # a gap is not a divergence: only recorded samples count
+        diverged = not bool(np.all(np.isfinite(q[recorded])))
         if diverged and divergence_time_s is None:
-            bad = np.where(~np.isfinite(q))[0]
+            bad = np.where(~np.isfinite(q) & recorded)[0]
             divergence_time_s = float(t[bad[0] - 1]) if len(bad) and bad[0] > 0 else None
     m["diverged"] = bool(diverged)
     m["divergence_time_s"] = _f(divergence_time_s) if divergence_time_s is not None else None

@@ -24,6 +24,7 @@ from orni_sim.model.aircraft import load_aircraft
 
 from orni_control.core.dynamic_inverse import DynamicInverse, InverseConfig
 
+from orni.metrics import gaps_s
 from orni.thesis_figures import thesis_figures
 
 
@@ -53,7 +54,9 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
 
     ``bands``: a campaign run name (its thesis figure ranges from config/thesis_figures.yaml) or a
     ``{signal: (low, high)}`` mapping; each range is drawn as a shaded band behind the curve, so a
-    reader sees where our numbers sit inside (or outside) the thesis's plot axes.
+    reader sees where our numbers sit inside (or outside) the thesis's plot axes.  A series with
+    gaps (a ``"recorded"`` mask: a recording with lost parts) has them hatched in every panel, and
+    its lines break there (the samples are NaN).
     """
     plt = _mpl()
     if isinstance(bands, str):
@@ -71,6 +74,10 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
             note = (note + "  " if note else "") + f"(plotted 0-{t_range[1]:g} s: the run ended at {t_last:.2f} s)"
     sel = (t >= t_range[0] - 1e-9) & (t <= t_range[1] + 1e-9)
     ts = t[sel]
+    gaps = [(t[0] if a is None else a, t[-1] if b is None else b) for a, b in gaps_s(series)]
+    if gaps:
+        spans = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in gaps[:3]) + (f" and {len(gaps) - 3} more" if len(gaps) > 3 else "")
+        note = (note + "  " if note else "") + f"(hatched: no samples, lost from the recording: {spans})"
     fig, axes = plt.subplots(3, 2, figsize=(10, 8.2), sharex=True)
     panels = [
         (axes[0, 0], [("u_fts", "u", "C0")], "forward velocity u (ft/s)"),
@@ -86,6 +93,9 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
         if band:
             ax.axhspan(band[0], band[1], color="0.85", alpha=0.6, lw=0, zorder=0,
                        label=f"{fig_label} axis range")
+        for i, (a, b) in enumerate(gaps):
+            ax.axvspan(a, b, facecolor="#f4cccc", edgecolor="#cc0000", hatch="///", lw=0.5, alpha=0.8, zorder=0,
+                       label="lost (no samples)" if i == 0 else None)
         for key, label, color in lines:
             y = _get(series, key)
             if y is None and key == "tail_pitch_cmd_rad":
@@ -98,7 +108,7 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
         ax.set_ylabel(ylabel)
         ax.grid(True, lw=0.3)
         ax.set_xlim(*t_range)
-        if len(lines) > 1 or band:
+        if len(lines) > 1 or band or gaps:
             ax.legend(loc="upper right", fontsize=7)
     for ax in axes[2]:
         ax.set_xlabel("time (s)")

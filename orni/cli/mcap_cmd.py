@@ -1,18 +1,20 @@
 """``orni mcap``: inspect and repair recordings.
 
-    orni mcap info FILE [--json]          topics, types, counts, sim-time span, embedded metadata
+    orni mcap info FILE [--json]          topics, types, counts, sim-time span, embedded metadata,
+                                          after checking every chunk's CRC, message index and
+                                          metadata record (a damaged part: one line, exit 2)
     orni mcap recover FILE [-o OUT] [--json]
-                                          restore every complete chunk of a file whose writer was
-                                          killed (SIGKILL); OUT defaults to FILE.recovered.mcap
+                                          write every intact chunk of a damaged or unfinished file
+                                          (SIGKILL, bit rot) to OUT (default FILE.recovered.mcap)
+                                          and list what was lost
 """
 from __future__ import annotations
 
 import json
 import sys
 
-from orni.recording.mcap_reader import check_mcap_file
-from orni.recording.mcap_writer import RecordingError
-from orni.recording.recover import recover
+from orni.recording.mcap_file import McapFile
+from orni.recording.recover import recover, recovery_info
 
 
 def add_arguments(p) -> None:
@@ -21,41 +23,36 @@ def add_arguments(p) -> None:
     pi = sub.add_parser("info", help="topics, counts and metadata of a recording")
     pi.add_argument("file")
     pi.add_argument("--json", action="store_true", help="machine-readable output on stdout")
-    pr = sub.add_parser("recover", help="restore the complete chunks of an unfinished recording")
+    pr = sub.add_parser("recover", help="save the intact chunks of a damaged or unfinished recording")
     pr.add_argument("file")
     pr.add_argument("-o", "--output", help="output path (default FILE.recovered.mcap)")
     pr.add_argument("--json", action="store_true", help="machine-readable output on stdout")
 
 
 def _info(path: str) -> dict:
-    from mcap.reader import make_reader
-
-    p = check_mcap_file(path)
-    try:
-        with open(p, "rb") as f:
-            r = make_reader(f)
-            header = r.get_header()
-            s = r.get_summary()
-            if s is None:
-                raise RecordingError(f"{p}: no summary section; try 'orni mcap recover {p}'")
-            topics = {}
-            for cid, ch in s.channels.items():
-                sch = s.schemas.get(ch.schema_id)
-                topics[ch.topic] = {"type": sch.name if sch else "", "encoding": ch.message_encoding,
-                                    "messages": int(s.statistics.channel_message_counts.get(cid, 0)),
-                                    "topic_type_hash": ch.metadata.get("topic_type_hash", "")}
-            meta = {m.name: sorted(m.metadata) for m in r.iter_metadata()}
-            st = s.statistics
-            return {"file": str(p), "profile": header.profile, "library": header.library,
-                    "messages": int(st.message_count), "chunks": int(st.chunk_count),
-                    "start_s": st.message_start_time * 1e-9, "end_s": st.message_end_time * 1e-9,
-                    "topics": topics, "metadata": meta,
-                    "compression": sorted({ci.compression or "none" for ci in s.chunk_indexes})}
-    except RecordingError:
-        raise
-    except Exception as exc:  # noqa: BLE001 -- any decoder failure is a bad file
-        raise RecordingError(f"{p}: cannot read MCAP ({type(exc).__name__}: {' '.join(str(exc).split())}); "
-                             f"try 'orni mcap recover {p}'") from None
+    """What the file holds, from its summary, after checking every part of it (chunk CRCs, message
+    indexes, metadata records): a damaged part is a one-line DamagedRecording."""
+    with McapFile(path) as m:
+        s = m.summary
+        m.raise_if_damaged(indexes=True)
+        topics = {}
+        for cid, ch in s.channels.items():
+            sch = s.schemas.get(ch.schema_id)
+            topics[ch.topic] = {"type": sch.name if sch else "", "encoding": ch.message_encoding,
+                                "messages": int(s.statistics.channel_message_counts.get(cid, 0)),
+                                "topic_type_hash": ch.metadata.get("topic_type_hash", "")}
+        meta = m.metadata()
+        st = s.statistics
+        out = {"file": str(m.path), "profile": m.header.profile, "library": m.header.library,
+               "messages": int(st.message_count), "chunks": int(st.chunk_count),
+               "start_s": st.message_start_time * 1e-9, "end_s": st.message_end_time * 1e-9,
+               "topics": topics, "metadata": {name: sorted(d) for name, d in meta.items()},
+               "compression": sorted({ci.compression or "none" for ci in s.chunk_indexes}),
+               "checked": "every chunk's CRC, message index and metadata record"}
+        rec = recovery_info(meta)
+        if rec:
+            out["recovered_from"] = rec
+        return out
 
 
 def run(args) -> int:
@@ -71,6 +68,14 @@ def run(args) -> int:
                 print(f"  {t:32s} {d['type']:34s} {d['messages']:8d}")
             for name, keys in info["metadata"].items():
                 print(f"  metadata {name}: {', '.join(keys)}")
+            rec = info.get("recovered_from")
+            if rec:
+                print(f"  recovered from {rec['source_file']} ({'finished' if rec['input_complete'] else 'unfinished'}"
+                      f" input): {len(rec['lost'])} parts lost", file=sys.stdout)
+                for x in rec["lost"]:
+                    a = "?" if x.get("start_s") is None else f"{x['start_s']:.3f}"
+                    b = "end" if x.get("end_s") is None else f"{x['end_s']:.3f} s"
+                    print(f"    log time {a}-{b} (bytes {x.get('offset')}-{x.get('end_offset')}: {x.get('reason')})")
         return 0
 
     res = recover(args.file, args.output)
@@ -79,7 +84,14 @@ def run(args) -> int:
         print()
     else:
         print(f"recovered {res.messages} messages in {res.chunks} chunks to {res.output}"
-              + (f" (input ended: {res.stopped_at})" if res.stopped_at else ""), file=sys.stderr)
+              + (f" (input ended: {res.stopped_at})" if res.stopped_at else "")
+              + (f"; {len(res.lost)} damaged or incomplete parts lost" if res.lost else "; nothing lost"),
+              file=sys.stderr)
+        for x in res.lost:
+            print(f"  lost {x.describe()}", file=sys.stderr)
+        if res.dropped_messages:
+            print(f"  dropped {res.dropped_messages} messages whose channel was defined only in a lost part",
+                  file=sys.stderr)
         for t, n in sorted(res.per_topic.items()):
             print(f"  {t:32s} {n:8d}", file=sys.stderr)
     return 0

@@ -9,6 +9,11 @@ make the numbers and the PNG, so a recording and a batch run are judged by the s
 Doublet window: from the scenario embedded in the recording when there is one, else from the
 recorded pilot command (first..last non-zero ``q_cmd``), else the thesis's 20-23 s.
 Writes ``DIR/<stem>.png`` and ``DIR/<stem>_metrics.json`` (DIR defaults to the file's folder).
+
+A damaged recording is refused in one line naming the chunk (exit 2; ``orni mcap recover`` saves the
+intact chunks).  On a recovered file (or any recording with missing steps) the metrics are over the
+recorded samples only, never across a gap (:func:`orni.metrics.compute_metrics`); ``gaps_s`` lists
+the gaps, and the figure hatches them.
 """
 from __future__ import annotations
 
@@ -18,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orni.metrics import compute_metrics
+from orni.metrics import compute_metrics, gaps_s
 from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, orni_metadata, read_recording, to_series
 from orni.recording.mcap_writer import RecordingError
+from orni.recording.recover import recovery_info
 from orni.report import plot_run
 from orni.scenario import make_pilot, parse_scenario
 from orni_sim.ros import frames
@@ -74,9 +80,14 @@ def report(path, output_dir=None, plot=True) -> dict:
     out_dir = Path(output_dir) if output_dir else rec.path.parent
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = rec.path.stem
-    summary = {"file": str(rec.path), "counts": rec.counts, "samples": int(len(series["t_s"])),
+    rec_mask = series.get("recorded")
+    summary = {"file": str(rec.path), "counts": rec.counts,
+               "samples": int(len(series["t_s"]) if rec_mask is None else np.count_nonzero(rec_mask)),
                "t_end_s": float(series["t_s"][-1]), "doublet_window_s": list(win), "doublet_window_from": src,
-               "metrics": metrics}
+               "gaps_s": [list(g) for g in gaps_s(series)], "metrics": metrics}
+    recovered = recovery_info(rec.metadata)
+    if recovered:
+        summary["recovered_from"] = recovered
     if plot:
         png = plot_run(series, out_dir / f"{stem}.png", title=f"{stem} (from MCAP)")
         summary["png"] = str(png)
@@ -95,6 +106,10 @@ def run(args) -> int:
         print(f"{s['file']}: {s['samples']} samples to t = {s['t_end_s']:.3f} s; doublet window "
               f"{s['doublet_window_s'][0]:.2f}-{s['doublet_window_s'][1]:.2f} s ({s['doublet_window_from']})",
               file=sys.stderr)
+        for a, b in s["gaps_s"]:
+            print(f"  gap: no samples between t = {'start' if a is None else f'{a:.3f} s'} and "
+                  f"{'the end' if b is None else f'{b:.3f} s'} (lost from the recording; metrics over the "
+                  f"recorded samples only, docs/recording.md)", file=sys.stderr)
         for k in sorted(m):
             print(f"  {k:44s} {m[k]}", file=sys.stderr)
         if "png" in s:

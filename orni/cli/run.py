@@ -27,7 +27,9 @@ Outputs (``-o DIR``, default ``./runs/<YYYYmmdd-HHMMSS>-<scenario>/``): ``run.mc
 
 Exit status: 0 when the scenario ran to its end (or diverged: that is a result); 3 when the plant
 ended the run in failsafe; 1 when a node crashed or the start-up failed (one line naming the node;
-whatever was recorded is kept); 2 for bad input (nothing is started); 130 on Ctrl-C.
+whatever was recorded is kept); 2 for bad input (nothing is started), or when the run ended but its
+recording is damaged (one line naming the chunk; the metrics then come from the result files);
+130 on Ctrl-C.
 """
 from __future__ import annotations
 
@@ -53,7 +55,8 @@ from orni_control.core.mrac import MODES
 
 from orni.launch import Launcher, claim_domain_id, find_executable
 from orni.metrics import compute_metrics, format_metric
-from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, Recording, read_recording, to_series
+from orni.recording.mcap_reader import (STATE_TOPIC, STATUS_TOPIC, DamagedRecording, Recording, read_recording,
+                                        to_series)
 from orni.report import plot_run
 from orni.runspec import resolve_run
 from orni.scenario import load_scenario, make_pilot, resolve_scenario_path
@@ -314,6 +317,9 @@ def metrics_series(plan: Plan, summary: dict) -> tuple:
             else:
                 _log(f"the recording holds {n_st} states and {n_cs} controller status of {want} published; "
                      f"metrics from the nodes' result files")
+        except DamagedRecording as err:   # one line naming the chunk and the way out; exit 2
+            summary["recording"] = {"file": str(mcap), "damaged": str(err)}
+            print(f"orni run: error: {err}; metrics from the nodes' result files", file=sys.stderr, flush=True)
         except OrniError as err:
             _log(f"recording unreadable: {err}")
     return series, source, plant_meta
@@ -327,6 +333,8 @@ def summarize(plan: Plan, args, status, failure, rcs, wall) -> dict:
                "error": failure or None,
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}
     series, source, plant_meta = metrics_series(plan, summary)
+    if status == 0 and summary.get("recording", {}).get("damaged"):
+        summary["exit_status"] = 2          # the run ended, but its recording is damaged
     if plan.view and plan.files["rrd"].is_file():
         summary["rerun_file"] = str(plan.files["rrd"])
     if plant_meta:
@@ -356,7 +364,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2, default=str))
     else:
         _print_summary(plan, summary)
-    return status
+    return summary["exit_status"]
 
 
 def _print_summary(plan: Plan, summary: dict) -> None:

@@ -14,7 +14,9 @@ recording: ours, or one made by the real ``ros2 bag record`` of the orni topics 
   ``rosbag2``: serialized_metadata);
 * ``rec.counts[topic]`` -- messages per topic.
 
-Every failure is a :class:`RecordingError` with one line naming the file and what is wrong.
+Every failure is a :class:`RecordingError` with one line naming the file and what is wrong; a
+damaged part (a chunk whose CRC fails, a damaged summary) is a :class:`DamagedRecording` naming the
+chunk, its byte offset and log-time span (the checks live in :mod:`orni.recording.mcap_file`).
 """
 from __future__ import annotations
 
@@ -25,11 +27,10 @@ from typing import Iterable
 
 import numpy as np
 
+from orni.recording.mcap_file import MCAP_MAGIC, DamagedRecording, McapFile, check_mcap_file  # noqa: F401
 from orni.recording.mcap_writer import RecordingError
 from orni_sim.ros.frames import STATUS_SERIES_KEYS, state_series, status_series
 from orni_sim.ros.wire import field_getter as _getter
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -54,32 +55,6 @@ class Recording:
         return np.stack([s[f"{name}.{a}"] for a in axes], axis=1)
 
 
-def check_mcap_file(path: "str | Path") -> Path:
-    """Raise a one-line RecordingError unless ``path`` exists and starts and ends with the MCAP magic."""
-    p = Path(path)
-    if not p.exists():
-        raise RecordingError(f"{p}: file not found")
-    if p.is_dir():
-        mcaps = sorted(p.glob("*.mcap"))
-        if len(mcaps) == 1:  # a rosbag2 bag directory with one file
-            return check_mcap_file(mcaps[0])
-        raise RecordingError(f"{p}: is a directory (give the .mcap file)")
-    size = p.stat().st_size
-    with open(p, "rb") as f:
-        head = f.read(8)
-        if head != MCAP_MAGIC:
-            raise RecordingError(f"{p}: not an MCAP file (bad magic bytes)")
-        if size < 16:
-            raise RecordingError(f"{p}: truncated MCAP file ({size} bytes); try 'orni mcap recover {p}'")
-        f.seek(size - 8)
-        tail = f.read(8)
-    if tail != MCAP_MAGIC:
-        raise RecordingError(
-            f"{p}: truncated or unfinished MCAP file (no footer: the writer did not finish); "
-            f"try 'orni mcap recover {p}'")
-    return p
-
-
 def _flatten_fields(msg, prefix: str = ""):
     """Yield (dotted_name, getter-path) pairs for leaves of a decoded message (cached per type)."""
     out = []
@@ -95,8 +70,6 @@ def _flatten_fields(msg, prefix: str = ""):
     return out
 
 
-
-
 def _stamp_ns(msg) -> "int | None":
     h = getattr(msg, "header", None)
     st = getattr(h, "stamp", None) if h is not None else getattr(msg, "clock", None)
@@ -108,52 +81,35 @@ def _stamp_ns(msg) -> "int | None":
 def read_recording(path: "str | Path", topics: "Iterable[str] | None" = None,
                    require: Iterable[str] = ()) -> Recording:
     """Decode ``path`` into numpy series.  ``topics``: only these (default all); ``require``: must be present."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    p = check_mcap_file(path)
     want = set(topics) if topics is not None else None
-    rec = Recording(path=p)
+    rec = Recording(path=Path(path))
     rows: dict[str, list] = {}
     getters: dict[str, list] = {}
     stamps: dict[str, list] = {}
     logs: dict[str, list] = {}
-    try:
-        with open(p, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            header = reader.get_header()
-            rec.profile = header.profile
-            summary = reader.get_summary()
-            if summary is None:
-                raise RecordingError(f"{p}: MCAP file has no summary (unfinished?); try 'orni mcap recover {p}'")
-            for ch in summary.channels.values():
-                sch = summary.schemas.get(ch.schema_id)
-                if want is None or ch.topic in want:
-                    rec.types[ch.topic] = sch.name if sch else ""
-                    rec.counts[ch.topic] = 0
-            for schema, channel, message, decoded in reader.iter_decoded_messages(
-                    topics=None if want is None else sorted(want)):
-                t = channel.topic
-                if t not in getters:
-                    names = _flatten_fields(decoded)
-                    getters[t] = [(n, _getter(n)) for n in names]
-                    rows[t] = []
-                    stamps[t] = []
-                    logs[t] = []
-                rows[t].append([g(decoded) for _, g in getters[t]])
-                s = _stamp_ns(decoded)
-                stamps[t].append(message.log_time if s is None else s)
-                logs[t].append(message.log_time)
-                rec.counts[t] = rec.counts.get(t, 0) + 1
-            for m in reader.iter_metadata():
-                rec.metadata[m.name] = dict(m.metadata)
-    except RecordingError:
-        raise
-    except (McapError, EOFError, ValueError, KeyError, OSError, RuntimeError, TypeError) as exc:
-        msg = " ".join(str(exc).split()) or type(exc).__name__
-        raise RecordingError(f"{p}: cannot read MCAP ({type(exc).__name__}: {msg}); "
-                             f"try 'orni mcap recover {p}'") from None
+    with McapFile(path) as m:          # every check (magic, footer, summary CRC, chunk CRCs) is in there
+        rec.path = m.path
+        rec.profile = m.header.profile
+        for ch in m.summary.channels.values():
+            sch = m.summary.schemas.get(ch.schema_id)
+            if want is None or ch.topic in want:
+                rec.types[ch.topic] = sch.name if sch else ""
+                rec.counts[ch.topic] = 0
+        for schema, channel, message, decoded in m.decoded_messages(None if want is None else sorted(want)):
+            t = channel.topic
+            if t not in getters:
+                names = _flatten_fields(decoded)
+                getters[t] = [(n, _getter(n)) for n in names]
+                rows[t] = []
+                stamps[t] = []
+                logs[t] = []
+            rows[t].append([g(decoded) for _, g in getters[t]])
+            s = _stamp_ns(decoded)
+            stamps[t].append(message.log_time if s is None else s)
+            logs[t].append(message.log_time)
+            rec.counts[t] = rec.counts.get(t, 0) + 1
+        rec.metadata = m.metadata()
+    p = rec.path
     for t, names_get in getters.items():
         cols = list(zip(*rows[t])) if rows[t] else [[] for _ in names_get]
         d = {}
@@ -208,20 +164,27 @@ STATUS_TOPIC = "/orni/controller_status"
 
 def to_series(rec: Recording) -> dict:
     """The ``orni.results`` series dict (thesis units, body FRD, world NED; keys of
-    ``orni.results.SERIES_UNITS``) from a recording, one sample per recorded State.
+    ``orni.results.SERIES_UNITS``) from a recording, one sample per State step.
 
     Controller values come from the ControllerStatus with the same ``step`` as the State
-    (NaN where none was recorded).
+    (NaN where none was recorded).  When steps are missing -- a chunk lost to damage (``orni mcap
+    recover``), messages a recorder dropped, a recording started late -- the series is laid on the
+    whole step grid 0 .. last step: every signal NaN at a missing step, ``t_s`` interpolated, and a
+    boolean ``"recorded"`` series (False where the State or, when the file has any, the
+    ControllerStatus of that step is missing), which :func:`orni.metrics.compute_metrics` and
+    :func:`orni.report.plot_run` use to treat the gaps as gaps.  A complete recording has no
+    ``"recorded"`` key.
     """
     s = rec.series(STATE_TOPIC)
     n = len(s["t_s"])
     out = state_series(s)
     for k in STATUS_SERIES_KEYS:
         out[k] = np.full(n, np.nan)
+    steps = np.asarray(s["step"], dtype=np.int64)
+    have = np.ones(n, dtype=bool)
     st = rec.topics.get(STATUS_TOPIC)
     if st is not None and len(st["t_s"]):
         conv = status_series(st)
-        steps = np.asarray(s["step"], dtype=np.int64)
         ssteps = np.asarray(st["step"], dtype=np.int64)
         order = np.argsort(ssteps, kind="stable")
         srt = ssteps[order]
@@ -230,4 +193,32 @@ def to_series(rec: Recording) -> dict:
         idx = order[np.clip(pos, 0, None)][ok]
         for k in STATUS_SERIES_KEYS:
             out[k][ok] = conv[k][idx]
-    return out
+        have = ok
+    return _on_step_grid(out, steps, have)
+
+
+def _on_step_grid(out: dict, steps: np.ndarray, have: np.ndarray) -> dict:
+    """``out`` (one sample per recorded State, step numbers ``steps``) on the grid 0 .. last step,
+    with the ``"recorded"`` mask, when steps are missing or ``have`` is not all True; else ``out``."""
+    n = len(steps)
+    if n == 0 or np.any(np.diff(steps) <= 0) or steps[0] < 0:
+        return out                           # not a step sequence: nothing to lay on a grid
+    if steps[0] == 0 and steps[-1] == n - 1 and have.all():
+        return out
+    grid = int(steps[-1]) + 1
+    t = out["t_s"]
+    per_step = np.diff(t) / np.diff(steps) if n > 1 else np.zeros(0)
+    dt = float(np.median(per_step)) if len(per_step) else 0.0
+    full_t = np.interp(np.arange(grid), steps, t)
+    lead = np.arange(int(steps[0]))
+    full_t[lead] = t[0] - (steps[0] - lead) * dt
+    filled = {}
+    for k, v in out.items():
+        a = np.full(grid, np.nan)
+        a[steps] = v
+        filled[k] = a
+    filled["t_s"] = full_t
+    recorded = np.zeros(grid, dtype=bool)
+    recorded[steps] = have
+    filled["recorded"] = recorded
+    return filled

@@ -11,7 +11,7 @@ import importlib
 import time
 from dataclasses import dataclass, field
 
-from orni.recording.mcap_reader import check_mcap_file
+from orni.recording.mcap_file import McapFile
 from orni.recording.mcap_writer import RecordingError
 
 
@@ -86,16 +86,11 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
     """Publish ``path`` through ``node`` (an rclpy Node); returns what was sent.  ``on_start()`` is
     called once the file has been checked, before anything is published."""
     import rclpy
-    from mcap.reader import make_reader
     from rosgraph_msgs.msg import Clock
 
-    p = check_mcap_file(path)
     stats = ReplayStats()
-    with open(p, "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        if summary is None:
-            raise RecordingError(f"{p}: no summary section; try 'orni mcap recover {p}'")
+    with McapFile(path) as m:
+        p, summary = m.path, m.summary
         pubs = {}
         for cid, ch in summary.channels.items():
             if topics is not None and ch.topic not in topics:
@@ -107,6 +102,9 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
             stats.per_topic[ch.topic] = 0
         if not pubs:
             raise RecordingError(f"{p}: no CDR topics to replay")
+        # every chunk's CRC before anything is published: a damaged file is refused whole, in one
+        # line, rather than half replayed (decompressing is a small part of a replay's cost)
+        m.raise_if_damaged()
         if on_start is not None:
             on_start()
         has_clock = any(t == "/clock" for t, _ in pubs.values())
@@ -123,11 +121,7 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
         t_last = None
         w0 = time.monotonic()
         clk = Clock()
-        # our files (and rosbag2's) are written in time order: reading in file order is then the
-        # same sequence and ~40% cheaper than the library's log-time merge
-        cis = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-        ordered = all(a.message_end_time <= b.message_start_time for a, b in zip(cis, cis[1:]))
-        for _schema, channel, message in reader.iter_messages(log_time_order=not ordered):
+        for _schema, channel, message in m.messages(topics=None if topics is None else sorted(topics)):
             if channel.id not in pubs:
                 continue
             if should_stop():
