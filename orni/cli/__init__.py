@@ -43,6 +43,36 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def command_line(parser: argparse.ArgumentParser, args: argparse.Namespace, **override) -> str:
+    """The command line (shell-quoted) that ``parser`` parses into ``args`` with ``override``
+    applied (``dest=value``), every option at its default left out: a hint such as "run this to
+    resume" is built from what was parsed, so it cannot drop an option the parser knows."""
+    import shlex
+
+    vals = {**vars(args), **override}
+    words = parser.prog.split()
+    for a in parser._actions:
+        if isinstance(a, argparse._HelpAction) or a.dest.startswith("_"):
+            continue
+        v = vals.get(a.dest, a.default)
+        if not a.option_strings:
+            words += [str(x) for x in (v if isinstance(v, list) else [v])]
+            continue
+        if v is None or v == a.default:
+            continue
+        flag = max(a.option_strings, key=len)
+        if a.nargs == 0:                      # store_true / store_false / store_const
+            words.append(flag)
+        elif isinstance(a, argparse._AppendAction):
+            for x in v:
+                words += [flag, str(x)]
+        elif isinstance(v, list):
+            words += [flag, *map(str, v)]
+        else:
+            words += [flag, str(v)]
+    return " ".join(shlex.quote(w) for w in words)
+
+
 def build_parser(command: "str | None" = None) -> argparse.ArgumentParser:
     """The ``orni`` parser; only ``command``'s module is imported and given its arguments."""
     parser = _Parser(prog="orni", description="orni: Slow Hawk ornithopter SIL stack")
@@ -52,7 +82,7 @@ def build_parser(command: "str | None" = None) -> argparse.ArgumentParser:
         if name == command:
             mod = importlib.import_module(f"orni.cli.{modname}")
             mod.add_arguments(p)
-            p.set_defaults(_run=mod.run)
+            p.set_defaults(_run=mod.run, _parser=p)
     return parser
 
 

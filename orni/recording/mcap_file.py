@@ -10,7 +10,9 @@ recover`` walks it with :func:`scan`.  What is checked, wherever the file allows
   decompresses to the stated size, its uncompressed bytes match its CRC (``uncompressed_crc``;
   mcap 1.6.0's writer and rosbag2's both write it), and its records parse;
 * ``verify()`` (``orni mcap info``) also checks every chunk's message index and every metadata
-  record, which the readers here do not need but other readers (Foxglove's) use.
+  record, which the readers here do not need but other readers (Foxglove's) use, and the whole data
+  section against the CRC in its DataEnd record (orni's writer stores it since issue 21): the only
+  check that sees a flipped byte in a metadata record's text.
 
 A damaged part is a :class:`DamagedRecording` (a :class:`RecordingError`: one line, exit 2) naming
 the chunk, its byte offset and log-time span, and the way out (``orni mcap recover FILE``).
@@ -264,6 +266,7 @@ class McapFile:
             raise DamagedRecording(f"{p}: the footer (byte offset {foot_at}) is damaged; {recover_hint(p)}")
         if s_start == 0:
             raise RecordingError(f"{p}: MCAP file has no summary (unfinished?); try 'orni mcap recover {p}'")
+        self._summary_start = s_start
         section = self._read(s_start, foot_at - s_start)
         if s_crc:
             crc = zlib.crc32(raw[:25], zlib.crc32(section))
@@ -305,9 +308,17 @@ class McapFile:
         elif d.what == "message index":
             where = (f"the message index of chunk {d.index + 1} of {len(self.chunks)} (byte offset {d.offset}, "
                      f"{_span(d.start_ns, d.end_ns)})")
+        elif d.what == "data section":
+            where = "the data section"
         else:
             where = f"the {d.what} at byte offset {d.offset}"
-        return f"{self.path}: {where} is damaged ({d.reason}){extra}; {recover_hint(self.path)}"
+        if d.what == "chunk" or extra:
+            hint = recover_hint(self.path)
+        elif d.what.startswith("metadata"):
+            hint = recover_hint(self.path) + " (this record left out)"
+        else:
+            hint = f"the messages are intact: 'orni mcap recover {self.path}' rewrites them with new indexes"
+        return f"{self.path}: {where} is damaged ({d.reason}){extra}; {hint}"
 
     def _chunk_damage(self, ci, reason: str) -> Damage:
         return Damage("chunk", ci.chunk_start_offset, reason, self._index_of.get(ci.chunk_start_offset, -1),
@@ -474,7 +485,30 @@ class McapFile:
                     self._metadata_record(mi)
                 except Exception as exc:  # noqa: BLE001
                     bad.append(Damage(f"metadata record {mi.name!r}", mi.offset, _reason(exc)))
+            if not bad:
+                bad += self._data_section_damage()
         return bad
+
+    def _data_section_damage(self) -> list:
+        """The data section against the CRC in its DataEnd record (when the writer stored one): the
+        only check that covers metadata text and every byte between the chunks."""
+        at = self._summary_start - 13
+        raw = self._read(at, 13) if at > 8 else b""
+        if len(raw) != 13 or raw[0] != OP_DATA_END or struct.unpack_from("<Q", raw, 1)[0] != 4:
+            return []
+        (stored,) = struct.unpack_from("<I", raw, 9)
+        if not stored:
+            return []
+        crc, pos = 0, 0
+        self._f.seek(0)
+        while pos < at:
+            block = self._f.read(min(1 << 20, at - pos))
+            crc = zlib.crc32(block, crc)
+            pos += len(block)
+        if crc == stored:
+            return []
+        return [Damage("data section", 0, f"CRC mismatch: stored {stored:08x}, computed {crc:08x}, with every "
+                                          f"chunk intact: a metadata or index record is damaged")]
 
     def raise_if_damaged(self, indexes: bool = False) -> None:
         """DamagedRecording naming the first damaged part and how many there are, if any."""

@@ -391,7 +391,9 @@ class RecordingWriter:
         except OSError as exc:
             raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
         # the library's own size trigger is disabled: this class decides chunk boundaries
-        self._w = Writer(self._file, chunk_size=1 << 40, compression=comp[compression])
+        # enable_data_crcs: the DataEnd record carries the CRC of the whole data section, so that
+        # `orni mcap info` detects damage outside the chunks too (metadata, message indexes)
+        self._w = Writer(self._file, chunk_size=1 << 40, compression=comp[compression], enable_data_crcs=True)
         _compact_chunk_indices(self._w)
         self._w.start(profile="ros2", library="orni-recorder (mcap-python)")
         self.compression = compression

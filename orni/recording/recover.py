@@ -106,7 +106,7 @@ def recover(path: "str | Path", output: "str | Path | None" = None, compression:
     kept_spans: list = []         # (offset, start_ns, end_ns) of each kept chunk, for lost spans' bounds
 
     with open(dst, "wb") as fout:
-        w = Writer(fout, chunk_size=1 << 40, compression=comp)
+        w = Writer(fout, chunk_size=1 << 40, compression=comp, enable_data_crcs=True)
 
         def start(profile="ros2", library="orni-recover"):
             if not state["started"]:

@@ -34,14 +34,14 @@ import numpy as np
 
 from orni import lanes
 from orni.sweep import store
-from orni.sweep.dask_exec import run_on_dask  # distributed: only when --dask is asked for
+from orni.sweep.dask_exec import DEFAULT_CONNECT_TIMEOUT_S, check_scheduler, run_on_dask  # distributed: on --dask
 from orni.sweep.report import write_report  # matplotlib: only when figures are asked for
 from orni.sweep.spec import Sweep, fingerprint, load_sweep
 from orni_sim.base.errors import ConfigError, OrniError
 
 DEFAULT_LANES_PER_CALL = 64
 #: the scheduler address schemes --dask accepts (besides "local")
-DASK_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://")
+DASK_SCHEMES = ("tcp://", "tls://", "ucx://")
 MAX_AUTO_CHUNK = 512
 GUIDED_MIN_CHUNK = 16      # the smallest chunk of the default (guided) chunking
 
@@ -208,12 +208,15 @@ def _executor_local(sweep: Sweep, chunks: list, jobs: int, lanes_per_call: int):
 
 def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = None, resume: bool = False,
               lanes_per_call: int = DEFAULT_LANES_PER_CALL, chunk_size: "int | None" = None, csv: bool = False,
-              report: bool = True, progress: bool = True, on_chunk=None) -> dict:
+              report: bool = True, progress: bool = True, on_chunk=None,
+              dask_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S) -> dict:
     """Run (or complete, ``resume``) a sweep into ``out_dir``; the summary dict (also ``DIR/summary.json``).
 
     ``jobs``: local processes or LocalCluster workers (default: the CPUs); ``dask``: None (local
     processes), ``"local"`` (a ``distributed.LocalCluster`` on 127.0.0.1, no dashboard) or a
-    scheduler address; ``on_chunk(chunk, result)``: called after each chunk file is written (tests)."""
+    scheduler address, which must answer as a Dask scheduler within ``dask_timeout_s``;
+    ``on_chunk(chunk, result)``: called after each chunk file is written (tests).  On ``resume``, a
+    damaged or partial chunk file is named on stderr, set aside and its samples run again."""
     sw = spec if isinstance(spec, Sweep) else load_sweep(spec)
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs: must be >= 1, got {jobs}")
@@ -223,6 +226,8 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
         raise ConfigError(f"--chunk-size: must be >= 1, got {chunk_size}")
     if dask is not None and dask != "local" and not str(dask).startswith(DASK_SCHEMES):
         raise ConfigError(f"--dask: {dask!r}: must be 'local' or a scheduler address such as tcp://HOST:8786")
+    if not dask_timeout_s > 0:
+        raise ConfigError(f"--dask-timeout: must be > 0 s, got {dask_timeout_s}")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"-o {out}: exists and is not a directory")
@@ -236,12 +241,25 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
         if man.get("fingerprint") != sw.fingerprint or man.get("samples") != n:
             raise ConfigError(f"-o {out}: holds sweep {man.get('name')!r} with other inputs (fingerprint "
                               f"{man.get('fingerprint')} != {sw.fingerprint}): choose another directory or delete it")
+    if dask is not None and dask != "local":
+        check_scheduler(dask, dask_timeout_s)      # a bounded connect: one line, before anything is written
     (out / store.CHUNKS).mkdir(parents=True, exist_ok=True)
     store.drop_partial(out)
-    done = store.done_samples(out)
-    if len(done) and not resume:
-        raise ConfigError(f"-o {out}: already holds {len(done)} of {n} samples of this sweep: add --resume to "
+    done, damaged = store.scan_chunks(out)
+    if (len(done) or damaged) and not resume:
+        bad = f" (and {len(damaged)} damaged chunk file{'s' if len(damaged) > 1 else ''})" if damaged else ""
+        raise ConfigError(f"-o {out}: already holds {len(done)} of {n} samples of this sweep{bad}: add --resume to "
                           f"complete it, or choose another directory")
+    for f, why in damaged:                          # run again, counted once: the file leaves the merge
+        held = store.set_aside(out, f)
+        print(f"orni sweep: {f}: damaged chunk file ({why}); moved to {held.parent}/, its samples run again",
+              file=sys.stderr, flush=True)
+    if resume and (out / store.TABLE).is_file():
+        try:
+            store.read_parquet(out / store.TABLE)
+        except ValueError as exc:
+            print(f"orni sweep: {out / store.TABLE}: damaged ({exc}); rebuilt from the chunk files", file=sys.stderr,
+                  flush=True)
     if man is None:
         store.write_json(out / store.MANIFEST, {
             "name": sw.name, "description": sw.description, "spec_file": sw.source, "fingerprint": sw.fingerprint,
@@ -265,7 +283,7 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
     try:
         if chunks:
             gen = (_executor_local(sw, chunks, jobs, lanes_per_call) if dask is None
-                   else _executor_dask(sw, chunks, dask, jobs, lanes_per_call))
+                   else _executor_dask(sw, chunks, dask, jobs, lanes_per_call, dask_timeout_s))
             for chunk, res in gen:
                 table = store.columns_to_table(res["columns"])
                 store.write_atomic(table, store.chunk_path(out, chunk.first, chunk.last))
@@ -300,6 +318,7 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
     summary = {
         "sweep": sw.name, "spec_file": sw.source, "fingerprint": sw.fingerprint, "seed": sw.seed,
         "samples": n, "samples_run": run_n, "samples_resumed": int(len(done)), "chunks_run": len(chunks),
+        "damaged_chunk_files": [f.name for f, _ in damaged],
         "chunk_size": csize, "lanes_per_call": lanes_per_call, "executor": executor, "jobs": jobs,
         "lane_engine": getattr(lanes, "ENGINE", "orni.lanes"),
         "sim_time_s_total": sim_total, "sim_time_s_run": run_sim, "wall_time_s": wall, "run_wall_time_s": run_wall,
@@ -313,5 +332,5 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
     return summary
 
 
-def _executor_dask(sweep, chunks, address, jobs, lanes_per_call):
-    yield from run_on_dask(sweep, chunks, address, jobs, lanes_per_call, run_chunk)
+def _executor_dask(sweep, chunks, address, jobs, lanes_per_call, timeout_s):
+    yield from run_on_dask(sweep, chunks, address, jobs, lanes_per_call, run_chunk, timeout_s=timeout_s)

@@ -6,12 +6,16 @@
     DIR/results.parquet             the merged table, one row per sample, sorted by sample (results.csv on request)
 
 A crash loses at most the chunks in flight: every finished chunk is already on disk, and
-``--resume`` runs only the samples that no chunk file holds.
+``--resume`` runs only the samples that no chunk file holds.  Every file is written with Parquet page
+checksums; on ``--resume`` a chunk file that does not read back whole (damaged, partial, or not
+holding the samples its name says) is named, moved to ``DIR/chunks/damaged/`` and its samples run
+again; a damaged ``results.parquet`` is named and rebuilt from the chunk files.
 """
 from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -55,10 +59,21 @@ def columns_to_table(cols: dict) -> pa.Table:
 
 
 def write_atomic(table: pa.Table, path: Path) -> Path:
+    """Write ``table`` to ``path`` through a temporary name (a crash never leaves half a file under
+    the real name), with page checksums (a damaged page is detected on reading)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    pq.write_table(table, tmp)
+    pq.write_table(table, tmp, write_page_checksum=True)
     os.replace(tmp, path)
     return path
+
+
+def read_parquet(path: Path) -> pa.Table:
+    """Read a table this module wrote, checking its page checksums; ValueError naming what is wrong."""
+    try:
+        return pq.read_table(path, page_checksum_verification=True)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split()).split(". ")[0][:160]
+        raise ValueError(f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__) from None
 
 
 def chunk_path(out: Path, first: int, last: int) -> Path:
@@ -70,15 +85,58 @@ def chunk_files(out: Path) -> list:
     return sorted(d.glob("part-*.parquet")) if d.is_dir() else []
 
 
-def done_samples(out: Path) -> np.ndarray:
-    """Every sample index some chunk file holds (sorted, unique)."""
-    parts = []
+_PART = re.compile(r"part-(\d{9})-(\d{9})\.parquet")
+
+
+def read_chunk(path: Path) -> pa.Table:
+    """A chunk file's rows, checked: readable (page checksums), with the lead columns, and holding
+    exactly the samples its name says (``part-<first>-<last>``); ValueError naming the fault."""
+    m = _PART.fullmatch(path.name)
+    if m is None:
+        raise ValueError("not a chunk file name (part-<first>-<last>.parquet)")
+    first, last = int(m.group(1)), int(m.group(2))
+    t = read_parquet(path)
+    missing = [c for c in (*LEAD, "sim_time_s", "diverged") if c not in t.column_names]
+    if missing:
+        raise ValueError(f"no column {missing[0]!r}")
+    got = t.column("sample").to_numpy(zero_copy_only=False)
+    if len(got) != last - first + 1 or not np.array_equal(got, np.arange(first, last + 1)):
+        raise ValueError(f"holds {len(got)} rows, not samples {first}..{last} as its name says")
+    return t
+
+
+def scan_chunks(out: Path) -> tuple:
+    """(every sample index a sound chunk file holds, sorted and unique; [(path, why)] of the damaged
+    or partial chunk files)."""
+    parts, damaged = [], []
     for f in chunk_files(out):
         try:
-            parts.append(pq.read_table(f, columns=["sample"]).column("sample").to_numpy())
-        except (pa.ArrowInvalid, OSError, KeyError) as exc:
-            raise ConfigError(f"{f}: not a readable chunk file ({type(exc).__name__}); delete it and --resume") from None
-    return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+            parts.append(read_chunk(f).column("sample").to_numpy(zero_copy_only=False))
+        except ValueError as exc:
+            damaged.append((f, str(exc)))
+    done = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+    return done, damaged
+
+
+def set_aside(out: Path, path: Path) -> Path:
+    """Move a damaged chunk file to ``DIR/chunks/damaged/`` (kept for a post-mortem, out of the merge)."""
+    d = out / CHUNKS / "damaged"
+    d.mkdir(exist_ok=True)
+    dst = d / path.name
+    os.replace(path, dst)
+    return dst
+
+
+def read_results(out: Path) -> pa.Table:
+    """``DIR/results.parquet``, checked; a one-line ConfigError (with the way to rebuild it) if damaged."""
+    p = Path(out) / TABLE
+    if not p.is_file():
+        raise ConfigError(f"{p}: not found (the sweep has not finished: --resume completes it)")
+    try:
+        return read_parquet(p)
+    except ValueError as exc:
+        raise ConfigError(f"{p}: damaged ({exc}); 'orni sweep SPEC -o {out} --resume' rebuilds it from "
+                          f"{Path(out) / CHUNKS}") from None
 
 
 def drop_partial(out: Path) -> int:
@@ -117,7 +175,13 @@ def merge(out: Path, n_samples: int) -> pa.Table:
     files = chunk_files(out)
     if not files:
         raise ConfigError(f"{out / CHUNKS}: no chunk files")
-    tables = [pq.read_table(f) for f in files]
+    tables = []
+    for f in files:
+        try:
+            tables.append(read_chunk(f))
+        except ValueError as exc:
+            raise ConfigError(f"{f}: damaged chunk file ({exc}); --resume sets it aside and runs its samples "
+                              f"again") from None
     order: list = []
     for t in tables:
         for name in t.column_names:
