@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -280,3 +281,93 @@ def test_checker_bad_input_one_line(tmp_path):
         lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
         assert p.returncode == 2 and len(lines) == 1 and needle in lines[0], (args, p.stderr)
         assert lines[0].startswith("check_mcap: error: ")
+
+
+# -------------------------------------------------------------------------------------------------
+# a recording damaged in the middle (issue 21): recovered around the damaged chunk, opened by
+# Foxglove's, rosbags' and mcap_ros2's readers; `orni run`'s metrics path names the damage
+# -------------------------------------------------------------------------------------------------
+def _zero_third(src: Path, dst: Path) -> Path:
+    """A copy of ``src`` with 4 KiB zeroed inside the first chunk that starts a third of the way in
+    (chunk offsets from the mcap library's summary: an index record alone could hold 4 KiB)."""
+    from mcap.reader import make_reader
+
+    data = bytearray(src.read_bytes())
+    with open(src, "rb") as f:
+        cis = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    ci = next(c for c in cis if c.chunk_start_offset >= len(data) // 3 and c.chunk_length > 4096 + 100)
+    a = ci.chunk_start_offset + 100
+    data[a:a + 4096] = bytes(4096)
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+@pytest.fixture(scope="module")
+def mid_damaged(lockstep, tmp_path_factory, venv_prefix, ros_env):
+    tmp = tmp_path_factory.mktemp("mid")
+    bad = _zero_third(lockstep["run"] / "run.mcap", tmp / "damaged.mcap")
+    fixed = tmp / "recovered.mcap"
+    p = subprocess.run([str(venv_prefix / "bin" / "orni"), "mcap", "recover", str(bad), "-o", str(fixed), "--json"],
+                       capture_output=True, text=True, env=ros_env, timeout=120)
+    assert p.returncode == 0, p.stderr
+    return {"damaged": bad, "recovered": fixed, "recover": json.loads(p.stdout)}
+
+
+def test_foxglove_decodes_every_message_of_a_file_recovered_around_a_damaged_chunk(mid_damaged, own_data):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    path, res = mid_damaged["recovered"], mid_damaged["recover"]
+    lost = [x for x in res["lost"] if x["kind"] == "chunk"]
+    assert len(lost) >= 1 and res["input_was_complete"] and res["stopped_at"] == ""
+    fields = _all_fields()
+    fx = foxglove(path, fields)
+    _check_file_against_python_reader(fx, path, fields)
+    T = fx["topics"]
+    assert {t: v["count"] for t, v in T.items()} == res["per_topic"]
+    st, cs = own_data
+    steps = _arr(T["/orni/state"]["fields"]["/orni/state.step"]).astype(int)
+    assert 0 < len(steps) < N_STATES and steps[0] == 0 and steps[-1] == N_STATES - 1   # kept on both sides
+    missing = sorted(set(range(N_STATES)) - set(steps.tolist()))
+    assert missing == list(range(missing[0], missing[-1] + 1))                        # one block: the lost chunk
+    lo, hi = min(x["start_s"] for x in lost), max(x["end_s"] for x in lost)
+    assert lo - 1e-9 <= st["sim_time_s"][missing[0]] and st["sim_time_s"][missing[-1]] <= hi + 1e-9
+    for f in fields:                                                                  # the kept states, unchanged
+        topic, key = f.split(".", 1)
+        if topic == "/orni/state" and key in st and key != "header.frame_id":
+            np.testing.assert_array_equal(_arr(T[topic]["fields"][f]), st[key][steps].astype(np.float64), err_msg=f)
+    n = sum(res["per_topic"].values())
+    with AnyReader([path]) as r:
+        assert sum(1 for c, _t, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None) == n
+    with open(path, "rb") as f:
+        assert sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()) == n
+
+
+def test_orni_run_metrics_path_names_a_damaged_recording(lockstep, tmp_path, capsys):
+    """`orni run`'s own metrics path (orni.cli.run.summarize) on the run's files with run.mcap damaged:
+    one line naming the chunk, exit status 2, the metrics from the nodes' result files -- the run's."""
+    import shutil
+
+    from orni.cli import build_parser
+    from orni.cli import run as run_cli
+
+    run = lockstep["run"]
+    assert lockstep["info"]["metrics_source"] == "recording (run.mcap)"
+    args = build_parser("run").parse_args(["run", str(run / "scenario.yaml"), "-o", str(tmp_path / "run"),
+                                           "--no-viewer", "--no-report"])
+    plan = run_cli.prepare(args)
+    assert plan.record, "no recorder executable: the metrics path from a recording cannot be taken"
+    for name in ("state.npz", "status.npz"):
+        shutil.copy(run / name, plan.out / name)
+    _zero_third(run / "run.mcap", plan.files["mcap"])
+    capsys.readouterr()
+    summary = run_cli.summarize(plan, args, 0, "", {}, 1.0)
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("orni run: error: ") and "Traceback" not in err[0], err
+    assert re.search(r"run\.mcap: chunk \d+ of \d+ \(byte offset \d+, log time [\d.]+-[\d.]+ s\) is damaged \(", err[0])
+    assert "'orni mcap recover " in err[0] and err[0].endswith("; metrics from the nodes' result files")
+    assert summary["exit_status"] == 2 and summary["recording"]["damaged"] in err[0]
+    assert summary["metrics_source"] == "result files (state.npz, status.npz)"
+    assert summary["metrics"] == lockstep["info"]["metrics"]
+    assert json.loads((plan.out / "metrics.json").read_text())["exit_status"] == 2

@@ -529,8 +529,9 @@ class ScanItem:
 
     kind: 'header' | 'schema' | 'channel' | 'metadata' | 'message' (record) | 'chunk' (records: the
     chunk's [(offset, record)]) | 'damaged' (offset .. end: bytes that could not be read; start_ns /
-    end_ns: the damaged chunk's own span when its header could be read) | 'end' (reason: why the
-    walk stopped; complete: the data section ended properly)."""
+    end_ns: the damaged chunk's own span when its header could be read; chunk: the bytes are (or
+    start) a chunk record, else they held no messages as far as can be told) | 'end' (reason: why
+    the walk stopped; complete: the data section ended properly)."""
     kind: str
     offset: int
     record: object = None
@@ -540,6 +541,7 @@ class ScanItem:
     start_ns: "int | None" = None
     end_ns: "int | None" = None
     complete: bool = False
+    chunk: bool = False
 
 
 def _chunk_times(buf, pos: int, size: int):
@@ -559,38 +561,44 @@ def _record_fits(buf, pos: int, size: int) -> bool:
     return op in KNOWN_OPCODES and pos + 9 + ln <= size
 
 
-def _intact_chunk_at(buf, pos: int, size: int):
-    """(Chunk, records) if an intact chunk record (with a CRC) starts at ``pos``, else None."""
+def _chunk_at(buf, pos: int, size: int, need_crc: bool):
+    """(Chunk, records) of the intact chunk record at ``pos``; an exception saying why there is none."""
     if pos + 9 > size or buf[pos] != OP_CHUNK:
-        return None
+        raise ValueError("no chunk record there")
     (ln,) = struct.unpack_from("<Q", buf, pos + 1)
     if ln < _CHUNK_FIXED.size + 8 or pos + 9 + ln > size:
-        return None
-    try:
-        chunk = parse_chunk(buf[pos + 9:pos + 9 + ln])
-        if not chunk.uncompressed_crc:   # only a CRC makes a chunk found by searching trustworthy
-            return None
-        return chunk, records_of(chunk_data(chunk))
-    except Exception:  # noqa: BLE001 -- not a chunk, or a damaged one
-        return None
+        raise ValueError("the chunk record's length is not plausible")
+    chunk = parse_chunk(buf[pos + 9:pos + 9 + ln])
+    if need_crc and not chunk.uncompressed_crc:
+        raise ValueError("no CRC")
+    return chunk, records_of(chunk_data(chunk))
 
 
-def _resync(buf, start: int, size: int, known: list):
-    """Offset of the next intact chunk at or after ``start``: from the chunk offsets a readable
-    summary lists (``known``), else by searching for a chunk record whose CRC checks."""
-    for off in known:
-        if off >= start and _intact_chunk_at(buf, off, size) is not None:
-            return off
+def _resync(buf, start: int, size: int, known: list) -> tuple:
+    """(offset of the next intact chunk at or after ``start`` or None, [(offset, why)] of the damaged
+    chunks passed on the way): the chunk offsets a readable summary lists (``known``), else a search
+    for a chunk record whose CRC checks (only a CRC makes a chunk found by searching trustworthy)."""
     if known:
-        return None
+        passed = []
+        for off in known:
+            if off < start:
+                continue
+            try:
+                _chunk_at(buf, off, size, need_crc=False)
+                return off, passed
+            except Exception as exc:  # noqa: BLE001 -- a damaged chunk
+                passed.append((off, _reason(exc)))
+        return None, passed
     pos = start
     while True:
         pos = buf.find(bytes([OP_CHUNK]), pos, size)
         if pos < 0:
-            return None
-        if _intact_chunk_at(buf, pos, size) is not None:
-            return pos
-        pos += 1
+            return None, []
+        try:
+            _chunk_at(buf, pos, size, need_crc=True)
+            return pos, []
+        except Exception:  # noqa: BLE001 -- not a chunk, or a damaged one
+            pos += 1
 
 
 def _known_chunk_offsets(path: Path) -> list:
@@ -671,14 +679,20 @@ def scan(path: "str | Path") -> Iterator[ScanItem]:
                             if op == OP_CHUNK and a is not None and _record_fits(buf, nxt, size):
                                 # a chunk whose framing holds (its header reads, the next record
                                 # starts where its length says): skip it by that length
-                                yield ScanItem("damaged", pos, end=nxt, reason=reason, start_ns=a, end_ns=b)
+                                yield ScanItem("damaged", pos, end=nxt, reason=reason, start_ns=a, end_ns=b,
+                                               chunk=True)
                                 pos = nxt
                                 continue
                 a, b = _chunk_times(buf, pos, size)
                 if known is None:
                     known = _known_chunk_offsets(p)
-                nxt = _resync(buf, pos + 1, size, known)
-                yield ScanItem("damaged", pos, end=size if nxt is None else nxt, reason=reason, start_ns=a, end_ns=b)
+                nxt, passed = _resync(buf, pos + 1, size, known)
+                ends = [off for off, _ in passed] + [size if nxt is None else nxt]
+                yield ScanItem("damaged", pos, end=ends[0], reason=reason, start_ns=a, end_ns=b,
+                               chunk=pos in known if known else a is not None)
+                for (off, why), end in zip(passed, ends[1:]):
+                    a, b = _chunk_times(buf, off, size)
+                    yield ScanItem("damaged", off, end=end, reason=why, start_ns=a, end_ns=b, chunk=True)
                 if nxt is None:
                     yield ScanItem("end", size, reason=f"{reason} at byte offset {pos}", end=size)
                     return

@@ -25,21 +25,27 @@ RECOVERY_RECORD = "orni_recovery"
 
 @dataclass
 class Lost:
-    """A part of the input that could not be kept: bytes ``offset`` .. ``end_offset``; the messages
-    logged in ``start_ns`` .. ``end_ns`` (None: unknown / open) on ``topics`` (when known)."""
+    """A part of the input that could not be kept: bytes ``offset`` .. ``end_offset``.  ``kind``:
+    'chunk' (a damaged or incomplete chunk: the messages logged in ``start_ns`` .. ``end_ns`` on
+    ``topics``, when the input's summary names them, are missing), 'other' (no chunk there by the
+    input's summary: an index or metadata record, no message lost) or 'unknown' (no summary to
+    tell: messages may be missing in the span, None = open)."""
     offset: int
     end_offset: int
     reason: str
     start_ns: "int | None" = None
     end_ns: "int | None" = None
     topics: list = field(default_factory=list)
+    kind: str = "chunk"
 
     def as_dict(self) -> dict:
-        return {"offset": self.offset, "end_offset": self.end_offset, "reason": self.reason,
+        return {"kind": self.kind, "offset": self.offset, "end_offset": self.end_offset, "reason": self.reason,
                 "start_s": None if self.start_ns is None else self.start_ns * 1e-9,
                 "end_s": None if self.end_ns is None else self.end_ns * 1e-9, "topics": list(self.topics)}
 
     def describe(self) -> str:
+        if self.kind == "other":
+            return f"bytes {self.offset}-{self.end_offset}: no messages (not a chunk) ({self.reason})"
         a = "?" if self.start_ns is None else f"{self.start_ns * 1e-9:.3f}"
         b = "end" if self.end_ns is None else f"{self.end_ns * 1e-9:.3f} s"
         what = f"log time {a}-{b}" if self.end_ns is not None or self.start_ns is not None else "log time unknown"
@@ -195,17 +201,21 @@ def recover(path: "str | Path", output: "str | Path | None" = None, compression:
                 a, b = (ci.message_start_time, ci.message_end_time) if ci is not None else (it.start_ns, it.end_ns)
                 topics = sorted({sum_channels[c].topic for c in ci.message_index_offsets if c in sum_channels}) \
                     if ci is not None else []
-                res.lost.append(Lost(it.offset, it.end, it.reason, a, b, topics))
+                kind = "chunk" if it.chunk or ci is not None else ("other" if sum_chunks else "unknown")
+                if kind == "other":
+                    a = b = None
+                res.lost.append(Lost(it.offset, it.end, it.reason, a, b, topics, kind))
             elif it.kind == "end":
                 res.complete = it.complete
                 res.stopped_at = "" if it.complete else it.reason
         if loose:
             w.flush()
             res.chunks += 1
-        if not state["started"]:
+        if not state["started"] or res.messages == 0:
             fout.close()
             dst.unlink(missing_ok=True)
-            raise RecordingError(f"{src}: no readable MCAP header or chunk; nothing to recover")
+            why = f" ({res.stopped_at})" if res.stopped_at else ""
+            raise RecordingError(f"{src}: no intact chunk holding a message{why}; nothing to recover")
         for cid in sum_channels:          # a topic whose every message was lost still shows, with 0
             channel_id(cid)
         _bound_lost_spans(res.lost, kept_spans)
@@ -230,7 +240,7 @@ def recover(path: "str | Path", output: "str | Path | None" = None, compression:
 def _bound_lost_spans(lost: list, kept: list) -> None:
     """Give a lost part whose own header was unreadable the span between its intact neighbours."""
     for x in lost:
-        if x.start_ns is not None and x.end_ns is not None:
+        if x.kind == "other" or (x.start_ns is not None and x.end_ns is not None):
             continue
         before = [e for off, _s, e in kept if off < x.offset]
         after = [s for off, s, _e in kept if off > x.offset]

@@ -2,20 +2,23 @@
 
     DIR/sweep.json                  the manifest: the spec, its fingerprint, the sample count (written first)
     DIR/samples.parquet             the design: sample, draw, seed and every parameter, one row per sample
-    DIR/chunks/part-<first>-<last>.parquet   one file per finished chunk (atomic: written, then renamed)
+    DIR/chunks/part-<first>-<last>.parquet   one file per finished chunk (atomic: written, then renamed),
+                                    beside it ``.crc32`` (the file's CRC-32); damaged ones go to chunks/damaged/
     DIR/results.parquet             the merged table, one row per sample, sorted by sample (results.csv on request)
 
 A crash loses at most the chunks in flight: every finished chunk is already on disk, and
-``--resume`` runs only the samples that no chunk file holds.  Every file is written with Parquet page
-checksums; on ``--resume`` a chunk file that does not read back whole (damaged, partial, or not
-holding the samples its name says) is named, moved to ``DIR/chunks/damaged/`` and its samples run
-again; a damaged ``results.parquet`` is named and rebuilt from the chunk files.
+``--resume`` runs only the samples that no chunk file holds.  Every table is written with Parquet page
+checksums and its whole file's CRC-32 beside it (``<name>.crc32``); on ``--resume`` a chunk file that
+does not read back whole (a CRC mismatch, damaged, partial, or not holding the samples its name
+says) is named, moved to ``DIR/chunks/damaged/`` and its samples run again; a damaged
+``results.parquet`` is named and rebuilt from the chunk files.
 """
 from __future__ import annotations
 
 import json
 import os
 import re
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -58,17 +61,45 @@ def columns_to_table(cols: dict) -> pa.Table:
     return pa.table(arrays, names=names)
 
 
+def crc_path(path: Path) -> Path:
+    """The checksum file beside a table: ``<name>.crc32`` holds the CRC-32 of the table file's bytes
+    (Parquet's own page checksums leave its footer, and with it the schema, unprotected)."""
+    return path.with_name(path.name + ".crc32")
+
+
+def _crc32(path: Path) -> int:
+    crc = 0
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            crc = zlib.crc32(block, crc)
+    return crc
+
+
 def write_atomic(table: pa.Table, path: Path) -> Path:
     """Write ``table`` to ``path`` through a temporary name (a crash never leaves half a file under
-    the real name), with page checksums (a damaged page is detected on reading)."""
+    the real name), with page checksums and the whole file's CRC-32 beside it (``<name>.crc32``,
+    written first: a file under its real name always has its checksum)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(table, tmp, write_page_checksum=True)
+    ctmp = crc_path(tmp)
+    ctmp.write_text(f"{_crc32(tmp):08x}\n")
+    os.replace(ctmp, crc_path(path))
     os.replace(tmp, path)
     return path
 
 
 def read_parquet(path: Path) -> pa.Table:
-    """Read a table this module wrote, checking its page checksums; ValueError naming what is wrong."""
+    """Read a table this module wrote, checked against its CRC-32 file (when there is one) and its
+    page checksums; ValueError naming what is wrong."""
+    c = crc_path(path)
+    if c.is_file():
+        try:
+            stored = int(c.read_text().strip(), 16)
+        except ValueError:
+            raise ValueError(f"its checksum file {c.name} is damaged") from None
+        got = _crc32(path)
+        if got != stored:
+            raise ValueError(f"CRC mismatch: {c.name} says {stored:08x}, the file gives {got:08x}")
     try:
         return pq.read_table(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError, ValueError) as exc:
@@ -119,11 +150,14 @@ def scan_chunks(out: Path) -> tuple:
 
 
 def set_aside(out: Path, path: Path) -> Path:
-    """Move a damaged chunk file to ``DIR/chunks/damaged/`` (kept for a post-mortem, out of the merge)."""
+    """Move a damaged chunk file (and its checksum file) to ``DIR/chunks/damaged/`` (kept for a
+    post-mortem, out of the merge)."""
     d = out / CHUNKS / "damaged"
     d.mkdir(exist_ok=True)
     dst = d / path.name
     os.replace(path, dst)
+    if crc_path(path).is_file():
+        os.replace(crc_path(path), crc_path(dst))
     return dst
 
 
@@ -144,9 +178,12 @@ def drop_partial(out: Path) -> int:
     n = 0
     d = out / CHUNKS
     if d.is_dir():
-        for f in d.glob(".part-*.tmp"):
+        for f in [*d.glob(".part-*.tmp"), *d.glob(".part-*.tmp.crc32")]:
             f.unlink(missing_ok=True)
             n += 1
+        for c in d.glob("part-*.parquet.crc32"):          # a checksum whose file never arrived
+            if not c.with_name(c.name[:-len(".crc32")]).exists():
+                c.unlink(missing_ok=True)
     return n
 
 
