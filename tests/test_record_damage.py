@@ -27,7 +27,6 @@ from proc_util import isolated_env
 from orni.cli import main as orni_main
 from orni.recording.mcap_file import DamagedRecording, McapFile
 from orni.recording.mcap_reader import read_recording, to_series
-from orni.recording.mcap_writer import RecordingError
 from orni.recording.recover import recover
 
 STEPS = 6001            # the default scenario: 30 s at 5 ms, steps 0..6000

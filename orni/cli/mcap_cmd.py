@@ -75,7 +75,8 @@ def run(args) -> int:
                 for x in rec["lost"]:
                     a = "?" if x.get("start_s") is None else f"{x['start_s']:.3f}"
                     b = "end" if x.get("end_s") is None else f"{x['end_s']:.3f} s"
-                    print(f"    log time {a}-{b} (bytes {x.get('offset')}-{x.get('end_offset')}: {x.get('reason')})")
+                    what = "no messages (not a chunk)" if x.get("kind") == "other" else f"log time {a}-{b}"
+                    print(f"    {what} (bytes {x.get('offset')}-{x.get('end_offset')}: {x.get('reason')})")
         return 0
 
     res = recover(args.file, args.output)

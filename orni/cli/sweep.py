@@ -8,6 +8,7 @@ import argparse
 import json
 import sys
 
+from orni.cli import command_line
 from orni.sweep.dask_exec import DEFAULT_CONNECT_TIMEOUT_S
 from orni.sweep.run import DEFAULT_LANES_PER_CALL, run_sweep
 from orni.sweep.spec import load_sweep
@@ -37,8 +38,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def resume_command(args: argparse.Namespace, out: str) -> str:
     """The command that completes this sweep: every option given, ``-o`` spelled out, ``--resume``."""
-    from orni.cli import command_line
-
     return command_line(args._parser, args, output=str(out), resume=True)
 
 

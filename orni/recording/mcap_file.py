@@ -87,6 +87,8 @@ def _reason(exc: BaseException) -> str:
         return "zstd: " + msg.replace("decompression error: ", "")
     if isinstance(exc, MemoryError):
         return "a size field is corrupt"
+    if name in ("EndOfFile", "error") or isinstance(exc, (EOFError, IndexError)):   # struct.error is "error"
+        return "a length field runs past the end of the record"
     if isinstance(exc, (ValueError, RecordingError)) and msg:
         return msg
     return f"{name}: {msg}" if msg else name

@@ -27,7 +27,7 @@ from typing import Iterable
 
 import numpy as np
 
-from orni.recording.mcap_file import MCAP_MAGIC, DamagedRecording, McapFile, check_mcap_file  # noqa: F401
+from orni.recording.mcap_file import DamagedRecording, McapFile  # noqa: F401 (DamagedRecording: for callers)
 from orni.recording.mcap_writer import RecordingError
 from orni_sim.ros.frames import STATUS_SERIES_KEYS, state_series, status_series
 from orni_sim.ros.wire import field_getter as _getter
