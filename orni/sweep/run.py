@@ -226,8 +226,8 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
         raise ConfigError(f"--chunk-size: must be >= 1, got {chunk_size}")
     if dask is not None and dask != "local" and not str(dask).startswith(DASK_SCHEMES):
         raise ConfigError(f"--dask: {dask!r}: must be 'local' or a scheduler address such as tcp://HOST:8786")
-    if not dask_timeout_s > 0:
-        raise ConfigError(f"--dask-timeout: must be > 0 s, got {dask_timeout_s}")
+    if not (dask_timeout_s > 0 and math.isfinite(dask_timeout_s)):
+        raise ConfigError(f"--dask-timeout: must be a finite number of seconds > 0, got {dask_timeout_s}")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"-o {out}: exists and is not a directory")
