@@ -27,6 +27,7 @@ from proc_util import isolated_env
 from orni.cli import main as orni_main
 from orni.recording.mcap_file import DamagedRecording, McapFile
 from orni.recording.mcap_reader import read_recording, to_series
+from orni.recording.mcap_writer import RecordingError
 from orni.recording.recover import recover
 
 STEPS = 6001            # the default scenario: 30 s at 5 ms, steps 0..6000
@@ -308,9 +309,19 @@ def test_64_flips_anywhere(batch, seed, tmp_path, capsys):
     for cmd, argv in readers(path, tmp_path).items():
         code, err = run_cli(argv, capsys)
         assert_one_line(code, err, argv[0], path.name, "is damaged", HINT)
+    if 0 in bad and any(batch["summary_start"] <= k < len(d) - 8 for k in at):
+        # the first chunk held the only schema and channel records, and the summary's copy is damaged
+        with pytest.raises(RecordingError, match="the schemas and channels were in a lost chunk and the summary "
+                                                 "is damaged too: [0-9]+ intact messages cannot be typed"):
+            recover(path, tmp_path / "fixed.mcap")
+        assert not (tmp_path / "fixed.mcap").exists()
+        return
     res = recover(path, tmp_path / "fixed.mcap")
-    # every chunk without a flipped byte is kept, and nothing else (the CRCs decide)
-    assert sorted(x.offset for x in res.lost if x.kind != "other") == [chunks[i]["offset"] for i in bad]
+    # every chunk without a flipped byte is kept, and nothing else (the CRCs decide): each hit chunk
+    # lies in a lost part (several in a row are one part when the summary is damaged too), no other
+    lost = [(x.offset, x.end_offset) for x in res.lost if x.kind != "other"]
+    inside = {i for i, c in enumerate(chunks) if any(a <= c["offset"] < b for a, b in lost)}
+    assert inside == set(bad)
     kept = [i for i in range(len(chunks)) if i not in bad]
     assert res.messages == sum(chunks[i]["messages"] for i in kept)
     st = read_recording(tmp_path / "fixed.mcap").series("/orni/state")
@@ -345,6 +356,23 @@ def test_damaged_message_index_only_matters_to_info(batch, tmp_path, capsys):
     assert res.lost == [] and res.messages == STEPS * TOPICS
     code, err = run_cli(["mcap", "info", tmp_path / "fixed.mcap"], capsys)
     assert code == 0, err
+
+
+@pytest.mark.parametrize("summary", ["intact", "damaged"])
+def test_a_damaged_length_field_does_not_jump_over_intact_chunks(batch, summary, tmp_path):
+    """A message index record (read by nobody, skipped by its length) whose length now points into
+    the middle of the next chunk: recover still keeps that chunk, and every other."""
+    c = batch["chunks"][10]
+    d = bytearray(batch["data"])
+    (ln,) = struct.unpack_from("<Q", d, c["mi_offset"] + 1)
+    struct.pack_into("<Q", d, c["mi_offset"] + 1, ln + 3000)
+    if summary == "damaged":                            # no chunk offsets to fall back on: the CRC search
+        d[batch["summary_start"] + 40] ^= 0x10
+    path = write(batch, f"length_{summary}.mcap", d)
+    res = recover(path, tmp_path / "fixed.mcap")
+    assert res.messages == STEPS * TOPICS and res.chunks == len(batch["chunks"])
+    assert [x.kind for x in res.lost] == ["other"] if summary == "intact" else ["unknown"]
+    assert res.lost[0].offset == c["mi_offset"] and "length field" in res.lost[0].reason
 
 
 def test_flipped_metadata_text_is_caught_by_the_data_section_crc(batch, tmp_path, capsys):

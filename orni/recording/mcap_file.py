@@ -623,9 +623,12 @@ def summary_records(path: Path) -> "tuple[dict, dict]":
 def scan(path: "str | Path") -> Iterator[ScanItem]:
     """Walk the data section of ``path`` (finished or not), yielding what it holds in file order.
 
-    A record that cannot be read is skipped by its length when the next record starts where that
-    length says; otherwise the walk resumes at the next intact chunk (the next offset a readable
-    summary lists, or the next chunk record whose CRC checks).  Magic bytes are the caller's check.
+    A damaged chunk whose header still reads is skipped by its length when a record starts where
+    that length points; after any other damage the walk resumes at the next intact chunk (the next
+    offset a readable summary lists, or the next chunk record whose CRC checks).  A length that was
+    taken on trust (a record skipped unread, such as a message index, or such a damaged chunk) and
+    led to damage is itself suspected: the search for the next intact chunk then starts just after
+    that record, so a flipped length cannot jump over intact chunks.  Magic bytes are the caller's.
     """
     from mcap.records import Channel, Header, Message, Metadata, Schema
 
@@ -637,70 +640,92 @@ def scan(path: "str | Path") -> Iterator[ScanItem]:
             return
         buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
         try:
-            known = None
-            pos = 8
-            parsers = {OP_HEADER: ("header", Header), OP_SCHEMA: ("schema", Schema),
-                       OP_CHANNEL: ("channel", Channel), OP_METADATA: ("metadata", Metadata)}
-            while True:
-                if pos == size:
-                    yield ScanItem("end", pos, reason=f"the file ends at byte {size} without a data end record",
-                                   end=size)
-                    return
-                reason = ""
-                if pos + 9 > size:
-                    reason = f"an incomplete record (the file ends at byte {size})"
-                else:
-                    op = buf[pos]
-                    (ln,) = struct.unpack_from("<Q", buf, pos + 1)
-                    nxt = pos + 9 + ln
-                    if op in (OP_DATA_END, OP_FOOTER) and nxt <= size:
-                        yield ScanItem("end", pos, reason="", complete=True, end=nxt)
-                        return
-                    if op not in KNOWN_OPCODES:
-                        reason = f"an unknown record (opcode {op})"
-                    elif nxt > size:
-                        reason = f"an incomplete record (it needs {ln} bytes; the file ends at byte {size})"
-                    else:
-                        body = buf[pos + 9:nxt]
-                        try:
-                            if op == OP_CHUNK:
-                                chunk, recs = decode_chunk(body)
-                                yield ScanItem("chunk", pos, record=chunk, records=recs, end=nxt)
-                            elif op == OP_MESSAGE:
-                                yield ScanItem("message", pos, record=_message(Message, body, ln), end=nxt)
-                            elif op in parsers:
-                                kind, cls = parsers[op]
-                                yield ScanItem(kind, pos, record=_parse_record(cls, body), end=nxt)
-                            pos = nxt
-                            continue
-                        except RecordingError:
-                            raise
-                        except Exception as exc:  # noqa: BLE001 -- a damaged record
-                            reason = _reason(exc)
-                            a, b = _chunk_times(buf, pos, size)
-                            if op == OP_CHUNK and a is not None and _record_fits(buf, nxt, size):
-                                # a chunk whose framing holds (its header reads, the next record
-                                # starts where its length says): skip it by that length
-                                yield ScanItem("damaged", pos, end=nxt, reason=reason, start_ns=a, end_ns=b,
-                                               chunk=True)
-                                pos = nxt
-                                continue
-                a, b = _chunk_times(buf, pos, size)
-                if known is None:
-                    known = _known_chunk_offsets(p)
-                nxt, passed = _resync(buf, pos + 1, size, known)
-                ends = [off for off, _ in passed] + [size if nxt is None else nxt]
-                yield ScanItem("damaged", pos, end=ends[0], reason=reason, start_ns=a, end_ns=b,
-                               chunk=pos in known if known else a is not None)
-                for (off, why), end in zip(passed, ends[1:]):
-                    a, b = _chunk_times(buf, off, size)
-                    yield ScanItem("damaged", off, end=end, reason=why, start_ns=a, end_ns=b, chunk=True)
-                if nxt is None:
-                    yield ScanItem("end", size, reason=f"{reason} at byte offset {pos}", end=size)
-                    return
-                pos = nxt
+            yield from _walk(p, buf, size, {OP_HEADER: ("header", Header), OP_SCHEMA: ("schema", Schema),
+                                            OP_CHANNEL: ("channel", Channel), OP_METADATA: ("metadata", Metadata)},
+                             Message)
         finally:
             buf.close()
+
+
+def _walk(p: Path, buf, size: int, parsers: dict, message_cls) -> Iterator[ScanItem]:
+    known = None
+    pos = 8
+    trusted_from = None           # the record whose unchecked length brought the walk to ``pos``
+    while True:
+        if pos == size:
+            yield ScanItem("end", pos, reason=f"the file ends at byte {size} without a data end record", end=size)
+            return
+        reason = ""
+        if pos + 9 > size:
+            reason = f"an incomplete record (the file ends at byte {size})"
+        else:
+            op = buf[pos]
+            (ln,) = struct.unpack_from("<Q", buf, pos + 1)
+            nxt = pos + 9 + ln
+            if op in (OP_DATA_END, OP_FOOTER) and nxt <= size:
+                yield ScanItem("end", pos, reason="", complete=True, end=nxt)
+                return
+            if op not in KNOWN_OPCODES:
+                reason = f"an unknown record (opcode {op})"
+            elif nxt > size:
+                reason = f"an incomplete record (it needs {ln} bytes; the file ends at byte {size})"
+            else:
+                body = buf[pos + 9:nxt]
+                try:
+                    if op == OP_CHUNK:
+                        chunk, recs = decode_chunk(body)
+                        yield ScanItem("chunk", pos, record=chunk, records=recs, end=nxt)
+                    elif op == OP_MESSAGE:
+                        yield ScanItem("message", pos, record=_message(message_cls, body, ln), end=nxt)
+                    elif op in parsers:
+                        kind, cls = parsers[op]
+                        yield ScanItem(kind, pos, record=_parse_record(cls, body), end=nxt)
+                    trusted_from = None if (op == OP_CHUNK or op in parsers or op == OP_MESSAGE) else pos
+                    pos = nxt
+                    continue
+                except RecordingError:
+                    raise
+                except Exception as exc:  # noqa: BLE001 -- a damaged record
+                    reason = _reason(exc)
+                    a, b = _chunk_times(buf, pos, size)
+                    if op == OP_CHUNK and a is not None and _record_fits(buf, nxt, size):
+                        # a chunk whose framing holds (its header reads, the next record starts
+                        # where its length says): skip it by that length
+                        yield ScanItem("damaged", pos, end=nxt, reason=reason, start_ns=a, end_ns=b, chunk=True)
+                        trusted_from = pos
+                        pos = nxt
+                        continue
+        if known is None:
+            known = _known_chunk_offsets(p)
+        if trusted_from is not None:
+            # did the length that brought us here jump over an intact chunk?
+            back, passed = _resync(buf, trusted_from + 1, size, known)
+            if back is not None and back < pos:
+                yield ScanItem("damaged", trusted_from, end=passed[0][0] if passed else back,
+                               reason="its length field is damaged (it points at no record)")
+                for (off, why), end in zip(passed, [o for o, _ in passed[1:]] + [back]):
+                    a, b = _chunk_times(buf, off, size)
+                    yield ScanItem("damaged", off, end=end, reason=why, start_ns=a, end_ns=b, chunk=True)
+                trusted_from = None
+                pos = back
+                continue
+        at = pos
+        if trusted_from is not None and pos + 9 <= size and buf[pos] not in KNOWN_OPCODES:
+            # no record where a trusted length pointed: that length is the damage
+            at, reason = trusted_from, "its length field is damaged (it points at no record)"
+        a, b = _chunk_times(buf, at, size)
+        nxt, passed = _resync(buf, pos + 1, size, known)
+        ends = [off for off, _ in passed] + [size if nxt is None else nxt]
+        yield ScanItem("damaged", at, end=ends[0], reason=reason, start_ns=a, end_ns=b,
+                       chunk=at in known if known else a is not None)
+        for (off, why), end in zip(passed, ends[1:]):
+            a, b = _chunk_times(buf, off, size)
+            yield ScanItem("damaged", off, end=end, reason=why, start_ns=a, end_ns=b, chunk=True)
+        if nxt is None:
+            yield ScanItem("end", size, reason=f"{reason} at byte offset {pos}", end=size)
+            return
+        trusted_from = None
+        pos = nxt
 
 
 def _message(cls, body, ln):

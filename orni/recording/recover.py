@@ -214,6 +214,10 @@ def recover(path: "str | Path", output: "str | Path | None" = None, compression:
         if not state["started"] or res.messages == 0:
             fout.close()
             dst.unlink(missing_ok=True)
+            if res.dropped_messages:
+                raise RecordingError(f"{src}: the schemas and channels were in a lost chunk and the summary is "
+                                     f"damaged too: {res.dropped_messages} intact messages cannot be typed; "
+                                     f"nothing to recover")
             why = f" ({res.stopped_at})" if res.stopped_at else ""
             raise RecordingError(f"{src}: no intact chunk holding a message{why}; nothing to recover")
         for cid in sum_channels:          # a topic whose every message was lost still shows, with 0
