@@ -22,21 +22,20 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import multiprocessing as mp
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from orni import verdicts as V
+from orni.executor import Progress, run_tasks
 from orni.episode import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
 from orni_control.core import registry
 from orni_control.core.specs import controller_mapping
-from orni_sim.base.configio import deep_merge, load_yaml
+from orni_sim.base.configio import deep_merge
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_file
 from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft
@@ -220,15 +219,8 @@ def _cfg_bool(mode: str, key: str) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-_WORKER: dict = {}
-
-
 def _worker(args):
     name, out_dir, png, variant = args
-    key = variant.key
-    if _WORKER.get("key") != key:
-        _WORKER.update(key=key, aircraft=variant.build_aircraft())
-    ac = _WORKER["aircraft"]
     t0 = time.perf_counter()
     sc = variant.scenario(name)
     res = run_scenario(sc, aircraft_overrides=variant.aircraft)
@@ -247,52 +239,24 @@ def _worker(args):
             "result_file": str(npz), "png": png_path}
 
 
-class Progress:
-    """A one-line terminal progress bar with the rate and the time left (stderr)."""
-
-    def __init__(self, total: int, label: str = "", stream=None, enabled: bool = True):
-        self.total, self.label, self.done = total, label, 0
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.t0 = time.perf_counter()
-
-    def step(self, name: str = "") -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        width = 30
-        fill = int(width * self.done / max(1, self.total))
-        el = time.perf_counter() - self.t0
-        rate = self.done / el if el > 0 else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else 0.0
-        self.stream.write(f"\r{self.label}[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
-                          f"{el:5.1f} s, {rate:4.1f} runs/s, {left:4.0f} s left  {name[:30]:30s}")
-        if self.done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+def run_matrices(plan: list, jobs: int, progress: "Progress | None" = None) -> list:
+    """Run every (variant, names, out_dir, png) of ``plan`` in ONE pool (``orni.executor.run_tasks``, the
+    sweep's executor); returns one {name: run} per plan entry.  The trims are computed in the parent
+    first, so the forked workers inherit them."""
+    for variant, *_ in plan:
+        Plant(variant.build_aircraft()).trim
+    tasks = [(n, str(out_dir), png, variant) for variant, names, out_dir, png in plan for n in names]
+    got: dict = {}
+    for (name, out_dir, _png, variant), r in run_tasks(_worker, tasks, jobs):
+        got[(variant.key, out_dir, name)] = r
+        if progress:
+            progress.step(1, r["sim_time_s"], name)
+    return [{n: got[(v.key, str(o), n)] for n in names if (v.key, str(o), n) in got} for v, names, o, _p in plan]
 
 
 def run_matrix(names, out_dir, jobs: int, png: bool, variant: Variant, progress: "Progress | None" = None) -> dict:
-    """Run ``names`` under ``variant`` (fork workers; the trim is computed once in the parent)."""
-    ac = variant.build_aircraft()
-    Plant(ac).trim                     # the periodic trim, inherited by the forked workers
-    tasks = [(n, str(out_dir), png, variant) for n in names]
-    runs: dict = {}
-    if jobs <= 1:
-        _WORKER.update(key=variant.key, aircraft=ac)
-        for t in tasks:
-            r = _worker(t)
-            runs[r["name"]] = r
-            if progress:
-                progress.step(r["name"])
-    else:
-        _WORKER.update(key=variant.key, aircraft=ac)
-        with mp.get_context("fork").Pool(jobs) as pool:
-            for r in pool.imap_unordered(_worker, tasks):
-                runs[r["name"]] = r
-                if progress:
-                    progress.step(r["name"])
-    return {n: runs[n] for n in names if n in runs}
+    """Run ``names`` under ``variant`` (:func:`run_matrices` with one entry)."""
+    return run_matrices([(variant, list(names), out_dir, png)], jobs, progress)[0]
 
 
 def operating_point(variant: Variant) -> dict:
@@ -326,18 +290,20 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
         cur = variant.build_aircraft().sim.trim_mode
         others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
                           controller=variant.controller) for m in TRIM_MODES if m != cur]
-    total = len(names) + len(others) * len(matrix_scenarios())
-    bar = Progress(total, enabled=progress)
-    runs = run_matrix(names, out, jobs, png, variant, bar)
+    plan = [(variant, names, out, png)]
+    for v in others:
+        sub = out / "sensitivity" / v.key.replace("=", "_")
+        sub.mkdir(parents=True, exist_ok=True)
+        plan.append((v, matrix_scenarios(), sub, False))
+    bar = Progress(sum(len(p[1]) for p in plan), "campaign ", enabled=progress)
+    results = run_matrices(plan, jobs, bar)
+    runs = results[0]
     sens_cols = []
     if others:
         sens_cols.append(_column(variant if variant.key != "default" else
                                  Variant("trim=" + variant.build_aircraft().sim.trim_mode, "trim mode",
                                          "trim mode " + variant.build_aircraft().sim.trim_mode + " (default)"), runs))
-        for v in others:
-            sub = out / "sensitivity" / v.key.replace("=", "_")
-            sub.mkdir(parents=True, exist_ok=True)
-            r = run_matrix(matrix_scenarios(), sub, jobs, False, v, bar)
+        for v, r in zip(others, results[1:]):
             sens_cols.append(_column(v, r))
     wall = time.perf_counter() - t0
     summary = {"wall_time_s": wall, "jobs": jobs, "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
@@ -383,18 +349,17 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
     variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
     jobs = jobs or (os.cpu_count() or 1)
     t0 = time.perf_counter()
-    total = sum(len(v.scenarios or matrix_scenarios()) for v in variants)
-    bar = Progress(total, enabled=progress)
-    base_runs = None
-    cols = []
+    plan = []
     for v in variants:
-        names = list(v.scenarios or matrix_scenarios())
         sub = out / v.key.replace("=", "_").replace("/", "_")
         sub.mkdir(parents=True, exist_ok=True)
-        runs = run_matrix(names, sub, jobs, False, v, bar)
-        if base_runs is None:
-            base_runs = runs
-        elif v.scenarios:
+        plan.append((v, list(v.scenarios or matrix_scenarios()), sub, False))
+    bar = Progress(sum(len(p[1]) for p in plan), "sensitivity ", enabled=progress)
+    results = run_matrices(plan, jobs, bar)
+    base_runs = results[0]
+    cols = []
+    for v, runs in zip(variants, results):
+        if v.scenarios:
             runs = {**base_runs, **runs}
         cols.append(_column(v, runs))
     res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "columns": cols}

@@ -18,11 +18,10 @@ on Dask, in one go or resumed (wall times are kept apart, in ``DIR/timing.jsonl`
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
 import datetime as _dt
+import functools
 import json
 import math
-import multiprocessing as mp
 import os
 import socket
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from orni import lanes
+from orni.executor import Progress, run_tasks
 from orni.sweep import store
 from orni.sweep.dask_exec import DEFAULT_CONNECT_TIMEOUT_S, check_scheduler, run_on_dask  # distributed: on --dask
 from orni.sweep.report import write_report  # matplotlib: only when figures are asked for
@@ -151,69 +151,15 @@ def auto_chunk_size(n_pending: int, workers: int, lanes_per_call: int) -> int:
     return int(max(1, min(MAX_AUTO_CHUNK, max(per, min(lanes_per_call, math.ceil(n_pending / max(1, workers)))))))
 
 
-class Progress:
-    """One terminal line: samples done, scenario-seconds per wall-second, samples per second, time left."""
-
-    def __init__(self, total: int, done: int, label: str, enabled: bool, stream=None):
-        self.total, self.done0, self.done, self.label = total, done, done, label
-        self.sim = 0.0
-        self.enabled = enabled
-        self.stream = stream or sys.stderr
-        self.t0 = time.perf_counter()
-        self._draw()
-
-    def step(self, n: int, sim_s: float) -> None:
-        self.done += n
-        self.sim += sim_s
-        self._draw()
-
-    def _draw(self) -> None:
-        if not self.enabled:
-            return
-        width = 28
-        fill = int(width * self.done / max(1, self.total))
-        el = time.perf_counter() - self.t0
-        new = self.done - self.done0
-        rate = new / el if el > 0 and new else 0.0
-        left = (self.total - self.done) / rate if rate > 0 else float("nan")
-        left_s = f"{left:5.0f} s left" if math.isfinite(left) else "    ? s left"
-        self.stream.write(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
-                          f"{el:6.1f} s  {rate:6.2f} samples/s  {self.sim / el if el > 0 else 0.0:7.1f} sim-s/s  {left_s}")
-        if self.done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.enabled and self.done < self.total:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 # ---------------------------------------------------------------------------------------------
 def _executor_local(sweep: Sweep, chunks: list, jobs: int, lanes_per_call: int):
-    """Yield (chunk, result) as chunks finish, on ``jobs`` forked processes (in process for 1)."""
-    if jobs <= 1:
-        for c in chunks:
-            yield c, run_chunk(sweep, c.samples, lanes_per_call)
-        return
-    ex = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"))
-    futs = {ex.submit(run_chunk, sweep, c.samples, lanes_per_call): c for c in chunks}
-    finished = False
-    try:
-        for f in cf.as_completed(futs):
-            yield futs[f], f.result()
-        finished = True
-    finally:
-        if finished:
-            ex.shutdown(wait=True)
-        else:   # an error, Ctrl-C or a closed generator: drop the queued chunks, stop the running ones now
-            procs = list(getattr(ex, "_processes", {}).values())
-            ex.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                if p.is_alive():
-                    p.terminate()
-            for p in procs:
-                p.join(timeout=5)
+    """Yield (chunk, result) as chunks finish, on ``jobs`` forked processes (``orni.executor.run_tasks``,
+    the campaign's executor too)."""
+    yield from run_tasks(functools.partial(_run_chunk_task, sweep, lanes_per_call), chunks, jobs)
+
+
+def _run_chunk_task(sweep: Sweep, lanes_per_call: int, chunk: Chunk) -> dict:
+    return run_chunk(sweep, chunk.samples, lanes_per_call)
 
 
 def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = None, resume: bool = False,
@@ -283,7 +229,7 @@ def run_sweep(spec, out_dir, *, jobs: "int | None" = None, dask: "str | None" = 
     csize = chunk_size or auto_chunk_size(len(pending), workers, lanes_per_call)
     chunks = plan_chunks(pending, csize, guided_workers=0 if chunk_size else workers)
     executor = "processes" if dask is None else ("dask LocalCluster" if dask == "local" else f"dask {dask}")
-    bar = Progress(n, len(done), f"sweep {sw.name}", enabled=progress and len(chunks) > 0)
+    bar = Progress(n, f"sweep {sw.name} ", enabled=progress and len(chunks) > 0, done=len(done), unit="samples")
     timing = (out / "timing.jsonl").open("a", encoding="utf-8")
     run_sim = 0.0
     run_n = 0
