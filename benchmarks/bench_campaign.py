@@ -26,12 +26,11 @@ def step_split(n=600):
     """Mean cost per control step (us) of plant.step, the controller view of the state and MRAC.update."""
     from orni_sim.ros import frames
 
-    from orni.episode import Episode
     from orni.runspec import resolve_run
     from orni_control.core.controller import controller_input_from_model
 
-    ep = Episode(resolve_run("pi_cma_half_abc"))
-    plant, ctrl, pilot = ep.plant, ep.controller, ep.pilot
+    spec = resolve_run("pi_cma_half_abc")
+    plant, ctrl, pilot = spec.plant.build_plant(spec.plant.aircraft()), spec.controller.build(), spec.pilot.build()
     out = plant.reset()
     tp = tf = tc = 0.0
     for _ in range(n):

@@ -7,7 +7,7 @@
 
 For each of PI and PD: nominal, the four Cm_alpha errors (x0.5, 0, -0.5, -1) and 50 % tail
 effectiveness, each without and with the ABC; plus the open loop (inverse only) and extra runs
-beyond the thesis.  Each run is ``orni.episode.run_scenario`` on the embedded scenario file.
+beyond the thesis.  Each run is ``orni.lanes.run_scenario`` on the embedded scenario file.
 
 A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. the trim mode
 ``sim.trim_mode`` or the actuator limits ``tail.pitch_max_rad``) and/or the controller (nested
@@ -29,7 +29,7 @@ from pathlib import Path
 
 from orni import verdicts as V
 from orni.executor import Progress, run_tasks
-from orni.episode import run_scenario
+from orni.lanes import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
 from orni.scenario import load_scenario
 from orni.thesis_figures import thesis_figures

@@ -11,8 +11,7 @@ pilot; duration; initial condition; physics step and substeps).  The per-step lo
 ``orni._lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
 divergence check, all compiled, every equation the one implementation in its kernel module); this
 module packs the lanes, calls it, and computes ``orni.metrics.compute_metrics`` per lane in Python.
-``orni sim`` / ``orni.episode.run_scenario`` / ``Episode.run`` and every campaign run are one lane
-of it, so there is one loop; a lane is bit-identical to the SIL graph in lockstep (the controller
+``orni sim`` / :func:`run_scenario` and every campaign run are one lane of it, so there is one loop; a lane is bit-identical to the SIL graph in lockstep (the controller
 sees every value through its ROS field and back, as the mrac node does; tests/test_lanes.py).
 
 Grouping: every per-lane value is a row of the call's arrays (the flight-model vectors zero-padded
@@ -290,8 +289,14 @@ def _result(ln: _Lane, block: np.ndarray, r: np.ndarray, keys: tuple, backend: s
 
 
 def run_lane(spec, *, backend: "str | None" = None, aircraft=None, metrics_only: bool = False) -> RunResult:
-    """One RunSpec as one lane (``orni sim``, ``orni.episode.run_scenario``, each campaign run)."""
+    """One RunSpec as one lane, every series kept (``orni sim``, each campaign run)."""
     return run_lanes([spec], lanes_per_call=1, metrics_only=metrics_only, backend=backend, aircraft=aircraft)[0]
+
+
+def run_scenario(scenario, **overrides) -> RunResult:
+    """Resolve a scenario (name, path or Scenario; ``overrides``: see ``orni.runspec.resolve_run``) and run
+    it as one lane: the closed loop in one process, bit-identical to the lockstep SIL graph."""
+    return run_lane(resolve_run(scenario, **overrides))
 
 
 def warm_up() -> dict:

@@ -3,7 +3,7 @@
     from orni.report import plot_run
     plot_run(series, "run.png", title="PI, 50 % Cm_alpha error, ABC on")
 
-``series`` is the dict orni.episode produces (and the MCAP reader reproduces): thesis units,
+``series`` is the dict a lane produces (``orni.lanes``) (and the MCAP reader reproduces): thesis units,
 body FRD; keys ``t_s``, ``u_fts``, ``alpha_rad``, ``theta_rad``, ``q_radps``,
 ``q_model_radps``, ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``), ``adaptive_bias_radps2``
 (optional: ``q_cmd_radps``).  The layout follows the thesis's Figs 40-75: u, alpha,

@@ -20,7 +20,7 @@ One way to set each value, in this override order (later wins):
 A spec has three parts, each built in its own layer and each the only input of its side of the loop:
 ``plant`` (:class:`orni_sim.episode.PlantSpec` -> PlantEpisode), ``controller``
 (:class:`orni_control.core.specs.ControllerSpec` -> MRAC) and ``pilot`` (``PilotSpec`` -> the pilot).
-The batch runner (:class:`orni.episode.Episode`) and the three nodes build from the same spec file, so
+The batch runner (``orni.lanes.run_lane``) and the three nodes build from the same spec file, so
 no node parses the scenario or the configs again (tests/test_runspec.py).
 """
 from __future__ import annotations

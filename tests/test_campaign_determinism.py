@@ -10,7 +10,7 @@ import numpy as np
 
 from orni_sim.ros import frames
 
-from orni.episode import run_scenario
+from orni.lanes import run_scenario
 from orni.scenario import load_scenario
 from orni_control.core.controller import controller_input_from_model
 

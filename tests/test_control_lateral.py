@@ -6,7 +6,7 @@ config/control_pi.yaml (kp -5, ki -0.5 /s, kr -2 s) |beta| must stay below 0.05 
 end below 0.005 rad (measured 0.028 max, 2e-4 at 20 s when tuned at the level trim)."""
 import numpy as np
 
-from orni.episode import run_scenario
+from orni.lanes import run_scenario
 from orni.scenario import parse_scenario
 
 

@@ -86,7 +86,7 @@ def test_series_to_wire_is_the_inverse_of_the_reader_schema():
     per-vector converters the plant node uses."""
     import numpy as np
 
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
 
     res = run_scenario("default")
     S = res.series

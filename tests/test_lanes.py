@@ -45,7 +45,7 @@ from orni_control.core.pilot import CommandSchedule  # noqa: E402
 
 from orni import _lane_kernels as LK  # noqa: E402
 from orni import lanes as L  # noqa: E402
-from orni.episode import Episode, run_scenario  # noqa: E402
+from orni.lanes import run_scenario  # noqa: E402
 from orni.metrics import METRIC_SERIES, compute_metrics  # noqa: E402
 from orni.results import SERIES_UNITS  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402
@@ -206,7 +206,7 @@ def test_episode_and_orni_sim_are_one_lane(sample, lanes):
     calls of any size."""
     names = list(sample)
     for name in ("pd_tail_half_abc", "pd_cma_neg_one_diverges"):
-        alone = Episode(sample[name]).run()
+        alone = L.run_lane(sample[name])
         assert _same_series(alone.series, lanes[name].series) == [] and alone.metrics == lanes[name].metrics
     small = dict(zip(names, L.run_lanes([sample[n] for n in names], lanes_per_call=3, metrics_only=False)))
     for n in names:

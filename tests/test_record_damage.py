@@ -71,7 +71,7 @@ def library_chunks(path: Path) -> list:
 
 @pytest.fixture(scope="module")
 def batch(tmp_path_factory):
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
     from orni.recording.from_batch import write_batch_recording
     from orni.scenario import resolve_scenario_path
 

@@ -101,7 +101,7 @@ def test_batch_run_as_recording_reports_batch_metrics(tmp_path):
 
     import yaml
 
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
     from orni.recording.from_batch import write_batch_recording
     from orni.scenario import resolve_scenario_path
 

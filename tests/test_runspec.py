@@ -14,7 +14,7 @@ from orni_sim.base.errors import ConfigError
 from orni_control.core import mrac as mrac_mod
 from orni_control.core.controller import controller_input_from_model
 from orni_control.core.specs import ControllerSpec, PilotSpec
-from orni.episode import Episode
+from orni.lanes import run_lane
 
 ensure_ros_env()
 
@@ -63,7 +63,7 @@ def test_nodes_and_batch_build_the_same_loop(tmp_path):
     """The plant, controller and pilot a node builds from the spec file fly the batch runner's first
     300 steps bit for bit (the loop as the SIL graph runs it: state -> ROS round trip -> mrac)."""
     spec = R.resolve_run("pi_tail_half_midflight_abc")
-    res = Episode(spec).run()
+    res = run_lane(spec)
     loaded = R.load_spec(spec.save(tmp_path / "spec.yaml"))
     ps = loaded.plant.episode()                          # the plant node's side
     ctrl = loaded.controller.build()                     # the mrac node's

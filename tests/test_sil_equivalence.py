@@ -21,7 +21,7 @@ def runs(tmp_path_factory, venv_prefix, ros_env):
     b = orni_run(venv_prefix, [sc, "-o", tmp / "b", "--json", "--no-record", "--no-viewer",
                                "-p", "pilot:lookahead:=false"], ros_env)
     assert b.returncode == 0, b.stderr
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
 
     return {"sc": sc, "a": tmp / "a", "b": tmp / "b", "a_json": json.loads(a.stdout),
             "b_json": json.loads(b.stdout), "batch": run_scenario(sc)}

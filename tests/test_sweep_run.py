@@ -24,7 +24,7 @@ if str(HERE) not in sys.path:
 
 from net_util import children, sockets_of  # noqa: E402
 
-from orni.episode import Episode  # noqa: E402
+from orni.lanes import run_lane  # noqa: E402
 from orni.sweep import store  # noqa: E402
 from orni.sweep.report import analyse, wilson  # noqa: E402
 from orni.sweep.run import GUIDED_MIN_CHUNK, auto_chunk_size, plan_chunks, run_chunk, run_sweep  # noqa: E402
@@ -78,7 +78,7 @@ def test_local_processes_and_dask_localcluster_give_identical_tables(tmp_path):
     t = sw.samples()
     rows = ta.to_pylist()
     for i in (0, 5):
-        r = Episode(sw.resolve(Sweep.sample_values(t, i))).run()
+        r = run_lane(sw.resolve(Sweep.sample_values(t, i)))
         row = rows[i]
         assert row["sample"] == i and row["seed"] == int(t["seed"][i]) and row["mode"] == t["mode"][i]
         assert row["mass_scale"] == t["mass_scale"][i] and row["learning_rate"] == t["learning_rate"][i]

@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from orni.episode import run_scenario
+from orni.lanes import run_scenario
 from orni.metrics import format_metric
 from orni.report import plot_run
 from orni.scenario import load_scenario

@@ -1,4 +1,4 @@
-"""Write an ``orni.episode`` run (series dict, thesis units) as an orni recording (MCAP).
+"""Write a batch run (``orni.lanes``) (series dict, thesis units) as an orni recording (MCAP).
 
 Lets a batch run be watched (``orni replay X.mcap --to-rerun``), replayed onto ROS and reported
 exactly like a SIL recording.  Conversions go through ``orni_sim.ros.frames`` (the one converter).
@@ -16,7 +16,7 @@ import numpy as np
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from orni.episode import run_scenario
+from orni.lanes import run_scenario
 from orni.recording import ORNI_TOPICS
 from orni.recording.mcap_writer import RecordingWriter
 from orni.scenario import resolve_scenario_path

@@ -1,7 +1,7 @@
 """The plant side of an episode: the step, its failure schedule, the command gate with the failsafe
 state machine, divergence and the end of the run -- plain Python, no rclpy, no clocks.
 
-The batch runner (``orni.episode.Episode``) and the plant node (``orni_sim.nodes.plant_node``) both
+The batch runner (``orni.lanes``) and the plant node (``orni_sim.nodes.plant_node``) both
 drive a :class:`PlantEpisode`; the node adds only what a ROS graph needs (messages, wall-clock
 deadlines, statistics).  The node tells the gate *that* a deadline passed (:meth:`CommandGate.missed`);
 the gate never reads a clock, so every rule here is unit-tested without ROS (tests/test_episode.py).
