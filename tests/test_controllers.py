@@ -18,7 +18,7 @@ from orni_sim.ros.env import ensure_ros_env
 ensure_ros_env()
 
 from orni_sim.base.errors import ConfigError  # noqa: E402
-from orni_sim.model import _kernels as SK  # noqa: E402
+from orni_sim.model import kernels as SK  # noqa: E402
 from orni_sim.model.aircraft import load_aircraft  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402

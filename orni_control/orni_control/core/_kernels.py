@@ -37,7 +37,7 @@ import numpy as np
 
 from orni_sim.base.kernelkit import KernelSet
 from orni_sim.base.layout import Block, F, Layout
-from orni_sim.model import _kernels as _sk
+from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 
 from orni_control.core.controller import INPUT, STATUS, STEP_SIGNATURE
