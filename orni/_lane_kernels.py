@@ -36,19 +36,24 @@ import sys
 
 import numpy as np
 
-from orni_sim.model.kernels import episode as _ek
 from orni_sim.base.kernelkit import KernelSet
+from orni_sim.base.layout import F, Layout
 from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
-from orni_sim.base.layout import F, Layout
+from orni_sim.model.kernels import episode as _ek
+from orni_sim.ros import frames
 from orni_sim.ros.frames import FT_TO_M, LBFFT_TO_NM, M_TO_FT, NM_TO_LBFFT, STATUS_FLAGS, STATUS_SCHEMA
 
 from orni_control.core import _kernels as _ck
+from orni_control.core import controller as _controller
 from orni_control.core.controller import STATUS, STEP_SIGNATURE
 
+from orni import results as _results
 from orni.results import SERIES
 
-kernel = KernelSet(__name__, __file__, depends_on=(_sk, _ek, _ck))
+# stamped with every file its compiled code reads: the kernels it calls, and the layouts and tables the
+# offsets and the status-to-series columns come from (controller.py, results.py, frames.py)
+kernel = KernelSet(__name__, __file__, depends_on=(_sk, _ek, _ck, _controller, _results, frames))
 
 TWO_PI = 2.0 * math.pi
 

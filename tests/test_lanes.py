@@ -386,10 +386,18 @@ def test_kernel_caches_depend_on_the_kernels_they_call():
     assert set(kernelkit.dependency_files(CK.__file__)) >= model
     assert set(kernelkit.dependency_files(LK.__file__)) >= model | {os.path.abspath(EK.__file__),
                                                                     os.path.abspath(CK.__file__)}
+    # the layouts the compiled code's offsets come from are dependencies too (editing one recompiles)
+    import orni.results as R
+    from orni_control.core import controller as CT, indi as ND
+    from orni_sim.ros import frames as FR
+    tables = {os.path.abspath(m.__file__) for m in (CT, R, FR)}
+    assert set(kernelkit.dependency_files(LK.__file__)) >= tables
+    assert os.path.abspath(CT.__file__) in kernelkit.dependency_files(CK.__file__)
+    assert os.path.abspath(CT.__file__) in kernelkit.dependency_files(ND.__file__)
     assert set(kernelkit.dependency_files(f["dynamics"])) == {f["layout"], f["wing"], f["tail"], f["multibody"],
                                                               offsets}
     assert set(kernelkit.dependency_files(f["wing"])) == {f["layout"], offsets}
-    for k, n in ((LK.run_lanes, 9), (SK.step_eval_cached, 5), (SK.wing_loads, 2)):
+    for k, n in ((LK.run_lanes, 12), (SK.step_eval_cached, 5), (SK.wing_loads, 2)):
         loc = k._cache._impl.locator
         assert type(loc).__name__ == "_DependentLocator"
         stamp = loc.get_source_stamp()

@@ -40,9 +40,12 @@ from orni_sim.base.layout import Block, F, Layout
 from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 
+from orni_control.core import controller as _controller
 from orni_control.core.controller import INPUT, STATUS, STEP_SIGNATURE
 
-kernel = KernelSet(__name__, __file__, depends_on=(_sk,))
+# the kernels read the flight model's kernels and the layouts of controller.py (INPUT, STATUS): editing
+# either recompiles these (orni_sim.base.kernelkit's cache stamps)
+kernel = KernelSet(__name__, __file__, depends_on=(_sk, _controller))
 
 # ---------------------------------------------------------------- codes
 #: PD derivative sources (index = code; ``pid.DERIVATIVE_SOURCES``)

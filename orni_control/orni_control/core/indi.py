@@ -34,13 +34,14 @@ from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 
 from orni_control.core import _kernels as K
+from orni_control.core import controller as _controller
 from orni_control.core.adaptive_bias import ABCConfig, AdaptiveBiasCorrector
 from orni_control.core.controller import STEP_SIGNATURE, Controller, ControllerCommand, command_from_status, pack_input
 from orni_control.core.dynamic_inverse import InverseConfig, inverse_params, resolved_inverse_config
 from orni_control.core.lateral import LateralConfig, LateralPI
 from orni_control.core.reference_model import ReferenceModel, ReferenceModelConfig
 
-kernel = KernelSet(__name__, __file__, depends_on=(K, _sk))
+kernel = KernelSet(__name__, __file__, depends_on=(K, _sk, _controller))
 
 FILTERS = ("lowpass", "notch", "none")
 

@@ -88,6 +88,7 @@ class Layout:
             self._offsets[f.name] = off
             off += f.size
         self.size = off
+        self._leaves = None           # slots(), resolved once (pack and unpack run per controller / lane)
 
     # -- lookup -------------------------------------------------------------------------------
     def offset(self, path: str) -> int:
@@ -152,6 +153,13 @@ class Layout:
         return c
 
     # -- packing ------------------------------------------------------------------------------
+    @property
+    def leaves(self) -> list:
+        """:meth:`slots` resolved once."""
+        if self._leaves is None:
+            self._leaves = self.slots()
+        return self._leaves
+
     def zeros(self) -> np.ndarray:
         return np.zeros(self.size)
 
@@ -161,7 +169,7 @@ class Layout:
         ``complete``: every leaf field must be given (a missing one is a KeyError naming it)."""
         a = self.zeros() if out is None else out
         given = dict(values)
-        for s in self.slots():
+        for s in self.leaves:
             if s.path not in given:
                 if complete:
                     raise KeyError(f"layout {self.name}: no value for {s.path!r}")
@@ -182,7 +190,7 @@ class Layout:
         if arr.shape[-1] < self.size:
             raise ValueError(f"layout {self.name}: array of {arr.shape[-1]} values, layout needs {self.size}")
         out = {}
-        for s in self.slots():
+        for s in self.leaves:
             if s.size > 1:
                 out[s.path] = tuple(float(x) for x in arr[s.offset:s.offset + s.size])
                 continue
