@@ -5,11 +5,17 @@ not installable from PyPI).
   ament index (``ament_index_python.get_package_prefix``), then ``<prefix>/lib/<pkg>/<exe>``.
 * Each node is its own process in its own session (so a Ctrl-C at the terminal reaches only the
   launcher, which then stops the nodes in order), with stdout+stderr to ``<log_dir>/<name>.log``.
+  Each gets ``ORNI_PARENT_PID`` (this process): the node asks the kernel for a SIGTERM when its
+  parent dies (``orni_sim.ros.runner.die_with_parent``), so a SIGKILLed launcher leaves no orphan.
 * :meth:`Launcher.shutdown` stops nodes cleanly: SIGINT, then SIGTERM after ``grace_s``, then
   SIGKILL after ``kill_after_s`` more.
 * :func:`claim_domain_id` picks a free ``ROS_DOMAIN_ID`` (1..101) with the same lock files as the
   test suite (``$TMPDIR/orni-ros-domain-<id>.lock``, an exclusive ``flock`` held for the life of the
   process), so concurrent runs and test runs on this machine never share a domain.
+* :func:`claim_run_domain`: every ``orni run`` holds ``$TMPDIR/orni-run-domain-<id>.lock`` for the
+  domain it runs on, claimed or exported: a second ``orni run`` on this machine and domain knows at
+  once (no race).  :class:`DomainProbe` looks for the nodes already on the domain (other hosts,
+  nodes started by hand).
 """
 from __future__ import annotations
 
@@ -23,8 +29,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orni_sim.base.errors import OrniError
+from orni_sim.ros.runner import PARENT_PID_ENV
 
 _DOMAIN_LOCKS: list = []
+#: node names of the orni graph (plant, mrac, pilot, recorder, viewer, replay)
+ORNI_NODE_NAMES = ("plant", "mrac", "pilot", "orni_recorder", "orni_viewer", "orni_replay")
+#: wall s the domain probe listens before it reports: participant discovery on loopback took
+#: 0.05-0.17 s in 12 of 20 probes here and up to 2.5 s in the others with Fast DDS's 3-s
+#: announcement period; the orni profile announces every 0.5 s, bounding it (docs/faults.md)
+DOMAIN_PROBE_S = 1.0
 
 
 def claim_domain_id(lo: int = 1, hi: int = 101) -> int:
@@ -45,6 +58,63 @@ def claim_domain_id(lo: int = 1, hi: int = 101) -> int:
         _DOMAIN_LOCKS.append(fh)
         return dom
     raise OrniError(f"no free ROS_DOMAIN_ID in {lo}..{hi}; set ROS_DOMAIN_ID yourself")
+
+
+def claim_run_domain(dom: int) -> "int | None":
+    """Hold this machine's run lock of ROS_DOMAIN_ID ``dom`` for the life of the process; None when
+    taken, else the pid of the ``orni run`` that holds it (0 if unknown)."""
+    path = Path(tempfile.gettempdir()) / f"orni-run-domain-{int(dom)}.lock"
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        txt = fh.read().strip()
+        fh.close()
+        return int(txt) if txt.isdigit() else 0
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    _DOMAIN_LOCKS.append(fh)
+    return None
+
+
+class DomainProbe:
+    """The nodes already on this process's ROS_DOMAIN_ID: a participant of its own (its own rclpy
+    context, the DDS configuration of the environment) that listens from construction until
+    :meth:`finish` -- so the caller can do other work meanwhile."""
+
+    NAME = "orni_run_probe"
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+
+        self.t0 = time.monotonic()
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node(self.NAME, context=self.ctx, start_parameter_services=False)
+
+    def finish(self, listen_s: float = DOMAIN_PROBE_S) -> "list[str]":
+        """Wait until the probe has listened ``listen_s`` (stops early once an orni node is seen);
+        returns the other nodes' full names, sorted; the probe's participant is gone afterwards."""
+        try:
+            t_end = self.t0 + listen_s
+            while True:
+                names = sorted({(ns.rstrip("/") + "/" + n) for n, ns in self.node.get_node_names_and_namespaces()
+                                if n != self.NAME})
+                if foreign_orni_nodes(names) or time.monotonic() >= t_end:
+                    return names
+                time.sleep(0.02)
+        finally:
+            self.node.destroy_node()
+            self.ctx.try_shutdown()
+
+
+def foreign_orni_nodes(names) -> "list[str]":
+    """The orni nodes among full node names (``/plant``, ``/ns/mrac`` ...)."""
+    return [n for n in names if n.rsplit("/", 1)[-1] in ORNI_NODE_NAMES]
 
 
 def find_executable(package: str, executable: str) -> "Path | None":
@@ -112,6 +182,7 @@ class Launcher:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(os.environ if env is None else env)
+        self.env[PARENT_PID_ENV] = str(os.getpid())           # the nodes die with this process
         self.procs: "dict[str, Proc]" = {}
 
     def start(self, name: str, package: str, executable: str, args: "list[str]" = ()) -> Proc:

@@ -165,8 +165,8 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     # command_timeout_s 1.0: the restarted controller then has 8 s of flight in which a sub-second
     # stall of a freshly started process on a loaded CI machine must not count as a second failsafe
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 1.0, "failsafe_action": "continue",
-                                         "failsafe_step_wait_s": 0.06, "min_state_subscribers": 2,
-                                         "min_clock_subscribers": 2, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
+                                         "failsafe_step_wait_s": 0.06, "min_state_subscribers": 3,
+                                         "min_clock_subscribers": 1, "startup_settle_s": 1.0, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")
     mrac2 = None
     try:
@@ -194,7 +194,7 @@ def test_controller_killed_and_restarted_no_state_lost(tmp_path, ros_env):
     # data: the recording holds every state the plant published, in order, bit for bit
     from orni.recording.mcap_reader import read_recording
 
-    assert rc_rec == 0
+    assert rc_rec == 130                       # stopped by SIGINT: the file finished, exit 128 + 2
     recd = read_recording(tmp_path / "run.mcap")
     s = recd.series("/orni/state")
     assert recd.counts["/orni/state"] == 2001 and list(s["step"]) == list(range(2001))
@@ -245,7 +245,8 @@ def test_pilot_killed_under_orni_run_stops_the_run_and_keeps_the_recording(tmp_p
     meta, st = _load_npz(out / "state.npz")
     assert len(st["step"]) >= n and np.array_equal(st["sim_time_s"][:n], s["sim_time_s"])
     j = json.loads((out / "metrics.json").read_text())
-    assert j["exit_status"] == 1 and "pilot" in j["error"] and j["nodes"]["recorder"]["exit_status"] == 0
+    # the recorder, stopped by SIGINT, finished its file and exited 128 + 2
+    assert j["exit_status"] == 1 and "pilot" in j["error"] and j["nodes"]["recorder"]["exit_status"] == 130
 
 
 class _Watcher:
@@ -282,7 +283,7 @@ def test_pilot_killed_nodes_alone_mrac_holds_last_pilot_command(tmp_path, ros_en
     pilot = start("orni_control", "pilot", common, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", {**common, "pilot_timeout_s": 0.02, "status_file": str(tmp_path / "status.npz")},
                  ros_env, tmp_path / "mrac.log")
-    plant = start("orni_sim", "plant", {**common, "min_state_subscribers": 2, "result_file": str(tmp_path / "state.npz")},
+    plant = start("orni_sim", "plant", {**common, "min_state_subscribers": 3, "result_file": str(tmp_path / "state.npz")},
                   ros_env, tmp_path / "plant.log")
     try:
         assert w.spin_until(lambda: len(w.states) >= 60 or plant.poll() is not None, timeout_s=60)
@@ -342,7 +343,7 @@ def test_recorder_sigterm_and_sigkill(tmp_path, venv_prefix, ros_env):
         stop(ra)
         stop(rb)
         fc.close()
-    assert rc_a == 0 and rc_b == -signal.SIGKILL
+    assert rc_a == 128 + signal.SIGTERM and rc_b == -signal.SIGKILL
     from orni.recording.mcap_reader import read_recording
 
     meta, st = _load_npz(tmp_path / "state.npz")

@@ -100,7 +100,7 @@ def test_plant_answers_ros_args_and_stops_cleanly(ros2_exe, ros_env, sig):
     assert "control_rate_hz=200.0" in out  # derived: 1 / (2 * 0.0025 s)
     time.sleep(0.2)
     rc, rest = _stop(proc, sig)
-    assert rc == 0, f"exit {rc} after {sig.name}:\n{out}{rest}"
+    assert rc == 128 + sig, f"exit {rc} after {sig.name}:\n{out}{rest}"     # stopped cleanly by signal N: 128+N
     assert "Traceback" not in out + rest
 
 
@@ -112,7 +112,7 @@ def test_repeated_sigterm_never_hangs(ros2_exe, ros_env):
         time.sleep(0.2)
         t0 = time.monotonic()
         rc, rest = _stop(proc, signal.SIGTERM)
-        assert rc == 0 and time.monotonic() - t0 < 5.0, out + rest
+        assert rc == 128 + signal.SIGTERM and time.monotonic() - t0 < 5.0, out + rest
 
 
 def test_plant_params_file(ros2_exe, ros_env, tmp_path):
@@ -120,7 +120,7 @@ def test_plant_params_file(ros2_exe, ros_env, tmp_path):
     pf.write_text("plant:\n  ros__parameters:\n    duration_s: 12.5\n    cm_alpha_scale: -0.5\n")
     proc, out = _start([ros2_exe, "run", "orni_sim", "plant", "--ros-args", "--params-file", pf], ros_env)
     rc, rest = _stop(proc, signal.SIGINT)
-    assert rc == 0
+    assert rc == 130
     assert "duration_s=12.5" in out and "cm_alpha_scale=-0.5" in out
 
 
@@ -129,7 +129,7 @@ def test_mrac_modes(ros2_exe, ros_env, mode):
     proc, out = _start([ros2_exe, "run", "orni_control", "mrac", "--ros-args", "-p", f"mode:={mode}",
                         "-p", "adaptation:=false"], ros_env)
     rc, rest = _stop(proc, signal.SIGTERM)
-    assert rc == 0, out + rest
+    assert rc == 143, out + rest
     assert f"mode={mode}" in out and "adaptation=false" in out
 
 
@@ -137,7 +137,7 @@ def test_pilot_starts_and_stops(ros2_exe, ros_env):
     proc, out = _start([ros2_exe, "run", "orni_control", "pilot", "--ros-args", "-p", "amplitude_radps:=0.2",
                         "-p", "rate_hz:=100"], ros_env)
     rc, rest = _stop(proc, signal.SIGINT)
-    assert rc == 0
+    assert rc == 130
     assert "amplitude_radps=0.2" in out and "rate_hz=100.0" in out  # int accepted for a float parameter
 
 

@@ -42,7 +42,7 @@ def test_sigterm_leaves_valid_complete_file(tmp_path):
     from orni.recording.mcap_reader import read_recording
 
     out, _, rc = _run_recorder(tmp_path, signal.SIGTERM)
-    assert rc == 0
+    assert rc == 143            # stopped by SIGTERM (128 + 15), the file finished
     assert _footer_ok(out)
     rec = read_recording(out, require=ORNI_TOPICS)
     assert rec.counts == {t: STEPS for t in ORNI_TOPICS}

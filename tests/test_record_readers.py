@@ -52,7 +52,7 @@ def _record(tmp_path, steps, rate=200.0, stop=signal.SIGINT):
 def recorded(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("rec")
     out, info, rc, err = _record(tmp, STEPS)
-    assert rc == 0, err
+    assert rc == 130, err       # stopped by SIGINT (128 + 2), the file finished
     return out, info
 
 

@@ -80,13 +80,14 @@ def test_orni_run_bad_run_value_is_one_line_before_anything_starts(tmp_path, ven
 
 
 def test_orni_run_bad_node_parameter_names_the_node(tmp_path, venv_prefix, ros_env):
+    """A node parameter is checked against the node's table before anything starts (issue 19)."""
     sc = write_scenario(tmp_path)
     r = orni_run(venv_prefix, [sc, "-o", tmp_path / "o", "--no-record", "--no-viewer", "-p",
                                "mrac:pilot_timeout_s:=soon"], ros_env, timeout=120)
-    assert r.returncode == 1, r.stderr
+    assert r.returncode == 2, r.stderr
     errs = _errors(r.stderr)
     assert len(errs) == 1 and "node 'mrac'" in errs[0] and "'pilot_timeout_s'" in errs[0], r.stderr
-    assert "Traceback" not in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
 
 
 def test_orni_run_bad_p_syntax(tmp_path, venv_prefix, ros_env):

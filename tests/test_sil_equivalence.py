@@ -79,6 +79,11 @@ def test_two_sil_runs_bit_identical(runs):
     for d in (sa, sb):  # wall-clock measurements (latency, tick times) are not simulation output
         for k in [k for k in d if k.startswith("rt.")]:
             del d[k]
+    # the run's identity is not simulation output either: one id per run, on every message
+    for st, cs, j in ((sa, ca, runs["a_json"]), (sb, cb, runs["b_json"])):
+        rid = j["run_id"]
+        assert 1 <= rid < 2 ** 32 and np.all(st.pop("run_id") == rid) and np.all(cs.pop("run_id") == rid)
+    assert runs["a_json"]["run_id"] != runs["b_json"]["run_id"]
     assert sorted(sa) == sorted(sb) and sorted(ca) == sorted(cb)
     for k in sa:
         assert np.array_equal(sa[k], sb[k]), k

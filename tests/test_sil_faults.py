@@ -58,20 +58,20 @@ def test_controller_killed_failsafe_ends_run(tmp_path, ros_env):
 
 def test_controller_restarted_takes_over(tmp_path, ros_env):
     # 4 s of sim (800 steps, ~0.5 s of lockstep wall time at ~0.6 ms/step): the controller is killed
-    # 0.1 s after the start, while the run is flying (a longer run can diverge after the restart: the
-    # new controller starts from rest)
+    # once 20 states have flown, while the run is flying (a longer run can diverge after the restart:
+    # the new controller starts from rest)
     sc = write_scenario(tmp_path, duration_s=4.0)
     common = {"scenario": str(sc)}
+    watch = FakeController(lambda k: None)        # answers nothing: counts the States
     pilot = start("orni_control", "pilot", common, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac.log")
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",
-                                         "failsafe_step_wait_s": 0.1,
+                                         "failsafe_step_wait_s": 0.1, "min_state_subscribers": 3,
                                          "result_file": str(tmp_path / "state.npz")}, ros_env, tmp_path / "plant.log")
     mrac2 = None
     try:
-        wait_log(tmp_path / "plant.log", "controller matched: running", plant)
-        import time
-        time.sleep(0.1)
+        # killed once the run is flying (lockstep: state 0 may wait for the controller's start-up)
+        assert watch.spin_until(lambda: len(watch.states) >= 20 or plant.poll() is not None, timeout_s=60)
         mrac.send_signal(signal.SIGKILL)
         wait_log(tmp_path / "plant.log", "failsafe: no valid tail command", plant, timeout_s=10)
         mrac2 = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac2.log")
@@ -79,6 +79,7 @@ def test_controller_restarted_takes_over(tmp_path, ros_env):
     finally:
         for p in (plant, mrac, pilot) + ((mrac2,) if mrac2 else ()):
             stop(p)
+        watch.close()
     log = (tmp_path / "plant.log").read_text()
     assert rc == 0, log
     assert "failsafe cleared" in log
@@ -212,4 +213,5 @@ def test_orni_run_node_crash_named_recording_kept(tmp_path, venv_prefix, ros_env
     assert list(rec.series("/orni/state")["step"]) == list(range(n))   # every state up to the stop, in order
     import json
     j = json.loads((out / "metrics.json").read_text())
-    assert j["exit_status"] == 1 and j["nodes"]["recorder"]["exit_status"] == 0 and "mrac" in j["error"]
+    # the recorder was stopped with SIGINT: it finished its file and exited 128 + 2
+    assert j["exit_status"] == 1 and j["nodes"]["recorder"]["exit_status"] == 130 and "mrac" in j["error"]

@@ -339,16 +339,17 @@ import sys
 
 
 def _quiet_exit(signum, frame):
-    raise SystemExit(0)
+    raise SystemExit(128 + signum)
 
 
-# Ctrl-C / SIGTERM while the interpreter is still importing: a quiet exit 0
-signal.signal(signal.SIGINT, _quiet_exit)
-signal.signal(signal.SIGTERM, _quiet_exit)
+# Ctrl-C / SIGTERM / SIGHUP while the interpreter is still importing: a quiet exit 128+N
+for _sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    signal.signal(_sig, _quiet_exit)
 from {module} import {func}  # noqa: E402
 
 signal.signal(signal.SIGINT, signal.default_int_handler)
 signal.signal(signal.SIGTERM, signal.SIG_DFL)
+signal.signal(signal.SIGHUP, signal.SIG_DFL)
 if __name__ == "__main__":
     sys.exit({func}())
 """

@@ -22,7 +22,12 @@ def add_arguments(p) -> None:
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0 = unthrottled; default 1)")
     p.add_argument("--topics", nargs="*", help="only these topics (default: all)")
     p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
-                   help="wait until every /orni topic has N subscribers before starting")
+                   help="before starting, wait until each topic of --wait-topics has N subscribers (default: "
+                        "every /orni topic of the recording); one line names them")
+    p.add_argument("--wait-topics", nargs="+", metavar="TOPIC",
+                   help="the topics --wait-subscribers waits for (e.g. /orni/state)")
+    p.add_argument("--wait-timeout-s", type=float, default=30.0,
+                   help="how long --wait-subscribers waits (s, default 30), then one error line, exit 2")
     p.add_argument("--to-rerun", metavar="OUT.rrd", help="write the rerun views to OUT.rrd instead of publishing")
     p.add_argument("--json", action="store_true", help="print what was done as JSON on stdout")
 
@@ -30,6 +35,10 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     if args.rate < 0:
         raise RecordingError(f"--rate {args.rate}: must be >= 0")
+    if args.wait_subscribers < 0 or not args.wait_timeout_s > 0:
+        raise RecordingError("--wait-subscribers must be >= 0 and --wait-timeout-s > 0")
+    if args.wait_topics and not args.wait_subscribers:
+        raise RecordingError("--wait-topics: give --wait-subscribers N too")
     if args.to_rerun:
         res = recording_to_rrd(args.file, args.to_rerun)
         if args.json:
@@ -45,9 +54,15 @@ def run(args) -> int:
     rclpy.init()
     node = rclpy.create_node("orni_replay")
     try:
+        def started(waiting_for):
+            print(log_line("orni replay"), file=sys.stderr, flush=True)
+            if waiting_for:
+                print(f"orni replay: waiting up to {args.wait_timeout_s:g} s for {args.wait_subscribers} subscriber(s) "
+                      f"on {', '.join(waiting_for)}", file=sys.stderr, flush=True)
+
         st = replay(node, args.file, rate=args.rate, topics=set(args.topics) if args.topics else None,
-                    wait_subscribers=args.wait_subscribers,
-                    on_start=lambda: print(log_line("orni replay"), file=sys.stderr, flush=True))
+                    wait_subscribers=args.wait_subscribers, wait_timeout_s=args.wait_timeout_s,
+                    wait_topics=args.wait_topics, on_start=started)
         # give reliable delivery a moment before the publishers go away
         end = __import__("time").monotonic() + 0.5
         while __import__("time").monotonic() < end:

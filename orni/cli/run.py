@@ -15,58 +15,104 @@ from the plant's and controller's own result files.
 ``-p NODE:NAME:=VALUE``: ``plant:physics_dt_s`` / ``substeps`` / ``duration_s`` /
 ``cm_alpha_scale`` / ``tail_effectiveness``, ``mrac:mode`` / ``adaptation`` / any controller-config
 key (``mrac:pi.kp_per_s:=8``) and ``pilot:amplitude_radps`` / ``start_s`` / ``half_duration_s`` go
-into the run spec (the last layer of its override order); every other name is a node parameter.
+into the run spec (the last layer of its override order), checked by the scenario schema; every
+other name is a node parameter, checked against the node's parameter table (name, type, range:
+``plant_params`` / ``mrac_params`` / ``pilot_params``).  Either way a bad one is one line and exit 2
+before anything starts, with no run directory left.
 
 Environment: the DDS configuration of :mod:`orni_sim.ros.network` (the loopback profile unless you
 chose otherwise; ``--dds open`` = ``ORNI_DDS=open``), inherited by every node and named in one log
 line; ``ROS_DOMAIN_ID``: kept if set, else a free one in 1..101 (orni.launch).
 
-Outputs (``-o DIR``, default ``./runs/<YYYYmmdd-HHMMSS>-<scenario>/``): ``run.mcap``, ``run.rrd``,
+A shared domain is refused (exit 2, one line) unless ``--allow-shared-domain``: another ``orni run``
+on this machine and domain (its run lock, ``orni.launch.claim_run_domain``), or orni nodes already
+on the domain (``orni.launch.DomainProbe``: one second of listening).  Every run has its own
+``run_id`` (``orni_sim.ros.topics.RUN_ID``): the nodes take only their run's messages and count any
+other's ("foreign"), so even a forced shared domain cannot steer a run.
+
+Outputs (``-o DIR``, default ``./runs/<YYYYmmdd-HHMMSS>-<scenario>/``, created exclusively: the next
+free ``-2``, ``-3`` ... when two runs start in the same second; a run holds ``DIR/.orni-run.lock``, so
+a second run on the same ``-o`` is refused): ``run.mcap``, ``run.rrd``,
 ``metrics.json``, ``report.md`` + ``run.png``, ``scenario.yaml``, ``spec.yaml``, ``params.yaml``,
 ``state.npz`` / ``status.npz`` (the nodes' result files) and ``logs/<node>.log``.
 
-Exit status: 0 when the scenario ran to its end (or diverged: that is a result); 3 when the plant
-ended the run in failsafe; 1 when a node crashed or the start-up failed (one line naming the node;
-whatever was recorded is kept); 2 for bad input (nothing is started); 130 on Ctrl-C.
+Exit status (:data:`EXIT_STATUS`): 0 when the scenario ran to its end (or diverged: that is a
+result); 1 when a node crashed or the start-up failed (one line naming the node; whatever was
+recorded is kept); 2 for bad input or a shared domain (nothing is started); 3 when the plant ended
+the run in failsafe; 4 when a lockstep run was not clean -- a late or rejected tail command, a
+failsafe step, a pilot fallback, a rejected or mis-stamped pilot command: its result may differ
+from ``orni sim`` (one line says which; the metrics are still written); 128+N when stopped by
+signal N (SIGINT 130, SIGTERM 143, SIGHUP 129): the nodes are stopped in order, the recording is
+finished and the metrics are written from what was recorded.  A SIGKILLed ``orni run`` takes its
+nodes with it (``ORNI_PARENT_PID``: each gets a SIGTERM and finishes its files).
 """
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import copy
 import datetime as _dt
+import fcntl
 import json
 import os
+import signal
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
+from orni_sim.base.configio import Validator
 from orni_sim.base.errors import ConfigError, OrniError
+from orni_sim.nodes import plant_params
 from orni_sim.ros.env import ensure_ros_env
 from orni_sim.ros.network import applied
+from orni_sim.ros.runner import BUILTIN_PARAMS, BUILTIN_PREFIXES
+from orni_sim.ros.topics import new_run_id
 from orni_sim.ros.wire import load_series
-from orni_sim.scenario import Failure
 
 from orni_control.core.mrac import MODES
+from orni_control.nodes import mrac_params, pilot_params
 
-from orni.launch import Launcher, claim_domain_id, find_executable
+from orni.launch import (DomainProbe, Launcher, claim_domain_id, claim_run_domain, find_executable,
+                         foreign_orni_nodes)
 from orni.metrics import compute_metrics, format_metric
 from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, Recording, read_recording, to_series
 from orni.report import plot_run
 from orni.runspec import resolve_run
-from orni.scenario import load_scenario, make_pilot, resolve_scenario_path
+from orni.scenario import load_scenario, make_pilot, parse_scenario, resolve_scenario_path
 
+#: exit status of ``orni run``, by cause (module docstring)
+EXIT_STATUS = {"ok": 0, "node failed": 1, "bad input": 2, "failsafe": 3, "lockstep not clean": 4}
+EXIT_NOT_CLEAN = EXIT_STATUS["lockstep not clean"]
 #: -p names that belong to the run spec (the rest are node parameters)
 SPEC_PARAMS = {"plant": ("physics_dt_s", "substeps", "duration_s", "cm_alpha_scale", "tail_effectiveness"),
                "mrac": ("mode", "adaptation"), "pilot": ("amplitude_radps", "start_s", "half_duration_s")}
+#: -p run values -> the scenario key they set (the scenario schema checks them, as in a scenario file)
+_SCENARIO_KEY = {("plant", "physics_dt_s"): "rates.physics_dt_s", ("plant", "substeps"): "rates.substeps",
+                 ("plant", "duration_s"): "duration_s", ("mrac", "mode"): "controller.mode",
+                 ("mrac", "adaptation"): "controller.adaptation",
+                 **{("pilot", k): f"pilot.{k}" for k in SPEC_PARAMS["pilot"]}}
+#: the nodes' parameter tables (name, default, description) and their checks
+NODE_PARAMS = {"plant": plant_params, "mrac": mrac_params, "pilot": pilot_params}
+#: node parameters orni run sets itself (a -p of one is refused: use the option named)
+RUN_OWNED = {"run_spec": "the run spec", "timing": "--timing", "result_file": "-o", "status_file": "-o",
+             "run_id": "the run"}
+#: the counters that make a lockstep run not clean: (where, key, what), where = plant | controller
+LOCKSTEP_FAULTS = (("plant", "commands_late", "late tail commands"),
+                   ("plant", "commands_rejected", "rejected tail commands"),
+                   ("plant", "failsafe_steps", "failsafe steps"),
+                   ("controller", "pilot_fallbacks", "pilot fallbacks"),
+                   ("controller", "pilot_rejected", "rejected pilot commands"),
+                   ("controller", "pilot_time_mismatches", "mis-stamped pilot commands"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default="default",
                    help="scenario name (config/scenarios/<name>.yaml) or YAML path (default: the embedded 'default')")
-    p.add_argument("-o", "--output-dir", default=None, help="run directory (default ./runs/<YYYYmmdd-HHMMSS>-<scenario>/)")
+    p.add_argument("-o", "--output-dir", default=None,
+                   help="run directory (default ./runs/<YYYYmmdd-HHMMSS>-<scenario>/, or the next free -2, -3 ...)")
     p.add_argument("--timing", choices=["lockstep", "realtime"], default="lockstep",
                    help="lockstep (default: deterministic, as fast as ROS allows) or realtime (wall-clock rate)")
     p.add_argument("--json", action="store_true", help="print the summary (metrics, paths, counters) as JSON on stdout")
@@ -82,7 +128,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "interface); the same as ORNI_DDS=loopback|open (README \"Networking\")")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="a run value or node parameter, e.g. mrac:pi.kp_per_s:=8.0, plant:command_timeout_s:=1.0")
-    p.add_argument("--startup-timeout-s", type=float, default=60.0, help="wall time for the graph to connect (s)")
+    p.add_argument("--startup-timeout-s", type=float, default=60.0,
+                   help="wall time for the graph to connect, and for the first answer of a lockstep run (s)")
+    p.add_argument("--allow-shared-domain", action="store_true",
+                   help="run even if another orni run or orni nodes are on this ROS_DOMAIN_ID (refused by default, "
+                        "exit 2); the nodes still ignore, and count, the other run's messages (run_id)")
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run mrac and pilot (and their DDS threads) under SCHED_FIFO priority N and the plant at N+1 "
                         "(1..98; needs CAP_SYS_NICE; default 0 = normal scheduling). Recorder and viewer stay normal.")
@@ -90,6 +140,38 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _log(msg: str) -> None:
     print(f"orni run: {msg}", file=sys.stderr, flush=True)
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP reached ``orni run``: stop the graph as after a Ctrl-C."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name
+
+
+#: the signals orni run stops on, each like Ctrl-C; exit status 128 + N
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_SIGNALS_SEEN: list = []
+
+
+def _raise_stop(signum, frame):  # noqa: ARG001
+    _SIGNALS_SEEN.append(signum)
+    raise Stopped(signum)
+
+
+def _note_signal(signum, frame):  # noqa: ARG001
+    _SIGNALS_SEEN.append(signum)
+
+
+def _signals(raise_: bool) -> None:
+    """The first stop signal raises :class:`Stopped`; once the stop has begun, later ones are only noted."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _raise_stop if raise_ else _note_signal)
 
 
 @dataclass
@@ -103,6 +185,7 @@ class Plan:
     params_file: Path
     spec_file: Path
     window_s: tuple
+    run_id: int = 0
     files: dict = field(default_factory=dict)
 
 
@@ -111,9 +194,15 @@ def _parse_p(items) -> dict:
     for it in items:
         node, sep, rest = it.partition(":")
         name, sep2, val = rest.partition(":=")
-        if not sep or not sep2 or node not in ("plant", "mrac", "pilot") or not name:
+        if not sep or not sep2 or node not in NODE_PARAMS or not name:
             raise ConfigError(f"-p {it!r}: expected NODE:NAME:=VALUE with NODE one of plant, mrac, pilot")
-        out.setdefault(node, {})[name] = yaml.safe_load(val)
+        try:
+            v = yaml.safe_load(val)
+        except yaml.YAMLError:
+            raise ConfigError(f"-p {it!r}: the value is not a YAML scalar") from None
+        if v is None:
+            raise ConfigError(f"-p {it!r}: no value")
+        out.setdefault(node, {})[name] = v
     return out
 
 
@@ -128,87 +217,184 @@ def _split_p(extra: dict) -> tuple:
     return run, node
 
 
+def _set_key(d: dict, dotted: str, value) -> None:
+    *path, last = dotted.split(".")
+    for k in path:
+        d = d.setdefault(k, {}) if isinstance(d.get(k, {}), dict) else d
+    d[last] = value
+
+
 def _resolve(sc, run_p: dict):
-    """The run spec of scenario ``sc`` with the -p run values as its last layer."""
-    plant, mrac, pilot = run_p.get("plant", {}), run_p.get("mrac", {}), run_p.get("pilot", {})
+    """The run spec of scenario ``sc`` with the -p run values as its last layer: they go into the
+    scenario's own mapping and through its loader (the schema's names, types and ranges), the
+    controller-config keys into the controller overrides (the controller schema)."""
+    plant, mrac = run_p.get("plant", {}), run_p.get("mrac", {})
+    names = ", ".join(f"{n}:{k}" for n, kv in run_p.items() for k in kv)
     if "mode" in mrac and mrac["mode"] not in MODES:
         raise ConfigError(f"-p mrac:mode: 'mode': {mrac['mode']!r} is not one of {', '.join(MODES)}")
-    names = ", ".join(f"{n}:{k}" for n, kv in run_p.items() for k in kv)
+    raw = copy.deepcopy(sc.raw) if isinstance(sc.raw, dict) else {}
+    for (n, k), key in _SCENARIO_KEY.items():
+        if k in run_p.get(n, {}):
+            _set_key(raw, key, run_p[n][k])
+    if "mode" in mrac and mrac["mode"] != sc.mode and isinstance(raw.get("controller"), dict):
+        raw["controller"].pop("config", None)        # another mode: its own config/control_<mode>.yaml
+    f0 = {k: plant[k] for k in ("cm_alpha_scale", "tail_effectiveness") if k in plant}
+    if f0:      # from t = 0, after the scenario's own t = 0 failures (the loader sorts stably by t_s)
+        raw["failures"] = list(raw.get("failures") or []) + [{"t_s": 0.0, **f0}]
+    over: dict = {}
+    for k, v in mrac.items():
+        if "." in k:
+            sec, key = k.split(".", 1)
+            over.setdefault(sec, {})[key] = v
+    if "mode" in mrac:
+        over["mode"] = mrac["mode"]
     try:
-        changes = {}
-        if "mode" in mrac and mrac["mode"] != sc.mode:
-            changes.update(mode=mrac["mode"], controller_config=None)
-        if "adaptation" in mrac:
-            changes["adaptation"] = bool(mrac["adaptation"])
-        if "duration_s" in plant:
-            changes["duration_s"] = float(plant["duration_s"])
-        if "cm_alpha_scale" in plant or "tail_effectiveness" in plant:
-            f0 = Failure(t_s=0.0, cm_alpha_scale=plant.get("cm_alpha_scale"), tail_effectiveness=plant.get("tail_effectiveness"))
-            changes["failures"] = tuple([f for f in sc.failures if f.t_s <= 0] + [f0] +
-                                        [f for f in sc.failures if f.t_s > 0])
-        if pilot:
-            changes["pilot"] = {**sc.pilot, **pilot}
-        sc = dataclasses.replace(sc, **changes) if changes else sc
-        over: dict = {}
-        for k, v in mrac.items():
-            if "." in k:
-                sec, key = k.split(".", 1)
-                over.setdefault(sec, {})[key] = v
-        if "mode" in mrac:
-            over["mode"] = mrac["mode"]
-        return resolve_run(sc, controller_overrides=over, physics_dt_s=plant.get("physics_dt_s"),
-                           substeps=plant.get("substeps"))
-    except (ConfigError, TypeError, ValueError) as exc:
+        sc = parse_scenario(raw, source=sc.source, name=sc.name) if run_p else sc
+        return resolve_run(sc, controller_overrides=over)
+    except ConfigError as exc:
+        msg = str(exc)
+        msg = msg[len(sc.source) + 2:] if msg.startswith(f"{sc.source}: ") else msg
+        raise ConfigError(f"-p {names}: {msg}") from None
+    except (TypeError, ValueError) as exc:
         raise ConfigError(f"-p {names}: {exc}") from None
 
 
+def check_node_params(params: dict, given: dict, spec) -> None:
+    """Every node's parameters (``params``: what the params file will hold; ``given``: the -p ones)
+    through the node's own table and checks -- as the node will run them, against the run spec --
+    before anything starts; ConfigError naming the node and the parameter."""
+    for node, kv in given.items():
+        names = [s[0] for s in NODE_PARAMS[node].PARAMETERS]
+        for k in kv:
+            if k in RUN_OWNED:
+                raise ConfigError(f"-p {node}:{k}: set by orni run (use {RUN_OWNED[k]})")
+            if k not in names and k not in BUILTIN_PARAMS and not k.startswith(BUILTIN_PREFIXES):
+                raise ConfigError(f"-p {node}:{k}: unknown parameter of node '{node}' (known: {', '.join(names)})")
+    with tempfile.TemporaryDirectory(prefix="orni-run-check-") as tmp:
+        rs = str(spec.save(Path(tmp) / "spec.yaml"))
+        for node, mod in NODE_PARAMS.items():
+            vals = {name: default for name, default, _ in mod.PARAMETERS}
+            vals.update({k: v for k, v in params[node].items() if k in vals}, run_spec=rs)
+            try:
+                p = mod.resolve(Validator(vals, source="parameters"))
+                if node == "plant":
+                    plant_params.plant_run(p)
+                elif node == "mrac":
+                    mrac_params.controller_spec(p)
+            except ConfigError as exc:
+                bad = ", ".join(f"{node}:{k}" for k in given.get(node, {})) or node
+                raise ConfigError(f"-p {bad}: node '{node}' {exc}") from None
+
+
+def _domain(args) -> int:
+    """This run's ROS_DOMAIN_ID (kept if set, else a free one), its run lock, and what is already on
+    it (module docstring): ConfigError unless --allow-shared-domain."""
+    if not os.environ.get("ROS_DOMAIN_ID", "").strip():
+        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
+    dom = int(os.environ["ROS_DOMAIN_ID"])
+    hint = ("set another ROS_DOMAIN_ID (or none: orni run then picks a free one), or pass --allow-shared-domain")
+    holder = claim_run_domain(dom)
+    if holder is not None and not args.allow_shared_domain:
+        raise ConfigError(f"ROS_DOMAIN_ID={dom}: another orni run (pid {holder or '?'}) uses this domain on this "
+                          f"machine; {hint}")
+    names = DomainProbe().finish()
+    orni = foreign_orni_nodes(names)
+    if orni and not args.allow_shared_domain:
+        raise ConfigError(f"ROS_DOMAIN_ID={dom}: orni nodes already on this domain: {', '.join(orni)}; {hint}")
+    if names:
+        _log(f"ROS_DOMAIN_ID={dom} already has {len(names)} node(s): {', '.join(names)}"
+             + ("; going ahead (--allow-shared-domain): their run's messages are counted and ignored" if orni else ""))
+    return dom
+
+
+def _run_dir(args, sc_name: str) -> Path:
+    """The run directory, created exclusively (the next free name when two runs start in the same
+    second) and locked for the life of this process (``.orni-run.lock``)."""
+    if args.output_dir:
+        out = Path(args.output_dir)
+        if out.exists() and any(out.iterdir()) and not (out / "params.yaml").exists():
+            raise ConfigError(f"-o {out}: exists and is not an orni run directory; choose another")
+        out.mkdir(parents=True, exist_ok=True)
+    else:
+        base = Path.cwd() / "runs"
+        base.mkdir(parents=True, exist_ok=True)
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        for i in range(1, 10000):
+            out = base / (f"{stamp}-{sc_name}" + (f"-{i}" if i > 1 else ""))
+            try:
+                out.mkdir()
+                break
+            except FileExistsError:
+                continue
+    fh = open(out / ".orni-run.lock", "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        pid = fh.read().strip() or "?"
+        fh.close()
+        raise ConfigError(f"-o {out}: another orni run (pid {pid}) is writing this directory; choose another") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    _RUN_DIR_LOCKS.append(fh)
+    return out
+
+
+_RUN_DIR_LOCKS: list = []
+
+
 def prepare(args) -> Plan:
-    """Resolve everything and write the run directory's inputs; ConfigError before anything starts."""
+    """Resolve and check everything, look at the domain, then create the run directory and write its
+    inputs; ConfigError (nothing started, no directory) on any bad input."""
     if args.dds:
         os.environ["ORNI_DDS"] = args.dds
     ensure_ros_env()                             # the DDS configuration, inherited by every node
     if not 0 <= args.rt_priority <= 98:
         raise ConfigError(f"--rt-priority: {args.rt_priority} is not in 0..98 (the plant runs at N+1)")
+    if not args.startup_timeout_s > 0:
+        raise ConfigError(f"--startup-timeout-s: {args.startup_timeout_s} must be > 0")
     src = resolve_scenario_path(args.scenario).resolve()
     sc = load_scenario(src)                      # bad scenario -> one line, exit 2, nothing started
     run_p, node_p = _split_p(_parse_p(args.param))
     spec = _resolve(sc, run_p)
-    if "ROS_DOMAIN_ID" not in os.environ or not os.environ["ROS_DOMAIN_ID"].strip():
-        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path(args.output_dir) if args.output_dir else Path.cwd() / "runs" / f"{stamp}-{sc.name}"
-    if out.exists() and any(out.iterdir()) and not (out / "params.yaml").exists():
-        raise ConfigError(f"-o {out}: exists and is not an orni run directory; choose another")
-    (out / "logs").mkdir(parents=True, exist_ok=True)
+    record = not args.no_record and find_executable("orni", "recorder") is not None
+    view = not args.no_viewer and find_executable("orni", "viewer") is not None
+    run_id = new_run_id()
+    params = {
+        "plant": {"timing": args.timing, "run_id": run_id,
+                  "min_state_subscribers": 2 + int(record) + int(view),   # mrac, pilot (+ recorder, viewer)
+                  "min_clock_subscribers": 0,        # no orni node subscribes /clock (the recorder writes its own)
+                  "min_recorders": int(record), "startup_timeout_s": float(args.startup_timeout_s)},
+        # lockstep: the mrac and the pilot subscribe to /orni/state only when the recorder (and viewer)
+        # are matched on what they publish, and the plant starts only then
+        "mrac": {"timing": args.timing, "run_id": run_id,
+                 "min_cmd_subscribers": 1 + int(record), "min_status_subscribers": int(record) + int(view)},
+        "pilot": {"timing": args.timing, "run_id": run_id, "min_cmd_subscribers": 1 + int(record)},
+    }
+    for n, kv in node_p.items():
+        params[n].update(kv)
+    check_node_params(params, node_p, spec)
+    _domain(args)
+    out = _run_dir(args, sc.name)
+    (out / "logs").mkdir(exist_ok=True)
     for stale in ("run.mcap", "run.rrd", "state.npz", "status.npz", "metrics.json"):
         (out / stale).unlink(missing_ok=True)
     (out / "scenario.yaml").write_text(src.read_text(encoding="utf-8"), encoding="utf-8")
     spec_file = spec.save(out / "spec.yaml")
-    record = not args.no_record and find_executable("orni", "recorder") is not None
-    view = not args.no_viewer and find_executable("orni", "viewer") is not None
     if not args.no_record and not record:
         _log("no 'recorder' executable (ament index): not recording; metrics from the nodes' result files")
     if not args.no_viewer and not view:
         _log("no 'viewer' executable (ament index): no .rrd file")
-    rs = str(spec_file)
-    params = {
-        "plant": {"run_spec": rs, "timing": args.timing, "result_file": str(out / "state.npz"),
-                  "min_state_subscribers": 1 + int(record) + int(view),     # mrac (+ recorder, viewer)
-                  "min_clock_subscribers": 1 + int(record),                 # pilot (+ recorder)
-                  "min_recorders": int(record), "startup_timeout_s": float(args.startup_timeout_s)},
-        # lockstep: the mrac subscribes to /orni/state and the pilot to /clock only when the recorder
-        # (and viewer) are matched on what they publish, and the plant starts only then
-        "mrac": {"run_spec": rs, "timing": args.timing, "status_file": str(out / "status.npz"),
-                 "min_cmd_subscribers": 1 + int(record), "min_status_subscribers": int(record) + int(view)},
-        "pilot": {"run_spec": rs, "timing": args.timing, "min_cmd_subscribers": 1 + int(record)},
-    }
-    for n, kv in node_p.items():
-        params[n].update(kv)
+    params["plant"].update(run_spec=str(spec_file), result_file=str(out / "state.npz"))
+    params["mrac"].update(run_spec=str(spec_file), status_file=str(out / "status.npz"))
+    params["pilot"].update(run_spec=str(spec_file))
     pfile = out / "params.yaml"
     pfile.write_text(yaml.safe_dump({n: {"ros__parameters": v} for n, v in params.items()}, sort_keys=False),
                      encoding="utf-8")
     window = make_pilot(spec.pilot.pilot, "run spec").window_s()
-    return Plan(sc, src, out, record, view, pfile, spec_file, window,
+    return Plan(sc, src, out, record, view, pfile, spec_file, window, run_id,
                 {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "state": out / "state.npz",
                  "status": out / "status.npz"})
 
@@ -217,16 +403,19 @@ def launch(plan: Plan, args) -> tuple:
     """Start the graph, wait for the plant, stop everything; (status, failure, node results, wall s)."""
     L = Launcher(plan.out / "logs")
     _log(f"scenario {plan.scenario.name} ({plan.scenario.description or plan.source}); timing {args.timing}; "
-         f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}; outputs in {plan.out}")
+         f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}; run_id {plan.run_id}; outputs in {plan.out}")
     _log(f"DDS: {applied().describe()}")
     t0 = time.monotonic()
     status, failure, rcs = 0, "", {}
     mcap, rrd = plan.files["mcap"], plan.files["rrd"]
+    stopped = None
     try:
         if plan.record:
-            _start_and_wait(L, plan, "recorder", ["-o", mcap, "--scenario", plan.source, "--params", plan.params_file])
+            _start_and_wait(L, plan, "recorder", ["-o", mcap, "--scenario", plan.source, "--params", plan.params_file,
+                                                  "--run-id", plan.run_id])
         if plan.view:
-            va = ["--save", rrd] + (["--connect", args.viewer_url] if args.viewer_url else ["--no-connect"])
+            va = ["--save", rrd, "--run-id", plan.run_id] + (["--connect", args.viewer_url] if args.viewer_url
+                                                              else ["--no-connect"])
             _start_and_wait(L, plan, "viewer", va)
         ros = ["--ros-args", "--params-file", plan.params_file]
         if args.rt_priority:
@@ -240,17 +429,19 @@ def launch(plan: Plan, args) -> tuple:
         plant = L.start("plant", "orni_sim", "plant", ros)
         _log(f"started {', '.join(L.procs)}; logs in {plan.out / 'logs'}")
         status, failure = _watch(L, plant, t0)
-    except KeyboardInterrupt:
-        failure, status = "interrupted (Ctrl-C)", 130
+    except Stopped as sig:
+        stopped = sig
+        failure, status = f"stopped by {sig.name}", 128 + sig.signum
     except OrniError as err:
         failure = str(err)
     finally:
+        _signals(raise_=False)      # from here a second signal must not cut the stop short
         # the recorder / viewer may be seconds behind a fast lockstep run: stop the control nodes
         # first, then wait until the output files stop growing (the queues are drained), then stop them
         for n in ("plant", "pilot", "mrac"):
             if n in L.procs:
                 rcs.update(L.stop([n], grace_s=3.0))
-        if status != 130:
+        if stopped is None:
             _wait_quiet([f for f, on in ((mcap, plan.record), (rrd, plan.view)) if on], quiet_s=1.0, max_s=30.0)
         for n in [n for n in ("plant", "pilot", "mrac", "viewer", "recorder") if n in L.procs and n not in rcs]:
             rcs.update(L.stop([n], grace_s=8.0 if n in ("recorder", "viewer") else 3.0))
@@ -326,11 +517,16 @@ def summarize(plan: Plan, args, status, failure, rcs, wall) -> dict:
                "spec_file": str(plan.spec_file), "wall_time_s": round(wall, 3), "exit_status": status,
                "error": failure or None,
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}
+    summary["run_id"] = plan.run_id
     series, source, plant_meta = metrics_series(plan, summary)
     if plan.view and plan.files["rrd"].is_file():
         summary["rerun_file"] = str(plan.files["rrd"])
     if plant_meta:
         summary["plant"] = plant_meta
+    ctrl_meta = _result_meta(plan.files["status"])
+    if ctrl_meta:
+        summary["controller"] = ctrl_meta
+    _check_lockstep(summary, args, plant_meta, ctrl_meta)
     if series is not None and len(series.get("t_s", ())) >= 2:
         summary["metrics_source"] = source
         summary["metrics"] = compute_metrics(series, doublet_window_s=plan.window_s,
@@ -345,8 +541,42 @@ def summarize(plan: Plan, args, status, failure, rcs, wall) -> dict:
     return summary
 
 
+def _result_meta(path: Path) -> dict:
+    try:
+        return load_series(path)[0] if path.is_file() and path.stat().st_size > 0 else {}
+    except Exception:  # noqa: BLE001 -- a missing or cut result file: no counters (a node failed; said already)
+        return {}
+
+
+def _check_lockstep(summary: dict, args, plant_meta: dict, ctrl_meta: dict) -> None:
+    """A lockstep run with a fallback, a late or a rejected message is not the batch run: one line,
+    exit 4 (``lockstep_faults`` in the summary); messages of another run are counted apart (a warning)."""
+    metas = {"plant": plant_meta, "controller": ctrl_meta}
+    faults = {what: int(metas[where].get(key) or 0) for where, key, what in LOCKSTEP_FAULTS}
+    faults = {k: v for k, v in faults.items() if v}
+    foreign = {"plant": int(plant_meta.get("commands_foreign") or 0),
+               "mrac": int(ctrl_meta.get("foreign_states") or 0) + int(ctrl_meta.get("foreign_pilot_commands") or 0)}
+    summary["foreign_messages"] = foreign
+    if sum(foreign.values()):
+        _log(f"warning: messages of another run on ROS_DOMAIN_ID={summary['ros_domain_id']} were ignored "
+             f"(plant {foreign['plant']}, mrac {foreign['mrac']}): this run's are told apart by run_id")
+    if args.timing != "lockstep" or not faults:
+        return
+    summary["lockstep_faults"] = faults
+    if summary["exit_status"] == 0:
+        msg = (f"lockstep run not clean ({', '.join(f'{k} {v}' for k, v in faults.items())}): its result may "
+               f"differ from `orni sim`; metrics in {summary['output_dir']}/metrics.json")
+        print(f"orni run: error: {msg}", file=sys.stderr, flush=True)
+        summary["exit_status"], summary["error"] = EXIT_NOT_CLEAN, msg
+
+
 def run(args: argparse.Namespace) -> int:
-    plan = prepare(args)
+    _signals(raise_=True)
+    try:
+        plan = prepare(args)
+    except Stopped as sig:
+        print(f"orni run: stopped by {sig.name} before anything started", file=sys.stderr, flush=True)
+        return 128 + sig.signum
     status, failure, rcs, wall = launch(plan, args)
     if failure:
         print(f"orni run: error: {failure}", file=sys.stderr, flush=True)
@@ -356,7 +586,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2, default=str))
     else:
         _print_summary(plan, summary)
-    return status
+    return int(summary["exit_status"])
 
 
 def _print_summary(plan: Plan, summary: dict) -> None:

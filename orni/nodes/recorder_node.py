@@ -7,7 +7,15 @@ ROS parameters (each also a command-line option): ``output`` (path, default
 ``orni_<UTC date-time>.mcap``), ``topics`` (extra topics), ``discover`` (bool, default true: also
 record any other ``/orni/...`` topic that appears), ``chunk_size_bytes`` (default 65536),
 ``chunk_period_s`` (default 1.0, sim time), ``compression`` (zstd|lz4|none), ``scenario_file``,
-``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 10000, as orni_sim.ros.runner.QOS_DEPTH).
+``params_files`` (embedded in the ``orni`` metadata record), ``queue_depth`` (default 10000, as orni_sim.ros.runner.QOS_DEPTH),
+``run_id`` (default -1: every run; ``orni run`` gives its own).
+
+With a ``run_id`` the recorder keeps its run only (:data:`orni_sim.ros.topics.RUN_ID`): State,
+TailCommand, PilotCommand and ControllerStatus of another run are counted ("foreign") and not
+written; per topic a step is written once (a State the plant published again, the answer repeated
+for it, a pilot window re-sent to a late subscriber: counted as "repeats"); and ``/clock``, which
+cannot say which run it belongs to, is not subscribed but written from the run's own States -- one
+tick per State with its stamp, the bytes the plant's Clock carries.
 
 Messages are taken raw (CDR bytes, no deserialization); ``log_time`` is the sim time read from
 each message's own stamp (bytes 4..12; every orni type and ``/clock`` starts with one).
@@ -38,7 +46,10 @@ from orni.recording.mcap_writer import (
     schema_text,
 )
 from orni_sim.base.errors import OrniError
+from orni_sim.ros import topics as T
+from orni_sim.ros.cdr import FixedCodec
 from orni_sim.ros.runner import run_node
+from orni_sim.ros.wire import RunFilter
 
 PROG = "recorder"
 
@@ -89,6 +100,13 @@ class RecorderNode(Node):
         scen = str(d("scenario_file", opts.scenario or "").value)
         pfiles = [p for p in d("params_files", list(opts.params) or [""]).value if p]
         self.depth = int(d("queue_depth", opts.queue_depth).value)
+        run_id = int(d("run_id", opts.run_id).value)
+        if not -1 <= run_id <= T.RUN_ID_MAX:
+            raise OrniError(f"run_id: {run_id} is not in -1..{T.RUN_ID_MAX}")
+        self.run_id = None if run_id < 0 else run_id
+        self.filters: dict = {}       # topic -> RunFilter (with a run_id)
+        self.last_step: dict = {}     # topic -> last step written (with a run_id)
+        self.repeats = 0
         meta = _build_metadata(scen, pfiles, sys.argv)
         self.writer = RecordingWriter(self.output, chunk_size_bytes=chunk, chunk_period_s=period,
                                       compression=comp, metadata=meta)
@@ -97,6 +115,12 @@ class RecorderNode(Node):
         self.sub_reliable = {}
         self.last_clock_ns = 0
         self.wanted = dict(ORNI_TOPICS)
+        if self.run_id is not None:
+            self.wanted.pop(T.TOPIC_CLOCK, None)          # written from the run's States (module docstring)
+            from rosgraph_msgs.msg import Clock
+
+            self.clock_codec = FixedCodec(Clock)
+            self.clock_codec.self_check()
         for t in extra:
             if t:
                 self.wanted.setdefault(t, "")
@@ -133,6 +157,9 @@ class RecorderNode(Node):
             return
         if topic in self.subs:
             self.destroy_subscription(self.subs[topic])
+        if self.run_id is not None and "run_id" in cls.get_fields_and_field_types():
+            strings = {"header.frame_id": T.STATE_FRAME_ID} if topic == T.TOPIC_STATE else None
+            self.filters[topic] = RunFilter(cls, self.run_id, strings)
         self.subs[topic] = self.create_subscription(cls, topic, self._make_cb(topic), qos, raw=True)
         self.sub_reliable[topic] = reliable
         self.wanted[topic] = typ
@@ -141,19 +168,49 @@ class RecorderNode(Node):
         w = self.writer
         stamped = self.stamped[topic]
         is_clock = topic == "/clock"
+        flt = self.filters.get(topic)
+        clock_from_state = flt is not None and topic == T.TOPIC_STATE
 
         def cb(data):
+            if flt is not None:
+                if not flt.accept(data):
+                    return
+                step = flt.codec.peek(data, "step")
+                if step is not None:
+                    if step <= self.last_step.get(topic, -1):
+                        self.repeats += 1
+                        return
+                    self.last_step[topic] = step
             if not w.has_topic(topic):
                 offered = self._qos_for(topic)[1]
                 w.add_topic(topic, self.wanted[topic], offered or None)
             if stamped:
                 t = cdr_stamp_ns(data)
-                if is_clock:
+                if is_clock or clock_from_state:
                     self.last_clock_ns = t
             else:
                 t = self.last_clock_ns
             w.write(topic, data, t)
+            if clock_from_state:
+                self._write_clock(t)
         return cb
+
+    def _write_clock(self, t_ns: int) -> None:
+        """The run's /clock tick of a State stamped ``t_ns`` (the plant publishes one per State)."""
+        w = self.writer
+        if not w.has_topic(T.TOPIC_CLOCK):
+            w.add_topic(T.TOPIC_CLOCK, ORNI_TOPICS[T.TOPIC_CLOCK], self._qos_for(T.TOPIC_CLOCK)[1] or None)
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        if self.clock_codec.ok:
+            data = self.clock_codec.encode((sec, nsec))
+        else:
+            from rclpy.serialization import serialize_message
+            from rosgraph_msgs.msg import Clock
+
+            m = Clock()
+            m.clock.sec, m.clock.nanosec = sec, nsec
+            data = serialize_message(m)
+        w.write(T.TOPIC_CLOCK, data, t_ns)
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
@@ -175,8 +232,11 @@ class RecorderNode(Node):
         """SIGINT / SIGTERM / a normal end: finish the file (every message taken so far)."""
         self.close()
         st = self.writer.stats
+        foreign = sum(f.foreign for f in self.filters.values())
         print(f"{PROG}: wrote {st.messages} messages in {st.chunks} chunks to {self.output} "
-              f"({', '.join(f'{k} {v}' for k, v in st.per_topic.items())})", file=sys.stderr)
+              f"({', '.join(f'{k} {v}' for k, v in st.per_topic.items())})"
+              + (f"; run {self.run_id}: foreign {foreign}, repeats {self.repeats} (not written)"
+                 if self.run_id is not None else ""), file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -193,6 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", nargs="*", default=[], help="parameter YAML files to embed")
     p.add_argument("--queue-depth", type=int, default=10000, help="subscription queue depth (messages)")
     p.add_argument("--ready-file", help="touch this file once the subscriptions exist (for tests/launchers)")
+    p.add_argument("--run-id", type=int, default=-1, metavar="N",
+                   help="record run N only (orni_msgs run_id; -1, the default: every run); /clock from its States")
     return p
 
 

@@ -37,7 +37,7 @@ from orni_msgs.msg import ControllerStatus, State
 from orni_sim.ros import topics as T
 from orni_sim.ros.network import LOOPBACK_HOST
 from orni_sim.ros.runner import SPIN_POLL_S, run_node, stop_requested
-from orni_sim.ros.wire import BatchReader
+from orni_sim.ros.wire import BatchReader, RunFilter
 
 from orni.recording import rerun_views as rv
 from orni.recording.rrd_sink import finalize_rrd, make_stream
@@ -94,13 +94,22 @@ class ViewerNode(Node):
         self.cpu_flush = 0.0                       # CPU spent in flush() (s, this thread)
         self.executor_ = None
         qos = T.qos_reliable(opts.queue_depth)
+        run = None if opts.run_id < 0 else opts.run_id      # --run-id: this run's messages only (topics.RUN_ID)
+        self.state_run = RunFilter(State, run, {"header.frame_id": T.STATE_FRAME_ID})
+        self.status_run = RunFilter(ControllerStatus, run)
         self.create_subscription(State, T.TOPIC_STATE, self._on_state, qos, raw=True)
-        self.create_subscription(ControllerStatus, T.TOPIC_STATUS, self.status_buf.add, qos, raw=True)
+        self.create_subscription(ControllerStatus, T.TOPIC_STATUS, self._on_status, qos, raw=True)
         self.create_timer(opts.flush_period_s, self.flush)
         if opts.ready_file:
             Path(opts.ready_file).write_text(str(os.getpid()))
 
+    def _on_status(self, data: bytes) -> None:
+        if self.status_run.accept(data):
+            self.status_buf.add(data)
+
     def _on_state(self, data: bytes) -> None:
+        if not self.state_run.accept(data):
+            return
         if self.cpu_first is None:
             self.cpu_first, self.wall_first = time.process_time(), time.monotonic()
         self.state_buf.add(data)
@@ -153,7 +162,8 @@ class ViewerNode(Node):
             return f"{PROG}: logged 0 state rows"
         cpu = time.process_time() - self.cpu_first
         wall = time.monotonic() - self.wall_first
-        return (f"{PROG}: logged {self.rows} state rows, {self.status_rows} status rows; "
+        foreign = self.state_run.foreign + self.status_run.foreign
+        return (f"{PROG}: logged {self.rows} state rows, {self.status_rows} status rows; foreign {foreign}; "
                 f"cpu_streaming_s={cpu:.3f} wall_streaming_s={wall:.3f} cpu_flush_s={self.cpu_flush:.3f} "
                 f"nice={os.nice(0)} sched={'idle' if os.sched_getscheduler(0) == os.SCHED_IDLE else 'normal'}")
 
@@ -188,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--queue-depth", type=int, default=T.QOS_DEPTH,
                    help=f"subscription history depth (messages; default {T.QOS_DEPTH}, orni_sim.ros.topics.QOS_DEPTH)")
     p.add_argument("--ready-file", help="touch this file once subscribed (tests/launchers)")
+    p.add_argument("--run-id", type=int, default=-1, metavar="N",
+                   help="show run N only (orni_msgs run_id; -1, the default: every run)")
     return p
 
 
@@ -199,7 +211,8 @@ def options(argv: list) -> "tuple[argparse.Namespace | None, str]":
     for bad, why in ((not opts.flush_period_s > 0, "--flush-period-s must be > 0"),
                      (not opts.pose_hz >= 0, "--pose-hz must be >= 0"),
                      (not 0 <= opts.nice <= 19, "--nice must be in 0..19"),
-                     (opts.queue_depth < 1, "--queue-depth must be >= 1")):
+                     (opts.queue_depth < 1, "--queue-depth must be >= 1"),
+                     (not -1 <= opts.run_id <= T.RUN_ID_MAX, f"--run-id must be in -1..{T.RUN_ID_MAX}")):
         if bad:
             return None, why
     return opts, ""

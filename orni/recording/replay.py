@@ -82,9 +82,12 @@ def _publish_with_backpressure(pub, data: bytes, should_stop) -> bool:
 
 
 def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0, wait_timeout_s: float = 30.0,
-           depth: int = 1000, should_stop=lambda: False, on_start=None) -> ReplayStats:
+           depth: int = 1000, should_stop=lambda: False, on_start=None, wait_topics=None) -> ReplayStats:
     """Publish ``path`` through ``node`` (an rclpy Node); returns what was sent.  ``on_start()`` is
-    called once the file has been checked, before anything is published."""
+    called once the file has been checked, before anything is published.  ``wait_subscribers`` N:
+    first wait until each of ``wait_topics`` (default: every /orni topic replayed) has N matched
+    subscribers -- ``on_start(waiting_for)`` names them -- else RecordingError after
+    ``wait_timeout_s`` naming the topics still short of N."""
     import rclpy
     from mcap.reader import make_reader
     from rosgraph_msgs.msg import Clock
@@ -107,17 +110,31 @@ def replay(node, path, rate: float = 1.0, topics=None, wait_subscribers: int = 0
             stats.per_topic[ch.topic] = 0
         if not pubs:
             raise RecordingError(f"{p}: no CDR topics to replay")
+        watch = {}
+        if wait_subscribers > 0:
+            by_topic = {t: pb for t, pb in pubs.values()}
+            if wait_topics:
+                missing = [t for t in wait_topics if t not in by_topic]
+                if missing:
+                    raise RecordingError(f"--wait-topics: {missing[0]} is not among the replayed topics "
+                                         f"({', '.join(sorted(by_topic))})")
+                watch = {t: by_topic[t] for t in wait_topics}
+            else:
+                watch = {t: pb for t, pb in by_topic.items() if t.startswith("/orni/")} or by_topic
         if on_start is not None:
-            on_start()
+            on_start(sorted(watch))
         has_clock = any(t == "/clock" for t, _ in pubs.values())
         clock_pub = None if has_clock else node.create_publisher(Clock, "/clock", 10)
-        if wait_subscribers > 0:
-            watch = [pb for t, pb in pubs.values() if t.startswith("/orni/")] or [pb for _, pb in pubs.values()]
+        if watch:
             end = time.monotonic() + wait_timeout_s
-            while any(pb.get_subscription_count() < wait_subscribers for pb in watch):
+            while any(pb.get_subscription_count() < wait_subscribers for pb in watch.values()):
                 rclpy.spin_once(node, timeout_sec=0.02)
                 if time.monotonic() > end:
-                    raise RecordingError(f"replay: no subscriber within {wait_timeout_s:.0f} s")
+                    short = [f"{t} ({pb.get_subscription_count()})" for t, pb in watch.items()
+                             if pb.get_subscription_count() < wait_subscribers]
+                    raise RecordingError(f"replay: after {wait_timeout_s:g} s these topics have fewer than "
+                                         f"{wait_subscribers} subscriber(s): {', '.join(short)} (--wait-topics "
+                                         f"chooses which to wait for)")
             time.sleep(0.3)
         t0_log = None
         t_last = None

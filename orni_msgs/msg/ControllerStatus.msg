@@ -3,6 +3,7 @@
 # The thesis's (FRD) q, q_model, ... are the negatives of these fields.
 std_msgs/Header header                  # stamp = sim time of the State answered (s)
 uint64 step                             # step index k of the State answered
+uint32 run_id                           # the run this message belongs to (orni_sim.ros.topics.RUN_ID); nodes ignore, and count, another run's
 string mode                             # "pi" or "pd"
 bool adaptation_enabled                 # Adaptive Bias Corrector on/off
 

@@ -6,6 +6,7 @@
 
 std_msgs/Header header            # stamp = sim time (s since run start); frame_id = "world" (ENU)
 uint64 step                       # control-step index k; a TailCommand answering this state carries the same k
+uint32 run_id                     # the run this message belongs to (orni_sim.ros.topics.RUN_ID); nodes ignore, and count, another run's
 float64 sim_time_s                # sim time t_k (s), same as header.stamp
 
 # --- pose -------------------------------------------------------------------

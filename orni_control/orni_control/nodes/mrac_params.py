@@ -16,6 +16,9 @@ pd.kp_per_s, pd.kd          (config)    file < scenario ``controller.overrides``
 adaptive_bias.learning_rate (config)    ABC learning rate eta (1/s)
 timing                      lockstep    ``lockstep`` or ``realtime``
 pilot_timeout_s             0.5         lockstep: wall time to wait for PilotCommand k (s)
+pilot_startup_timeout_s     10.0        lockstep: the same until the first pilot command has come (s; docs/faults.md)
+run_id                      0           the run's id (orni_sim.ros.topics.RUN_ID): messages of another run are
+                                        counted and ignored
 status_file                 ""          write every ControllerStatus here at exit (.npz; "" = none)
 min_cmd_subscribers         1           lockstep: /orni/tail_cmd subscriptions (plant + recorders) before
                                         subscribing to /orni/state
@@ -30,6 +33,7 @@ from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
 from orni_sim.episode import PlantSpec
+from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Rates, load_scenario
 
 #: gain parameters: the controller config's own dotted keys
@@ -49,6 +53,9 @@ PARAMETERS = [
     ("substeps", None, "physics steps per control step; unset = from the scenario"),
     *[(k, None, f"controller config key {k}; unset = from the controller config") for k in GAIN_KEYS],
     ("pilot_timeout_s", 0.5, "lockstep: wall time to wait for the pilot command of a state (s)"),
+    ("pilot_startup_timeout_s", 10.0, "lockstep: wall time to wait for a state's pilot command until the first "
+                                      "one has come (s; a loaded machine needs seconds: docs/faults.md)"),
+    ("run_id", 0, "the run's id (orni run sets it); messages of another run are counted and ignored"),
     ("status_file", "", "every ControllerStatus at exit (.npz); empty = none"),
     ("min_cmd_subscribers", 1, "lockstep: matched /orni/tail_cmd subscriptions (plant + recorders) before "
                                "subscribing to /orni/state"),
@@ -70,6 +77,8 @@ def resolve(v) -> dict:
         "physics_dt_s": v.optional("physics_dt_s", v.number, **bounds(Rates, "physics_dt_s")),
         "substeps": v.optional("substeps", v.integer, **bounds(Rates, "substeps")),
         "pilot_timeout_s": v.number("pilot_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
+        "pilot_startup_timeout_s": v.number("pilot_startup_timeout_s", min=0.0, exclusive_min=True, max=3600.0),
+        "run_id": v.integer("run_id", min=0, max=RUN_ID_MAX),
         "status_file": v.string("status_file"),
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
         "min_status_subscribers": v.integer("min_status_subscribers", min=0, max=100),

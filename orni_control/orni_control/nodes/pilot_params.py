@@ -17,12 +17,13 @@ half_duration_s    (scenario)   doublet: duration of each half (s) [1.5]
 slope_radps2       (scenario)   ramp: slope (rad/s^2) [0.1]
 end_s              (scenario)   ramp: sim time the ramp stops rising (s) [start_s + 1]
 csv_file           (scenario)   csv: file of ``t_s, q_cmd_radps`` rows
-timing             lockstep     ``lockstep`` (commands by step, ahead of the plant) or ``realtime`` (on /clock)
+timing             lockstep     ``lockstep`` (commands by step, ahead of the plant) or ``realtime`` (on each State)
 rate_hz            200.0        realtime: most commands per sim second (Hz)
 control_dt_s       (scenario)   control step (s): lockstep look-ahead time, realtime ``step`` field
 lookahead          true         lockstep: publish ahead of the plant (see above); false: answer tick k with k
 lookahead_steps    200          lockstep: how far ahead (steps; raised to 1.5 x the steps in 0.5 s if smaller)
-min_cmd_subscribers 1           lockstep: /orni/pilot_cmd subscriptions (mrac + recorders) before subscribing /clock
+min_cmd_subscribers 1           lockstep: /orni/pilot_cmd subscriptions (mrac + recorders) before subscribing /orni/state
+run_id             0            the run's id (orni_sim.ros.topics.RUN_ID): States of another run are counted and ignored
 =================  ===========  ===================================================
 """
 from __future__ import annotations
@@ -32,6 +33,7 @@ from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import as_mapping, bounds
 from orni_sim.episode import PlantSpec
+from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import DoubletPilot, RampPilot, load_scenario
 
 COMMANDS = ("doublet", "step", "ramp", "csv", "none")
@@ -50,11 +52,12 @@ PARAMETERS = [
     ("rate_hz", 200.0, "realtime: most commands per sim second (Hz)"),
     ("control_dt_s", None, "control step (s); unset = from the scenario rates (physics_dt_s * substeps)"),
     ("lookahead", True, "lockstep: publish the commands up to lookahead_steps ahead, topped up twice per sim "
-                        "second (false: answer each /clock tick k with the command for k)"),
+                        "second (false: answer each State k with the command for k)"),
     ("lookahead_steps", 200, "lockstep look-ahead: commands published ahead of the plant (steps; at least "
                              "1.5 x the steps in 0.5 s)"),
     ("min_cmd_subscribers", 1, "lockstep: matched /orni/pilot_cmd subscriptions (mrac + recorders) before "
-                               "subscribing to /clock"),
+                               "subscribing to /orni/state"),
+    ("run_id", 0, "the run's id (orni run sets it); States of another run are counted and ignored"),
 ]
 
 #: parameter -> key of the scenario's pilot section
@@ -84,6 +87,7 @@ def resolve(v) -> dict:
         "lookahead": v.boolean("lookahead"),
         "lookahead_steps": v.integer("lookahead_steps", min=1, max=5000),
         "min_cmd_subscribers": v.integer("min_cmd_subscribers", min=0, max=100),
+        "run_id": v.integer("run_id", min=0, max=RUN_ID_MAX),
     }
     spec = {"type": "doublet"}
     if out["run_spec"]:

@@ -14,6 +14,10 @@
     locator (a non-empty unicast list stops Fast DDS from adding the default multicast one), the
     initial peer 127.0.0.1, and up to 32 participants (processes) on this host (rmw_fastrtps's
     LOCALHOST uses 32 as well; the Fast DDS default is 4).
+  * Each participant announces itself every 0.5 s (Fast DDS default: 3 s).  A new participant
+    learns of the existing ones from their next announcement about half the time, so with 3 s
+    `orni run`'s probe of its domain saw an idle node after 0.4-2.5 s in 8 of 20 tries; with
+    0.5 s, after at most 0.92 s in 20 (docs/faults.md, "A shared ROS_DOMAIN_ID").
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
@@ -35,6 +39,12 @@
     <participant profile_name="orni_loopback" is_default_profile="true">
       <rtps>
         <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
           <metatrafficUnicastLocatorList>
             <locator>
               <udpv4>

@@ -19,13 +19,19 @@ Timing (``timing``)
   (default one control period).  Start-up waits until ``/orni/tail_cmd`` has a publisher,
   ``/orni/state`` ``min_state_subscribers``, ``/clock`` ``min_clock_subscribers`` and the command
   topics ``min_recorders`` extra subscriptions, then ``startup_settle_s`` (else one error line, exit 2).
+  State 0 then waits for its answer up to ``startup_timeout_s``, not ``command_timeout_s`` (the
+  controller's own start-up -- its first pilot commands -- can take seconds on a loaded machine: no
+  failsafe at t = 0), and is published again every ``STARTUP_REPUBLISH_S`` meanwhile (a subscriber
+  whose match the writer saw late gets it too); no answer by then: one error line, exit 2.
 * ``realtime``: a wall-clock grid t0 + k dt (sleep in ``spin_once`` until ``spin_margin_s`` before
   the deadline, then spin without blocking) with the latest valid command; late commands, overruns
   (a tick a full period late: ``step_overruns_late_wakeup``; a step past the next deadline:
   ``step_overruns_past_deadline``), period jitter and state->command latency are counted.
 
+Tail commands of another run (``run_id``) are counted (``commands_foreign``) and ignored.
+
 Exit: 0 at the end of the scenario or on a divergence (a result); 3 when the failsafe ended the
-run; 2 on bad parameters.  ``result_file``: every published State as columns (.npz) plus a JSON
+run; 2 on bad parameters or a start-up timeout; 128+N when stopped by signal N.  ``result_file``: every published State as columns (.npz) plus a JSON
 summary, written at exit, also on SIGINT/SIGTERM; memory stays flat (rows spill to disk).
 """
 from __future__ import annotations
@@ -52,6 +58,8 @@ from orni_sim.ros.timing import RunTiming
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader, stamp_ns
 
 PROG = "plant"
+#: lockstep: wall s between publications of state 0 while it waits for its first answer
+STARTUP_REPUBLISH_S = 1.0
 
 
 class PlantNode(Node):
@@ -78,7 +86,7 @@ class PlantNode(Node):
         self.clock_wire = WirePublisher(self.pub_clock, Clock)
         self.cmd_reader = WireReader(TailCommand)
         ci = self.cmd_reader.index
-        self._cmd_ix = (ci["step"], ci["tail_pitch_rad"], ci["tail_roll_rad"])
+        self._cmd_ix = (ci["step"], ci["tail_pitch_rad"], ci["tail_roll_rad"], ci["run_id"])
         self.sub_cmd = self.create_subscription(TailCommand, T.TOPIC_TAIL_CMD, self._on_cmd, qos, raw=True)
         self.srv = self.create_service(SetFailure, T.SRV_SET_FAILURE, self._on_set_failure)
         spill = Path(p["result_file"]).resolve().parent if p["result_file"] else Path(tempfile.gettempdir())
@@ -88,6 +96,10 @@ class PlantNode(Node):
         self.timing = RunTiming(spill)
         self.last_valid_wall = None
         self._n_logged = 0          # gate events (failsafe enter / leave) logged so far
+        self.run_id = p["run_id"]
+        self.foreign = 0            # tail commands of another run
+        self.first_answer_wait_s = None
+        self._last_state = None     # the values of the state last published (lockstep start-up: again)
         n = self.ep.n_steps
         self.get_logger().info(f"scenario {run.spec.scenario}: {n if n is not None else 'unlimited'} steps of "
                                f"{self.dt * 1e3:g} ms, timing {p['timing']}; waiting for the controller")
@@ -98,7 +110,8 @@ class PlantNode(Node):
         g = self.gate
         stamp = stamp_ns(out.t_s)
         vals = self.state_values.values(frames.plant_output_to_ros(out), stamp, self.ep.plant.failures,
-                                        g.failsafe, g.rejected, g.late, self.timing.overruns)
+                                        g.failsafe, g.rejected, g.late, self.timing.overruns, self.run_id)
+        self._last_state = vals
         if self.log is not None:
             self.log.add_values(vals)   # before it is sent: a SIGINT can never leave a sent State unlogged
         self.timing.published(out.step)
@@ -108,7 +121,12 @@ class PlantNode(Node):
     def _on_cmd(self, data):
         now = time.perf_counter()
         v = self.cmd_reader.read(data)
-        i, j, r = self._cmd_ix
+        i, j, r, run = self._cmd_ix
+        if v[run] != self.run_id:
+            self.foreign += 1
+            if self.foreign == 1:
+                self.get_logger().warning(f"tail command of run {v[run]} (this run is {self.run_id}): ignored, counted")
+            return
         step = int(v[i])
         if step > self.gate.latest_step:
             self.timing.answered(step, now)
@@ -214,9 +232,34 @@ class PlantNode(Node):
                 pass
         return self.exit_status or 0
 
+    def wait_first_answer(self, ex) -> bool:
+        """Lockstep: state 0 waits up to startup_timeout_s for its answer, published again every
+        STARTUP_REPUBLISH_S (see the module docstring); False (error line, exit 2) if none came."""
+        p, clock = self.params, time.perf_counter
+        t0 = clock()
+        again = t0 + STARTUP_REPUBLISH_S
+        while not stop_requested():
+            now = clock()
+            if self.gate.answer is not None:
+                self.first_answer_wait_s = now - t0
+                return True
+            if now - t0 > p["startup_timeout_s"]:
+                print(f"{PROG}: error: startup: no answer to state 0 within {p['startup_timeout_s']:g} s "
+                      "(startup_timeout_s)", file=sys.stderr, flush=True)
+                self.exit_status = 2
+                self.ep.end.ended_by = "startup timeout"
+                return False
+            if now >= again:
+                again = now + STARTUP_REPUBLISH_S
+                self.state_wire.publish(self._last_state)
+            ex.spin_once(timeout_sec=min(SPIN_POLL_S, max(0.0, again - now)))
+        return False
+
     def loop_lockstep(self, ex):
         p, g, clock, spin = self.params, self.gate, time.perf_counter, ex.spin_once
         fs_wait = p["failsafe_step_wait_s"] or self.dt
+        if not self.wait_first_answer(ex):
+            return
         deadline = clock() + p["command_timeout_s"]
         while not stop_requested():
             cmd = g.take_answer(self.ep.out.t_s)
@@ -264,7 +307,8 @@ class PlantNode(Node):
              "sim_time_s": float(ep.out.t_s), "wall_time_s": tm.wall_s(), "control_dt_s": self.dt,
              "ended_by": end.ended_by or "stopped", "exit_status": self.exit_status, **ep.counters(),
              **tm.counters(), "diverged": end.diverged, "cpu_s": cpu_s(),
-             "divergence_time_s": end.divergence_time_s, "divergence_reason": end.divergence_reason}
+             "divergence_time_s": end.divergence_time_s, "divergence_reason": end.divergence_reason,
+             "run_id": self.run_id, "commands_foreign": self.foreign, "first_answer_wait_s": self.first_answer_wait_s}
         s.update(tm.percentiles(self.dt, ep.out.step))
         return s
 
@@ -273,7 +317,7 @@ class PlantNode(Node):
         msg = (f"{s['ended_by']}: {s['steps']} steps, {s['sim_time_s']:.3f} s sim in {s['wall_time_s']:.2f} s wall; "
                f"rejected {s['commands_rejected']}, late {s['commands_late']}, overruns {s['step_overruns']} "
                f"({s['step_overruns_late_wakeup']} late wake-ups, {s['step_overruns_past_deadline']} steps past the "
-               f"deadline), failsafe steps {s['failsafe_steps']}; cpu {s['cpu_s']:.2f} s")
+               f"deadline), failsafe steps {s['failsafe_steps']}; foreign {s['commands_foreign']}; cpu {s['cpu_s']:.2f} s")
         lat = s["latency_ms"]
         if lat["p50"] is not None:
             msg += f"; state->command latency p50 {lat['p50']:.3f} ms p99 {lat['p99']:.3f} ms"

@@ -15,7 +15,8 @@ duration_s              (scenario)  sim time to run (s); 0 = until stopped
 cm_alpha_scale          (scenario)  failure s_A from t = 0 (unitless, 1 = nominal)
 tail_effectiveness      (scenario)  failure s_B from t = 0 (unitless, 1 = nominal)
 timing                  lockstep    ``lockstep`` or ``realtime``
-command_timeout_s       0.5         wall time without a valid command before the failsafe (s)
+command_timeout_s       0.5         wall time without a valid command before the failsafe (s); lockstep: not for
+                                    state 0, which waits up to startup_timeout_s (no failsafe at t = 0)
 failsafe_command        hold        ``hold`` (last valid command) or ``trim`` (trim tail angle, 0 roll)
 failsafe_action         end         ``end`` or ``continue``
 failsafe_end_after_s    2.0         with ``end``: sim time in failsafe before the run ends (s)
@@ -23,14 +24,17 @@ failsafe_step_wait_s    0.0         lockstep failsafe: wall wait per step for a 
 tail_pitch_min_rad      (aircraft)  accepted tail setting angle range (rad); default tail.actuator of the aircraft;
 tail_pitch_max_rad      (aircraft)  setting them sets the plant's actuator limits too
 tail_roll_limit_rad     (aircraft)  accepted |tail roll| (rad)
-startup_timeout_s       30.0        wall time to wait for the controller at start-up (s)
-min_state_subscribers   1           matched /orni/state subscriptions to wait for (the mrac; + recorders, viewers)
-min_clock_subscribers   1           matched /clock subscriptions to wait for (the pilot; + recorders)
+startup_timeout_s       30.0        wall time to wait for the controller at start-up (s), and, lockstep, for the
+                                    answer to state 0 (published again every second until it comes)
+min_state_subscribers   2           matched /orni/state subscriptions to wait for (mrac, pilot; + recorders, viewers)
+min_clock_subscribers   0           matched /clock subscriptions to wait for (no orni node subscribes /clock)
 min_recorders           0           recorders that must be subscribed to the command/status topics too
 startup_settle_s        0.1         extra wall time after everything matched (s)
 spin_margin_s           0.0005      real time: wake this long before each deadline, then busy-spin (s)
 stop_on_divergence      true        end the run when the state leaves the divergence envelope
 result_file             ""          write the State stream + summary here at exit (.npz; "" = none)
+run_id                  0           the run's id (orni_sim.ros.topics.RUN_ID): commands of another run are counted
+                                    (``commands_foreign``) and ignored
 ======================  ==========  ==========================================================
 """
 from __future__ import annotations
@@ -42,6 +46,7 @@ from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
 from orni_sim.episode import FailsafePolicy, PlantSpec, TailLimits
 from orni_sim.model.aircraft import resolve_aircraft
+from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Failure, Rates, load_scenario
 
 _UNSET = None
@@ -58,7 +63,8 @@ PARAMETERS = [
     ("duration_s", _UNSET, "sim time to run (s); 0 = until stopped; unset = from the scenario"),
     ("cm_alpha_scale", _UNSET, "failure s_A from t = 0 (unitless, 1 = nominal); unset = scenario"),
     ("tail_effectiveness", _UNSET, "failure s_B from t = 0 (unitless, 1 = nominal); unset = scenario"),
-    ("command_timeout_s", 0.5, "wall time without a valid tail command before the failsafe (s)"),
+    ("command_timeout_s", 0.5, "wall time without a valid tail command before the failsafe (s); lockstep state 0 "
+                               "waits startup_timeout_s instead"),
     ("failsafe_command", "hold", "hold | trim"),
     ("failsafe_action", "end", "end | continue"),
     ("failsafe_end_after_s", 2.0, "failsafe_action end: sim time in failsafe before the run ends (s)"),
@@ -66,15 +72,17 @@ PARAMETERS = [
     ("tail_pitch_min_rad", _UNSET, "smallest accepted tail setting angle (rad); unset = aircraft tail.actuator"),
     ("tail_pitch_max_rad", _UNSET, "largest accepted tail setting angle (rad); unset = aircraft tail.actuator"),
     ("tail_roll_limit_rad", _UNSET, "largest accepted |tail roll angle| (rad); unset = aircraft tail.actuator"),
-    ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up (s)"),
-    ("min_state_subscribers", 1, "matched /orni/state subscriptions to wait for at start-up (the mrac)"),
-    ("min_clock_subscribers", 1, "matched /clock subscriptions to wait for at start-up (the pilot)"),
+    ("startup_timeout_s", 30.0, "wall time to wait for the controller at start-up, and (lockstep) for the answer "
+                                "to state 0 (s)"),
+    ("min_state_subscribers", 2, "matched /orni/state subscriptions to wait for at start-up (the mrac, the pilot)"),
+    ("min_clock_subscribers", 0, "matched /clock subscriptions to wait for at start-up (no orni node subscribes it)"),
     ("min_recorders", 0, "start-up: recorders that must subscribe to /orni/tail_cmd, /orni/pilot_cmd and "
                          "/orni/controller_status before state 0 (orni run: 1 when recording)"),
     ("startup_settle_s", 0.1, "wall time to wait after everything matched (s)"),
     ("spin_margin_s", 0.0005, "real time: wake this long before a deadline, then busy-spin (s)"),
     ("stop_on_divergence", True, "end the run when the state leaves the divergence envelope"),
     ("result_file", "", "State stream + summary at exit (.npz); empty = none"),
+    ("run_id", 0, "the run's id (orni run sets it); tail commands of another run are counted and ignored"),
 ]
 
 
@@ -106,6 +114,7 @@ def resolve(v) -> dict:
         "spin_margin_s": v.number("spin_margin_s", min=0.0, max=0.1),
         "stop_on_divergence": v.boolean("stop_on_divergence"),
         "result_file": v.string("result_file"),
+        "run_id": v.integer("run_id", min=0, max=RUN_ID_MAX),
     }
     lo, hi = out["tail_pitch_min_rad"], out["tail_pitch_max_rad"]
     if lo is not None and hi is not None and not hi > lo:

@@ -121,6 +121,20 @@ class FixedCodec:
                 return False
         return True
 
+    def peek(self, data: bytes, name: str):
+        """Numeric field ``name`` read straight from ``data`` when the message has this layout up to
+        that field (the encapsulation, and the length of every string before it), else None (the
+        caller deserializes).  Strings after the field do not matter: ``run_id`` comes before
+        ControllerStatus ``mode``, so its offset holds whatever the mode."""
+        off = self.offsets[name]
+        code, size = _PRIM[self.leaf_type[name]]
+        if len(data) < off + size or data[:4] != CDR_LE_HEADER:
+            return None
+        for o, n in self.string_len_offsets:
+            if o < off and int.from_bytes(data[o:o + 4], "little") != n:
+                return None
+        return struct.unpack_from("<" + code, data, off)[0]
+
     def decode(self, data: bytes) -> "tuple | None":
         """The numeric values (in :attr:`names` order), or None if ``data`` has another layout
         (the caller then uses ``rclpy.serialization.deserialize_message``)."""

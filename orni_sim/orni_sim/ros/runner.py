@@ -8,9 +8,13 @@
 * ``rclpy.init`` with the process arguments (``--ros-args -p``, ``--params-file``);
 * builds the node with ``factory()``; an :class:`~orni_sim.base.errors.OrniError`
   (e.g. a bad parameter) becomes ONE line ``<prog>: error: <msg>`` and exit 2;
-* spins until Ctrl-C (SIGINT -> KeyboardInterrupt, rclpy's handler) or SIGTERM
-  (our handler: a flag polled every ``SPIN_POLL_S``, see the note in ``run_node``),
-  then destroys the node and exits 0.
+* spins until Ctrl-C (SIGINT -> KeyboardInterrupt, rclpy's handler), SIGTERM or SIGHUP
+  (our handler: a flag polled every ``SPIN_POLL_S``, see the note in ``run_node``), then
+  runs ``on_shutdown`` (further signals are noted, not obeyed, until it is done), destroys the
+  node and exits 128+N for signal N (130, 143, 129) -- 0 or the node's own status otherwise;
+* under ``orni run`` (``ORNI_PARENT_PID`` set by :class:`orni.launch.Launcher`): the node gets
+  SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``, :func:`die_with_parent`), so a
+  SIGKILLed ``orni run`` leaves no orphan, and each node still finishes its files.
 
 A node may define ``spin_loop(executor) -> int`` (its own loop: the plant's lockstep / real-time
 stepping; it must poll :func:`stop_requested` at least every ``SPIN_POLL_S``), ``exit_status``
@@ -36,8 +40,8 @@ from orni_sim.ros.env import ensure_ros_env
 from orni_sim.ros.network import log_line
 
 #: parameter names every rclpy node accepts without declaring them itself
-_BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
-_BUILTIN_PREFIXES = ("qos_overrides.",)
+BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
+BUILTIN_PREFIXES = ("qos_overrides.",)
 
 
 def _one_line(text: Any) -> str:
@@ -56,7 +60,7 @@ def declare_parameters(node, specs: "Iterable[tuple[str, Any, str]]") -> Validat
     names = [s[0] for s in specs]
     overrides = getattr(node, "_parameter_overrides", {}) or {}
     for name in overrides:
-        if name in names or name in _BUILTIN_PARAMS or name.startswith(_BUILTIN_PREFIXES):
+        if name in names or name in BUILTIN_PARAMS or name.startswith(BUILTIN_PREFIXES):
             continue
         raise ConfigError(f"parameters: '{name}': unknown parameter for this node "
                           f"(known: {', '.join(names)})")
@@ -86,14 +90,16 @@ def format_params(values: "dict[str, Any]") -> str:
 
 
 _STOP_REQUESTED = []
+#: the signals that stop a node like Ctrl-C does
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _quiet_exit(signum, frame):  # noqa: ARG001
     _STOP_REQUESTED.append(signum)
-    raise SystemExit(0)
+    raise SystemExit(128 + signum)
 
 
-#: how often the spin loop looks for a SIGTERM (s)
+#: how often the spin loop looks for a SIGTERM / SIGHUP (s)
 SPIN_POLL_S = 0.05
 _TERM_REQUESTED = []
 
@@ -103,8 +109,32 @@ def _on_sigterm(signum, frame):  # noqa: ARG001
 
 
 def stop_requested() -> bool:
-    """True once SIGTERM arrived (for node bodies with loops of their own)."""
+    """True once SIGTERM or SIGHUP arrived (for node bodies with loops of their own)."""
     return bool(_TERM_REQUESTED)
+
+
+#: environment variable: the pid of the process that started this node (orni.launch.Launcher sets it)
+PARENT_PID_ENV = "ORNI_PARENT_PID"
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """With ``$ORNI_PARENT_PID``: SIGTERM from the kernel when the parent dies (``prctl(PR_SET_PDEATHSIG)``,
+    Linux), handled like any SIGTERM (the node finishes its files); a parent already gone (it died
+    while this process started) -> exit 143 now.  Without the variable: nothing."""
+    import os
+
+    raw = os.environ.get(PARENT_PID_ENV, "").strip()
+    if not raw.isdigit():
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):    # not Linux: the process group is the fallback (orni.launch)
+        return
+    if os.getppid() != int(raw):
+        raise SystemExit(128 + signal.SIGTERM)
 
 
 #: executor of every orni node: ``events`` (rclpy.experimental.EventsExecutor, default: a round trip
@@ -165,15 +195,16 @@ def node_main(prog: str, module: str, cls: str, argv: "list[str] | None" = None)
     """A node's console-script entry: quiet signal handling first, then import the node module (it
     imports rclpy at its top, ~0.3 s: a Ctrl-C / SIGTERM meanwhile is a quiet exit 0), then
     :func:`run_node` with its node class."""
-    signal.signal(signal.SIGINT, _quiet_exit)
-    signal.signal(signal.SIGTERM, _quiet_exit)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _quiet_exit)
+    die_with_parent()
     import importlib
 
     try:
         mod = importlib.import_module(module)
     except ImportError:
         if _STOP_REQUESTED:     # the SystemExit surfaced as a failed C-extension import
-            return 0
+            return 128 + _STOP_REQUESTED[0]
         raise
     return run_node(prog, getattr(mod, cls), argv)
 
@@ -183,10 +214,11 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     """Init rclpy, build the node, spin until SIGINT/SIGTERM; returns the exit status.
     ``cli_options``: the node parsed its own command-line options (the recorder and the viewer), so
     arguments outside ``--ros-args`` are not an error here."""
-    # Until rclpy owns the signals, Ctrl-C / SIGTERM during start-up (importing rclpy
-    # takes ~0.1 s) means a quiet exit 0, not a traceback or a -15.
-    signal.signal(signal.SIGINT, _quiet_exit)
-    signal.signal(signal.SIGTERM, _quiet_exit)
+    # Until rclpy owns the signals, Ctrl-C / SIGTERM / SIGHUP during start-up (importing rclpy
+    # takes ~0.1 s) means a quiet exit 128+N, not a traceback.
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _quiet_exit)
+    die_with_parent()
     try:
         ensure_ros_env()             # before rclpy.init: `ros2 run` without the shim is closed too
     except OrniError as err:
@@ -201,13 +233,13 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
         from rclpy.utilities import remove_ros_args
     except ImportError:
         if _STOP_REQUESTED:  # the SystemExit surfaced as a failed C-extension import
-            return 0
+            return 128 + _STOP_REQUESTED[0]
         raise
 
-    # SIGINT: rclpy's own handling (KeyboardInterrupt out of spin).  SIGTERM: ours.
+    # SIGINT: rclpy's own handling (KeyboardInterrupt out of spin).  SIGTERM, SIGHUP: ours.
     # rclpy 9.1.2's SIGTERM handling loses the wake-up now and then (a plain
     # rclpy.spin() node hung on 4 of 40 SIGTERMs here), so rclpy handles SIGINT
-    # only, and SIGTERM sets a flag that the spin loop polls every SPIN_POLL_S.
+    # only, and SIGTERM / SIGHUP set a flag that the spin loop polls every SPIN_POLL_S.
     from rclpy.signals import SignalHandlerOptions
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -223,6 +255,7 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
         print(f"{prog}: error: bad ROS arguments: {msg}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGHUP, _on_sigterm)
     node = None
     executor = None
     status = 0
@@ -251,20 +284,24 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
             status = int(getattr(node, "exit_status", None) or 0)
     except OrniError as err:
         if not rclpy.ok():  # a signal shut the context down during start-up
-            status = 0
+            status = 128 + signal.SIGINT
         else:
             print(f"{prog}: error: {err}", file=sys.stderr)
             status = err.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
-        status = 0
+        status = 128 + signal.SIGINT
     except Exception:  # noqa: BLE001
-        # SIGTERM shuts the context down from the signal handler; an executor that was
+        # SIGINT shuts the context down from rclpy's signal handler; an executor that was
         # just building its wait set then raises RCLError("context is not valid").
         # That is the same clean shutdown; anything else is a real bug: re-raise.
         if rclpy.ok():
             raise
-        status = 0
+        status = 128 + signal.SIGINT
     finally:
+        for sig in STOP_SIGNALS:     # a second Ctrl-C / SIGTERM must not cut the result files short
+            signal.signal(sig, _on_sigterm)
+        if _TERM_REQUESTED and status in (0, None):
+            status = 128 + _TERM_REQUESTED[0]
         fin = getattr(node, "on_shutdown", None) if node is not None else None
         if callable(fin):
             try:

@@ -15,6 +15,23 @@ SRV_SET_FAILURE = "/orni/plant/set_failure"
 #: header.frame_id of orni_msgs/State (the world frame its position and orientation are given in)
 STATE_FRAME_ID = "world"
 
+#: ``run_id`` -- the field of State, TailCommand, PilotCommand and ControllerStatus (right after
+#: ``step``) and the parameter of every orni node that names the run a message belongs to.  ``orni
+#: run`` draws one per run (:func:`new_run_id`); nodes started on their own keep 0.  A node takes
+#: only its own run's messages: another run's are counted apart ("foreign") and dropped, so two
+#: runs that share a ROS_DOMAIN_ID cannot steer each other.  ``/clock`` (rosgraph_msgs/Clock) has
+#: no such field, so no orni node subscribes it: the pilot follows the plant on /orni/state, and
+#: a recorder with a run_id writes its run's /clock from that run's States.
+RUN_ID = "run_id"
+RUN_ID_MAX = 2 ** 32 - 1
+
+
+def new_run_id() -> int:
+    """A random run id in 1..2**32-1 (0 is "nodes started on their own")."""
+    import secrets
+
+    return 1 + secrets.randbelow(RUN_ID_MAX)
+
 #: history depth of every orni publisher / subscription: one message per control step is in
 #: flight in lockstep, but the recorder and viewer may lag behind by many steps; a reliable
 #: writer keeps this many samples for them (10000 = 50 s of sim time at 200 Hz, longer than the

@@ -304,6 +304,35 @@ class WireReader:
         return v
 
 
+class RunFilter:
+    """Tells a run's own serialized messages from another run's by their ``run_id`` field
+    (:data:`orni_sim.ros.topics.RUN_ID`) without decoding them: :meth:`FixedCodec.peek`, else
+    ``deserialize_message``.  ``run_id`` None takes every message (a recorder or viewer started on
+    its own).  Counts ``own`` and ``foreign``."""
+
+    def __init__(self, msg_type, run_id: "int | None", strings: "dict | None" = None):
+        self.msg_type = msg_type
+        self.run_id = None if run_id is None else int(run_id)
+        self.codec = FixedCodec(msg_type, strings)
+        self.own = 0
+        self.foreign = 0
+
+    def run_of(self, data: bytes) -> int:
+        r = self.codec.peek(data, "run_id")
+        if r is None:
+            from rclpy.serialization import deserialize_message
+
+            r = deserialize_message(data, self.msg_type).run_id
+        return int(r)
+
+    def accept(self, data: bytes) -> bool:
+        if self.run_id is not None and self.run_of(data) != self.run_id:
+            self.foreign += 1
+            return False
+        self.own += 1
+        return True
+
+
 class BatchReader:
     """Serialized messages of one type (a ``raw=True`` subscription's bytes), kept as they come and
     decoded per batch into float64 columns: the viewer's path.  The same codec as :class:`WireReader`
@@ -399,13 +428,15 @@ class StateValues:
         self._scalars = [(k, ix[k]) for k in _SCALARS]
         self._n = len(self.names)
 
-    def values(self, d: dict, stamp, failures: dict, failsafe: bool, rejected: int, late: int, overruns: int) -> list:
+    def values(self, d: dict, stamp, failures: dict, failsafe: bool, rejected: int, late: int, overruns: int,
+               run_id: int = 0) -> list:
         """The State the plant publishes: ``d`` from frames.plant_output_to_ros, the header stamp
-        (sec, nanosec), the failures in force and the health counters."""
+        (sec, nanosec), the failures in force, the health counters and the run's id."""
         ix = self.index
         v = [0.0] * self._n
         v[ix["header.stamp.sec"]], v[ix["header.stamp.nanosec"]] = stamp
         v[ix["step"]] = int(d["step"])
+        v[ix["run_id"]] = int(run_id)
         v[ix["sim_time_s"]] = float(d["sim_time_s"])
         for k, a, b, c in self._vec3:
             x = d[k]
