@@ -104,8 +104,10 @@ class DomainProbe:
             while True:
                 names = sorted({(ns.rstrip("/") + "/" + n) for n, ns in self.node.get_node_names_and_namespaces()
                                 if n != self.NAME})
-                if foreign_orni_nodes(names) or time.monotonic() >= t_end:
+                if time.monotonic() >= t_end:
                     return names
+                if foreign_orni_nodes(names):        # refused anyway: a moment more to name the others too
+                    t_end = min(t_end, time.monotonic() + 0.3)
                 time.sleep(0.02)
         finally:
             self.node.destroy_node()

@@ -145,6 +145,99 @@ class FakeController:
         self.ctx.try_shutdown()
 
 
+class StateWatcher:
+    """Counts States (a plain subscriber: no TailCommand publisher, so the plant still waits for mrac)."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        from orni_msgs.msg import State
+        from orni_sim.ros import topics as T
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node("watcher", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.states = []
+        self.sub = self.node.create_subscription(State, T.TOPIC_STATE, self.states.append, T.qos_reliable())
+
+    spin_until = FakeController.spin_until
+    close = FakeController.close
+
+
+def load_run(d: Path) -> tuple:
+    """(State columns, ControllerStatus columns) of an orni run directory (the nodes' result files)."""
+    from orni_sim.ros.wire import load_series
+
+    return load_series(Path(d) / "state.npz")[1], load_series(Path(d) / "status.npz")[1]
+
+
+def assert_bit_identical_to_batch(S: dict, st: dict, cs: dict) -> None:
+    """A lockstep SIL run's State and ControllerStatus columns (``st``, ``cs``) against the batch
+    series ``S`` of the same scenario, converted by the same orni_sim.ros.frames functions: equal bit
+    for bit, every step once."""
+    import numpy as np
+
+    from orni_sim.ros import frames
+
+    n = len(S["t_s"])
+    assert len(st["step"]) == n and len(cs["step"]) == n, (len(st["step"]), len(cs["step"]), n)
+    assert np.array_equal(st["step"], np.arange(n)) and np.array_equal(cs["step"], np.arange(n))
+
+    def conv(fn, keys):
+        return np.array([fn(tuple(S[k][i] for k in keys)) for i in range(n)])
+
+    vec = lambda name: np.stack([st[f"{name}.{a}"] for a in "xyz"], axis=1)  # noqa: E731
+    pairs = {
+        "velocity": (conv(frames.vel_frd_fts_to_flu_mps, ("u_fts", "v_fts", "w_fts")), vec("velocity_body_flu_mps")),
+        "rates": (conv(frames.frd_to_flu, ("p_radps", "q_radps", "r_radps")), vec("angular_velocity_body_flu_radps")),
+        "position": (conv(frames.pos_ned_ft_to_enu_m, ("x_ned_ft", "y_ned_ft", "z_ned_ft")), vec("position_enu_m")),
+        "euler": (np.stack([S["phi_rad"], S["theta_rad"], S["psi_rad"]], 1), vec("euler_ned_frd_rad")),
+        "alpha": (S["alpha_rad"], st["alpha_rad"]), "beta": (S["beta_rad"], st["beta_rad"]),
+        "qdot": (-S["qdot_radps2"], st["angular_acceleration_body_flu_radps2.y"]),
+        "tail_applied": (S["tail_pitch_rad"], st["tail_pitch_applied_rad"]),
+        "roll_applied": (S["tail_roll_rad"], st["tail_roll_applied_rad"]),
+        "t": (S["t_s"], st["sim_time_s"]),
+        "cm_alpha_scale": (S["cm_alpha_scale"], st["failures.cm_alpha_scale"]),
+        "tail_effectiveness": (S["tail_effectiveness"], st["failures.tail_effectiveness"]),
+        "q_model": (-S["q_model_radps"], cs["pitch_rate_model_flu_radps"]),
+        "q_cmd": (-S["q_cmd_radps"], cs["pitch_rate_cmd_flu_radps"]),
+        "u_ad": (-S["adaptive_bias_radps2"], cs["adaptive_bias_flu_radps2"]),
+        "v": (-S["pseudo_control_radps2"], cs["pseudo_control_flu_radps2"]),
+        "it_cmd": (S["tail_pitch_cmd_rad"], cs["tail_pitch_cmd_rad"]),
+    }
+    for name, (a, b) in pairs.items():
+        assert a.shape == b.shape, name
+        assert np.array_equal(a, b), f"{name}: max |diff| {np.max(np.abs(a - b))}"
+    assert not st["failsafe_active"].any() and st["commands_rejected"][-1] == 0 and st["commands_late"][-1] == 0
+
+
+def assert_recording_complete(mcap: Path, n_states: int, run_id: int) -> None:
+    """Every State, /clock tick, TailCommand and ControllerStatus of the run once, in step order, the
+    PilotCommands of every step once, all of this run (``run_id``)."""
+    import numpy as np
+
+    from orni.recording.mcap_reader import read_recording
+
+    rec = read_recording(mcap)
+    assert rec.counts["/orni/state"] == n_states and rec.counts["/clock"] == n_states, rec.counts
+    for topic in ("/orni/state", "/orni/tail_cmd", "/orni/controller_status"):
+        s = rec.series(topic)
+        assert list(s["step"]) == list(range(n_states)), (topic, rec.counts)
+        assert np.all(s["run_id"] == run_id), topic
+    pc = rec.series("/orni/pilot_cmd")
+    steps = list(pc["step"])
+    assert steps == list(range(len(steps))) and len(steps) >= n_states, rec.counts   # the pilot is ahead
+    assert np.all(pc["run_id"] == run_id)
+    clk = rec.series("/clock")
+    st = rec.series("/orni/state")
+    assert np.array_equal(clk["clock.sec"], st["header.stamp.sec"])
+    assert np.array_equal(clk["clock.nanosec"], st["header.stamp.nanosec"])
+
+
 def env_with(ros_env: dict, **kw) -> dict:
     e = dict(ros_env)
     e.update({k: str(v) for k, v in kw.items()})
@@ -156,4 +249,4 @@ def nonblank(text: str) -> list:
 
 
 __all__ = ["SHORT", "write_scenario", "exe", "start", "wait_log", "stop", "orni_run", "FakeController",
-           "env_with", "nonblank", "os"]
+           "env_with", "nonblank", "os", "StateWatcher", "load_run", "assert_bit_identical_to_batch", "assert_recording_complete"]

@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 import yaml
 
-from sil_util import SHORT, FakeController, exe, nonblank, start, stop, wait_log, write_scenario
+from sil_util import SHORT, FakeController, StateWatcher, exe, nonblank, start, stop, wait_log, write_scenario
 
 
 def _errors(text: str) -> list:
@@ -249,28 +249,7 @@ def test_pilot_killed_under_orni_run_stops_the_run_and_keeps_the_recording(tmp_p
     assert j["exit_status"] == 1 and "pilot" in j["error"] and j["nodes"]["recorder"]["exit_status"] == 130
 
 
-class _Watcher:
-    """Counts States (a plain subscriber: no TailCommand publisher, so the plant still waits for mrac)."""
-
-    def __init__(self):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
-        from orni_msgs.msg import State
-        from orni_sim.ros import runner as C
-        from orni_sim.ros import topics as T
-
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("watcher", context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self.states = []
-        self.sub = self.node.create_subscription(State, T.TOPIC_STATE, self.states.append, T.qos_reliable())
-
-    spin_until = FakeController.spin_until
-    close = FakeController.close
+_Watcher = StateWatcher
 
 
 def test_pilot_killed_nodes_alone_mrac_holds_last_pilot_command(tmp_path, ros_env):

@@ -92,7 +92,7 @@ def test_console_script_names_match_setup_py(repo_root, venv_prefix):
 # -----------------------------------------------------------------------------
 # ros2 run: start, parameters, clean stop
 # -----------------------------------------------------------------------------
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_plant_answers_ros_args_and_stops_cleanly(ros2_exe, ros_env, sig):
     proc, out = _start([ros2_exe, "run", "orni_sim", "plant", "--ros-args",
                         "-p", "physics_dt_s:=0.0025", "-p", "substeps:=2", "-p", "timing:=realtime"], ros_env)

@@ -38,11 +38,12 @@ def _footer_ok(path) -> bool:
     return data[:8] == b"\x89MCAP0\r\n" and data[-8:] == b"\x89MCAP0\r\n"
 
 
-def test_sigterm_leaves_valid_complete_file(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_sigterm_leaves_valid_complete_file(tmp_path, sig):
     from orni.recording.mcap_reader import read_recording
 
-    out, _, rc = _run_recorder(tmp_path, signal.SIGTERM)
-    assert rc == 143            # stopped by SIGTERM (128 + 15), the file finished
+    out, _, rc = _run_recorder(tmp_path, sig)
+    assert rc == 128 + sig      # stopped by the signal (SIGTERM 143, SIGHUP 129), the file finished
     assert _footer_ok(out)
     rec = read_recording(out, require=ORNI_TOPICS)
     assert rec.counts == {t: STEPS for t in ORNI_TOPICS}

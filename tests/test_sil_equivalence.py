@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from sil_util import orni_run, write_scenario
+from sil_util import assert_bit_identical_to_batch, load_run, orni_run, write_scenario
 
 
 @pytest.fixture(scope="module")
@@ -28,49 +28,18 @@ def runs(tmp_path_factory, venv_prefix, ros_env):
 
 
 def _cols(d):
-    from orni_sim.ros.wire import load_series
-
-    return load_series(d / "state.npz")[1], load_series(d / "status.npz")[1]
+    return load_run(d)
 
 
 def test_state_stream_bit_identical_to_batch(runs):
-    from orni_sim.ros import frames
-
     S = runs["batch"].series
     st, cs = _cols(runs["a"])
     n = len(S["t_s"])
-    assert n == 601 and len(st["step"]) == n and len(cs["step"]) == n
-    assert np.array_equal(st["step"], np.arange(n))
-
-    def conv(fn, keys):
-        return np.array([fn(tuple(S[k][i] for k in keys)) for i in range(n)])
-
-    vec = lambda name: np.stack([st[f"{name}.{a}"] for a in "xyz"], axis=1)  # noqa: E731
-    pairs = {
-        "velocity": (conv(frames.vel_frd_fts_to_flu_mps, ("u_fts", "v_fts", "w_fts")), vec("velocity_body_flu_mps")),
-        "rates": (conv(frames.frd_to_flu, ("p_radps", "q_radps", "r_radps")), vec("angular_velocity_body_flu_radps")),
-        "position": (conv(frames.pos_ned_ft_to_enu_m, ("x_ned_ft", "y_ned_ft", "z_ned_ft")), vec("position_enu_m")),
-        "euler": (np.stack([S["phi_rad"], S["theta_rad"], S["psi_rad"]], 1), vec("euler_ned_frd_rad")),
-        "alpha": (S["alpha_rad"], st["alpha_rad"]), "beta": (S["beta_rad"], st["beta_rad"]),
-        "qdot": (-S["qdot_radps2"], st["angular_acceleration_body_flu_radps2.y"]),
-        "tail_applied": (S["tail_pitch_rad"], st["tail_pitch_applied_rad"]),
-        "roll_applied": (S["tail_roll_rad"], st["tail_roll_applied_rad"]),
-        "t": (S["t_s"], st["sim_time_s"]),
-        "cm_alpha_scale": (S["cm_alpha_scale"], st["failures.cm_alpha_scale"]),
-        "tail_effectiveness": (S["tail_effectiveness"], st["failures.tail_effectiveness"]),
-        "q_model": (-S["q_model_radps"], cs["pitch_rate_model_flu_radps"]),
-        "q_cmd": (-S["q_cmd_radps"], cs["pitch_rate_cmd_flu_radps"]),
-        "u_ad": (-S["adaptive_bias_radps2"], cs["adaptive_bias_flu_radps2"]),
-        "v": (-S["pseudo_control_radps2"], cs["pseudo_control_flu_radps2"]),
-        "it_cmd": (S["tail_pitch_cmd_rad"], cs["tail_pitch_cmd_rad"]),
-    }
-    for name, (a, b) in pairs.items():
-        assert a.shape == b.shape, name
-        assert np.array_equal(a, b), f"{name}: max |diff| {np.max(np.abs(a - b))}"
+    assert n == 601
+    assert_bit_identical_to_batch(S, st, cs)
     # the scenario really exercised the loop: doublet tracked, failures switched at 1.5 s
     assert st["failures.tail_effectiveness"][299] == 1.0 and st["failures.tail_effectiveness"][300] == 0.8
     assert np.max(np.abs(cs["pitch_rate_cmd_flu_radps"])) == pytest.approx(0.1)
-    assert not st["failsafe_active"].any() and st["commands_rejected"][-1] == 0 and st["commands_late"][-1] == 0
 
 
 def test_two_sil_runs_bit_identical(runs):

@@ -9,7 +9,7 @@ import signal
 import numpy as np
 import pytest
 
-from sil_util import FakeController, orni_run, start, stop, wait_log, write_scenario
+from sil_util import FakeController, StateWatcher, orni_run, start, stop, wait_log, write_scenario
 
 
 def _load(path):
@@ -62,7 +62,7 @@ def test_controller_restarted_takes_over(tmp_path, ros_env):
     # the new controller starts from rest)
     sc = write_scenario(tmp_path, duration_s=4.0)
     common = {"scenario": str(sc)}
-    watch = FakeController(lambda k: None)        # answers nothing: counts the States
+    watch = StateWatcher()
     pilot = start("orni_control", "pilot", common, ros_env, tmp_path / "pilot.log")
     mrac = start("orni_control", "mrac", common, ros_env, tmp_path / "mrac.log")
     plant = start("orni_sim", "plant", {**common, "command_timeout_s": 0.3, "failsafe_action": "continue",

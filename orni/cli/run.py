@@ -97,8 +97,9 @@ _SCENARIO_KEY = {("plant", "physics_dt_s"): "rates.physics_dt_s", ("plant", "sub
 #: the nodes' parameter tables (name, default, description) and their checks
 NODE_PARAMS = {"plant": plant_params, "mrac": mrac_params, "pilot": pilot_params}
 #: node parameters orni run sets itself (a -p of one is refused: use the option named)
-RUN_OWNED = {"run_spec": "the run spec", "timing": "--timing", "result_file": "-o", "status_file": "-o",
-             "run_id": "the run"}
+RUN_OWNED = {"run_spec": "from the scenario and the -p run values", "timing": "use --timing",
+             "result_file": "in the run directory, -o", "status_file": "in the run directory, -o",
+             "run_id": "a new one for every run"}
 #: the counters that make a lockstep run not clean: (where, key, what), where = plant | controller
 LOCKSTEP_FAULTS = (("plant", "commands_late", "late tail commands"),
                    ("plant", "commands_rejected", "rejected tail commands"),
@@ -200,6 +201,13 @@ def _parse_p(items) -> dict:
             v = yaml.safe_load(val)
         except yaml.YAMLError:
             raise ConfigError(f"-p {it!r}: the value is not a YAML scalar") from None
+        if isinstance(v, str):      # as ROS reads `-p name:=value`: "-1e9", "1e-3" are numbers, not strings
+            for conv in (int, float):
+                try:
+                    v = conv(v.strip())
+                    break
+                except ValueError:
+                    continue
         if v is None:
             raise ConfigError(f"-p {it!r}: no value")
         out.setdefault(node, {})[name] = v
@@ -254,7 +262,8 @@ def _resolve(sc, run_p: dict):
     except ConfigError as exc:
         msg = str(exc)
         msg = msg[len(sc.source) + 2:] if msg.startswith(f"{sc.source}: ") else msg
-        raise ConfigError(f"-p {names}: {msg}") from None
+        named = [f"{n}:{k}" for (n, k), key in _SCENARIO_KEY.items() if k in run_p.get(n, {}) and f"'{key}'" in msg]
+        raise ConfigError(f"-p {', '.join(named) or names}: {msg}") from None
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"-p {names}: {exc}") from None
 
@@ -267,7 +276,7 @@ def check_node_params(params: dict, given: dict, spec) -> None:
         names = [s[0] for s in NODE_PARAMS[node].PARAMETERS]
         for k in kv:
             if k in RUN_OWNED:
-                raise ConfigError(f"-p {node}:{k}: set by orni run (use {RUN_OWNED[k]})")
+                raise ConfigError(f"-p {node}:{k}: set by orni run ({RUN_OWNED[k]})")
             if k not in names and k not in BUILTIN_PARAMS and not k.startswith(BUILTIN_PREFIXES):
                 raise ConfigError(f"-p {node}:{k}: unknown parameter of node '{node}' (known: {', '.join(names)})")
     with tempfile.TemporaryDirectory(prefix="orni-run-check-") as tmp:
@@ -283,7 +292,8 @@ def check_node_params(params: dict, given: dict, spec) -> None:
                     mrac_params.controller_spec(p)
             except ConfigError as exc:
                 bad = ", ".join(f"{node}:{k}" for k in given.get(node, {})) or node
-                raise ConfigError(f"-p {bad}: node '{node}' {exc}") from None
+                why = str(exc).replace(f"comes from run_spec ({rs})", "comes from the scenario under orni run")
+                raise ConfigError(f"-p {bad}: node '{node}' {why}") from None
 
 
 def _domain(args) -> int:
@@ -410,13 +420,18 @@ def launch(plan: Plan, args) -> tuple:
     mcap, rrd = plan.files["mcap"], plan.files["rrd"]
     stopped = None
     try:
+        starting = []                # the recorder and the viewer start side by side, then both are waited for
         if plan.record:
-            _start_and_wait(L, plan, "recorder", ["-o", mcap, "--scenario", plan.source, "--params", plan.params_file,
-                                                  "--run-id", plan.run_id])
+            starting.append(_start_ready(L, plan, "recorder", ["-o", mcap, "--scenario", plan.source, "--params",
+                                                               plan.params_file, "--run-id", plan.run_id]))
         if plan.view:
             va = ["--save", rrd, "--run-id", plan.run_id] + (["--connect", args.viewer_url] if args.viewer_url
                                                               else ["--no-connect"])
-            _start_and_wait(L, plan, "viewer", va)
+            starting.append(_start_ready(L, plan, "viewer", va))
+        for proc, ready in starting:
+            if not L.wait_file(ready, proc, 30.0):
+                raise OrniError(f"node '{proc.name}' did not start ({proc.last_error_line() or 'no output'}; "
+                                f"log {proc.log})")
         ros = ["--ros-args", "--params-file", plan.params_file]
         if args.rt_priority:
             L.env["ORNI_RT_PRIORITY"] = str(args.rt_priority)
@@ -448,12 +463,11 @@ def launch(plan: Plan, args) -> tuple:
     return status, failure, rcs, time.monotonic() - t0
 
 
-def _start_and_wait(L, plan, name, args) -> None:
+def _start_ready(L, plan, name, args) -> tuple:
+    """Start node ``name`` of package orni with a ready file; (its Proc, the ready file)."""
     ready = plan.out / "logs" / f"{name}.ready"
     ready.unlink(missing_ok=True)
-    p = L.start(name, "orni", name, [*args, "--ready-file", ready])
-    if not L.wait_file(ready, p, 30.0):
-        raise OrniError(f"node '{name}' did not start ({p.last_error_line() or 'no output'}; log {p.log})")
+    return L.start(name, "orni", name, [*args, "--ready-file", ready]), ready
 
 
 def _watch(L, plant, t0) -> tuple:
