@@ -145,6 +145,17 @@ class FakeController:
         self.ctx.try_shutdown()
 
 
+def fly(controller, plant: subprocess.Popen, timeout_s: float = 60.0) -> int:
+    """Spin an in-process ``controller`` (FakeController, StateWatcher ...) until ``plant`` exits;
+    stop and close both whatever happens; the plant's exit status."""
+    try:
+        assert controller.spin_until(lambda: plant.poll() is not None, timeout_s=timeout_s), "the plant did not end"
+    finally:
+        stop(plant)
+        controller.close()
+    return plant.returncode
+
+
 class StateWatcher:
     """Counts States (a plain subscriber: no TailCommand publisher, so the plant still waits for mrac)."""
 
@@ -249,4 +260,4 @@ def nonblank(text: str) -> list:
 
 
 __all__ = ["SHORT", "write_scenario", "exe", "start", "wait_log", "stop", "orni_run", "FakeController",
-           "env_with", "nonblank", "os", "StateWatcher", "load_run", "assert_bit_identical_to_batch", "assert_recording_complete"]
+           "env_with", "nonblank", "os", "fly", "StateWatcher", "load_run", "assert_bit_identical_to_batch", "assert_recording_complete"]

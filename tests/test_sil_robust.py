@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import os
 import re
 import signal
 import subprocess
@@ -15,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sil_util import (FakeController, StateWatcher, assert_bit_identical_to_batch, assert_recording_complete,
-                      load_run, nonblank, orni_run, start, stop, wait_log, write_scenario)
+from sil_util import (FakeController, StateWatcher, assert_bit_identical_to_batch, fly, load_run, nonblank,
+                      orni_run, start, stop, wait_log, write_scenario)
 
 NODES = ("plant", "mrac", "pilot", "recorder")
 
@@ -185,13 +184,9 @@ def test_lockstep_plant_waits_for_the_first_answer(tmp_path, ros_env):
     sc = write_scenario(tmp_path, duration_s=0.1)
     plant = start("orni_sim", "plant", {"scenario": str(sc), "min_state_subscribers": 1, "command_timeout_s": 0.2,
                                         "result_file": str(tmp_path / "state.npz")}, ros_env, tmp_path / "plant.log")
-    try:
-        assert fc.spin_until(lambda: plant.poll() is not None, timeout_s=60)
-    finally:
-        stop(plant)
-        fc.close()
+    rc = fly(fc, plant)
     log = (tmp_path / "plant.log").read_text()
-    assert plant.returncode == 0 and "failsafe: no valid tail command" not in log, log
+    assert rc == 0 and "failsafe: no valid tail command" not in log, log
     from orni_sim.ros.wire import load_series
 
     meta, st = load_series(tmp_path / "state.npz")
