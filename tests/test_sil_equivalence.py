@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from sil_util import assert_bit_identical_to_batch, load_run, orni_run, write_scenario
+from sil_util import assert_bit_identical_to_batch, assert_recording_complete, load_run, orni_run, write_scenario
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +68,7 @@ def test_recording_and_metrics_match_batch(runs):
 
     j = runs["a_json"]
     assert j["metrics_source"] == "recording (run.mcap)"
+    assert_recording_complete(runs["a"] / "run.mcap", 601, j["run_id"])
     assert j["recording"]["states"] == 601 and j["recording"]["controller_status"] >= 601
     rec = to_series(read_recording(runs["a"] / "run.mcap"))
     S = runs["batch"].series
