@@ -40,7 +40,7 @@ from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
 
 from orni_control.core import _kernels as CK  # noqa: E402
-from orni_control.core.mrac import controller_input_from_model  # noqa: E402
+from orni_control.core.controller import controller_input_from_model  # noqa: E402
 from orni_control.core.pilot import CommandSchedule  # noqa: E402
 
 from orni import _lane_kernels as LK  # noqa: E402
@@ -77,10 +77,12 @@ def sample(tmp_path_factory):
         "pd_tail_half_abc": _spec("pd_tail_half_abc", "pd", fail=[{"t_s": 0.0, "tail_effectiveness": 0.5}]),
         "pd_difference_heavy": _spec("pd_difference_heavy", "pd", adapt=False,
                                      over={"pd": {"derivative_source": "difference", "derivative_cutoff_hz": 5.0}},
-                                     aircraft_overrides={"mass.body_slug": 0.03}),
-        # the PD with Cm_alpha x -1 departs at 2.2 s (docs/model.md sec 9): this lane stops, the others fly on
+                                     aircraft_overrides={"mass.body_lbm": 0.03 * 32.174}),
+        # the PD with Cm_alpha x -1 on the whole alpha-moment of the physical reading's orbit (alpha_0 = -0.07)
+        # departs at 2.1 s (docs/model.md sec 6): this lane stops, the others fly on
         "pd_cma_neg_one_diverges": _spec("pd_cma_neg_one_diverges", "pd", adapt=False,
-                                         fail=[{"t_s": 0.0, "cm_alpha_scale": -1.0}]),
+                                         fail=[{"t_s": 0.0, "cm_alpha_scale": -1.0}],
+                                         aircraft_overrides={"mass.reading": "physical", "tail.cm_alpha_error": "whole"}),
         "pi_abc_options_midflight": _spec("pi_abc_options_midflight",
                                           over={"adaptive_bias": {"dead_zone_radps2": 0.05, "sigma_per_s": 0.1,
                                                                   "projection_limit_radps2": 0.3, "anti_windup": True,
@@ -180,8 +182,8 @@ def test_every_lane_is_bit_identical_to_the_sil_loop(sample, lanes):
         assert np.all(np.isnan(q[last + 1:])) and last + 1 < len(q)
         assert r.series["t_s"][last] == r.divergence_time_s and r.sim_time_s == r.divergence_time_s
         assert r.divergence_reason in ("|theta| > 1.2 rad", "|alpha| > 1.0 rad")
-    assert lanes["pd_cma_neg_one_diverges"].divergence_time_s == pytest.approx(2.215, abs=0.01)
-    assert lanes["lateral_off_diverges"].divergence_time_s == pytest.approx(3.055, abs=0.02)
+    assert lanes["pd_cma_neg_one_diverges"].divergence_time_s == pytest.approx(2.25, abs=0.01)
+    assert lanes["lateral_off_diverges"].divergence_time_s == pytest.approx(3.875, abs=0.02)
     for name, r in lanes.items():
         if name not in diverged:
             assert np.all(np.isfinite(r.series["q_radps"])) and r.sim_time_s == pytest.approx(
@@ -212,8 +214,9 @@ def test_episode_and_orni_sim_are_one_lane(sample, lanes):
         assert small[n].metrics == lanes[n].metrics and small[n].divergence_reason == lanes[n].divergence_reason
     r = run_scenario("default")
     assert r.sim_time_s == pytest.approx(30.0, abs=1e-9) and not r.diverged and r.meta["commands_rejected"] == 0
-    # `orni sim default` before the lane engine (main 9286e93, the Python loop) gave 0.03561264556968548
-    assert r.metrics["rms_tracking_error_radps"] == pytest.approx(0.03561264556968548, rel=1e-12)
+    # `orni sim default` with the issue-22 model (Table 13's masses, hinge loads, Cm_alpha about the trim,
+    # per-step ABC; 2026-12-21): a change of any number of the default run shows here
+    assert r.metrics["rms_tracking_error_radps"] == pytest.approx(0.0024774913719461246, rel=1e-12)
 
 
 def test_metrics_only_gives_the_same_metrics_without_series(sample, lanes):
@@ -300,11 +303,11 @@ def test_rejected_commands_are_held_and_counted_like_the_plant_gate(sample):
     spec = _spec("wide", over={"pi": {"kp_per_s": 60.0}}, pilot={"type": "step", "amplitude_radps": 1.5,
                                                                   "start_s": 0.2}, dur=1.5)
     lane = L.pack_lane(spec)
-    lane.cp[CK.CP_INV + CK.IP_MIN], lane.cp[CK.CP_INV + CK.IP_MAX] = -3.0, 3.0
+    lane.cp[CK.CP_INV_MIN_RAD], lane.cp[CK.CP_INV_MAX_RAD] = -3.0, 3.0
     rows, row0, res, _ = L._call([lane], L.SERIES_KEYS, "numba")
     got = {k: rows[:lane.n_rows, j] for j, k in enumerate(L.SERIES_KEYS)}
     ctrl = spec.controller.build()
-    ctrl._cp[CK.CP_INV + CK.IP_MIN], ctrl._cp[CK.CP_INV + CK.IP_MAX] = -3.0, 3.0
+    ctrl._cp[CK.CP_INV_MIN_RAD], ctrl._cp[CK.CP_INV_MAX_RAD] = -3.0, 3.0
     ref, end, gate = sil_loop(spec, controller=ctrl)
     assert gate.rejected > 10 and res[0, LK.LR_REJECTED] == gate.rejected
     assert _same_series(got, ref) == []
@@ -364,11 +367,11 @@ def test_classes_call_the_kernels(sample):
     inp = controller_input_from_model(frames.controller_view(out))
     for _ in range(5):
         ctrl.update(inp, 0.1)
-    assert ctrl.pid.integral_rad == ctrl._cs[CK.CS_PI_INTEGRAL] != 0.0
-    assert ctrl.ref.q_m_radps == ctrl._cs[CK.CS_REF_QM] > 0.0
-    assert ctrl.abc.u_ad_radps2 == ctrl._cs[CK.CS_ABC_U]
+    assert ctrl.pid.integral_rad == ctrl._cs[CK.CS_PI_INTEGRAL_RAD] != 0.0
+    assert ctrl.ref.q_m_radps == ctrl._cs[CK.CS_REF_Q_M_RADPS] > 0.0
+    assert ctrl.abc.u_ad_radps2 == ctrl._cs[CK.CS_ABC_U_AD_RADPS2]
     assert ctrl.inverse._prev[0] == ctrl._cs[CK.CS_INV + CK.IS_PREV] == inp.airspeed_fts
-    assert ctrl.it_prev == ctrl._cs[CK.CS_IT_PREV]
+    assert ctrl.it_prev == ctrl._cs[CK.CS_IT_PREV_RAD]
 
 
 def test_kernel_caches_depend_on_the_kernels_they_call():

@@ -103,11 +103,11 @@ def test_grid_is_the_full_factorial_in_row_order():
 
 def test_shipped_specs():
     g = load_sweep(ROOT / "config" / "sweeps" / "cma_tail_grid.yaml")
-    assert g.n_samples == 1600
+    assert g.n_samples == 2400
     t = g.samples()
     np.testing.assert_allclose(np.unique(t["cm_alpha_scale"]), np.linspace(-1.5, 1.5, 20))
     np.testing.assert_allclose(np.unique(t["tail_effectiveness"]), np.linspace(0.2, 1.0, 20))
-    assert set(t["mode"]) == {"pi", "pd"} and set(t["adaptation"]) == {False, True}
+    assert set(t["mode"]) == {"pi", "pd", "indi"} and set(t["adaptation"]) == {False, True}
     mc = load_sweep("mass_inertia_mc")               # by name, from config/sweeps
     assert mc.n_samples == 1000 and mc.seed == 2026
     t = mc.samples()
@@ -125,8 +125,8 @@ def test_each_sample_resolves_to_the_runspec_it_names():
         spec = sw.resolve(vals)
         over = dict(spec.plant.aircraft_overrides)
         assert over == dict(spec.controller.aircraft_overrides)
-        assert over["mass.body_slug"] == pytest.approx(ac.mass.body_slug * vals["mass_scale"], rel=1e-12)
-        assert over["mass.wing_slug"] == pytest.approx(ac.mass.wing_slug * vals["mass_scale"], rel=1e-12)
+        assert over["mass.body_lbm"] == pytest.approx(ac.mass.body_lbm * vals["mass_scale"], rel=1e-12)
+        assert over["mass.wing_lbm"] == pytest.approx(ac.mass.wing_lbm * vals["mass_scale"], rel=1e-12)
         assert over["mass.body_inertia_slug_ft2"][1][1] == pytest.approx(
             ac.mass.body_inertia_slug_ft2[1][1] * vals["inertia"], rel=1e-12)
         assert spec.scenario["pilot"]["amplitude_radps"] == vals["amp"]
@@ -134,7 +134,7 @@ def test_each_sample_resolves_to_the_runspec_it_names():
         assert spec.controller.mapping["adaptive_bias"]["learning_rate"] == vals["eta"]
         assert spec.controller.config().adaptive_bias.learning_rate == vals["eta"]
         # the aircraft the plant builds is the overridden one
-        assert spec.plant.aircraft().mass.body_slug == pytest.approx(over["mass.body_slug"])
+        assert spec.plant.aircraft().mass.body_lbm == pytest.approx(over["mass.body_lbm"])
 
 
 def test_grid_sample_sets_failures_mode_and_abc():

@@ -72,7 +72,7 @@ from orni_sim.ros.runner import BUILTIN_PARAMS, BUILTIN_PREFIXES
 from orni_sim.ros.topics import new_run_id
 from orni_sim.ros.wire import load_series
 
-from orni_control.core.mrac import MODES
+from orni_control.core.registry import controller_class
 from orni_control.nodes import mrac_params, pilot_params
 
 from orni.launch import (DomainProbe, Launcher, claim_domain_id, claim_run_domain, find_executable,
@@ -238,14 +238,19 @@ def _resolve(sc, run_p: dict):
     controller-config keys into the controller overrides (the controller schema)."""
     plant, mrac = run_p.get("plant", {}), run_p.get("mrac", {})
     names = ", ".join(f"{n}:{k}" for n, kv in run_p.items() for k in kv)
-    if "mode" in mrac and mrac["mode"] not in MODES:
-        raise ConfigError(f"-p mrac:mode: 'mode': {mrac['mode']!r} is not one of {', '.join(MODES)}")
+    if "mode" in mrac:
+        try:
+            controller_class(str(mrac["mode"]), where="mode")      # one line naming it if it is none
+        except ConfigError as exc:
+            raise ConfigError(f"-p mrac:mode: {exc}") from None
     raw = copy.deepcopy(sc.raw) if isinstance(sc.raw, dict) else {}
+    if "mode" in mrac and mrac["mode"] != sc.mode and isinstance(raw.get("controller"), dict):
+        # another controller: its own config file; the scenario's ABC switch and overrides were its own's
+        for k in ("config", "adaptation", "overrides"):
+            raw["controller"].pop(k, None)
     for (n, k), key in _SCENARIO_KEY.items():
         if k in run_p.get(n, {}):
             _set_key(raw, key, run_p[n][k])
-    if "mode" in mrac and mrac["mode"] != sc.mode and isinstance(raw.get("controller"), dict):
-        raw["controller"].pop("config", None)        # another mode: its own config/control_<mode>.yaml
     f0 = {k: plant[k] for k in ("cm_alpha_scale", "tail_effectiveness") if k in plant}
     if f0:      # from t = 0, after the scenario's own t = 0 failures (the loader sorts stably by t_s)
         raw["failures"] = list(raw.get("failures") or []) + [{"t_s": 0.0, **f0}]

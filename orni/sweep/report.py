@@ -6,20 +6,20 @@
 Two kinds of sweep, told apart by their parameters:
 
 * **a map**: exactly two numeric grid parameters (and no random one).  Figures:
-  ``map_stability.png`` -- for each controller (columns PI, PD) and ABC off / on (rows), the RMS
-  tracking error on the grid, diverged cells in grey with the stability boundary drawn;
-  ``map_abc_benefit.png`` -- RMS without the ABC minus RMS with it, PI against PD (blue: the ABC
+  ``map_stability.png`` -- for each controller (columns PI, PD) and ABC off / on (rows), the
+  cycle-averaged RMS tracking error on the grid, diverged cells in grey with the stability boundary drawn;
+  ``map_abc_benefit.png`` -- cycle-averaged RMS without the ABC minus with it, per controller (blue: the ABC
   helps, red: it hurts; markers where it saves or breaks a run).  ``report.md`` reads the map:
   where each controller flies (the Cm_alpha interval at each tail effectiveness), where the ABC
-  helps and hurts, PI against PD.
+  helps and hurts, the controllers against each other.  The controllers (columns) come from the data.
 * **a Monte Carlo**: random parameters (uniform, normal, Latin hypercube).  Figures:
   ``mc_histograms.png`` (tracking error, cycle-averaged error, airspeed drop, ABC range) and
   ``mc_scatter.png`` (the tracking error against each random parameter, departures marked); a
   failure-probability table with 95 % Wilson intervals (departure; not tracking; either).
 
 Any other sweep gets ``report.md`` with the per-configuration table only.  The verdict thresholds
-are the campaign's (:mod:`orni.campaign`): *tracks* = flies and the cycle-averaged RMS of
-q - q_model below 20 % of the doublet amplitude; *the ABC helps / hurts* = the doublet-window RMS
+are :mod:`orni.verdicts`' (the campaign's too): *tracks* = flies and the cycle-averaged RMS of
+q - q_model below 20 % of the doublet amplitude; *the ABC helps / hurts* = the cycle-averaged RMS
 lower / higher with it by at least 1 %.
 """
 from __future__ import annotations
@@ -39,11 +39,10 @@ from matplotlib.colors import LogNorm, SymLogNorm  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from orni.campaign import ABC_REDUCES_MARGIN, TRACK_FRACTION
+from orni import verdicts as V
 from orni.sweep.spec import Sweep
-
-RMS = "rms_tracking_error_radps"
-RMS_AVG = "rms_tracking_error_cycleavg_radps"
+from orni_control.core.registry import names as controller_names
+from orni.verdicts import ABC_REDUCES_MARGIN, RMS, RMS_AVG, TRACK_FRACTION
 
 #: axis labels for people (parameter name -> label with unit)
 LABELS = {
@@ -56,7 +55,18 @@ LABELS = {
     "amplitude_radps": "doublet amplitude (rad/s)",
     "initial_airspeed_fts": "initial forward speed u₀ (ft/s)",
 }
-MODE_TEXT = {"pi": "PI", "pd": "PD"}
+def mode_text(m: str) -> str:
+    """A controller's name for people: ``PI``, ``PD``, ``INDI``; a ``package.module:Class`` by its class."""
+    m = str(m)
+    return m.rsplit(":", 1)[-1] if ":" in m else m.upper()
+
+
+def modes_of(cols: dict) -> list:
+    """The controllers the table holds (its ``controller_mode`` column), the shipped ones in the registry's
+    order first: the report takes its modes from the data."""
+    present = list(dict.fromkeys(str(m) for m in cols["controller_mode"]))
+    order = {m: i for i, m in enumerate(controller_names())}
+    return sorted(present, key=lambda m: (order.get(m, len(order)), m))
 
 
 def label(name: str) -> str:
@@ -89,9 +99,9 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple:
 
 
 def groups(cols: dict) -> list:
-    """[((mode, abc), mask)] in the order PI off, PI on, PD off, PD on (those present)."""
+    """[((mode, abc), mask)] in the order PI off, PI on, PD off, PD on, ... (those present)."""
     out = []
-    for m in ("pi", "pd"):
+    for m in modes_of(cols):
         for a in (False, True):
             mask = (cols["controller_mode"] == m) & (cols["abc"] == a)
             if mask.any():
@@ -101,7 +111,7 @@ def groups(cols: dict) -> list:
 
 def gname(key) -> str:
     m, a = key
-    return f"{MODE_TEXT.get(m, m)}, ABC {'on' if a else 'off'}"
+    return f"{mode_text(m)}, ABC {'on' if a else 'off'}"
 
 
 def amplitude(sw: Sweep, cols: dict) -> np.ndarray:
@@ -118,8 +128,7 @@ def amplitude(sw: Sweep, cols: dict) -> np.ndarray:
 
 
 def tracks(sw: Sweep, cols: dict) -> np.ndarray:
-    rms = cols[RMS_AVG]
-    return (~cols["diverged"]) & np.isfinite(rms) & (rms < TRACK_FRACTION * amplitude(sw, cols))
+    return V.tracks_mask(cols["diverged"], cols[RMS_AVG], amplitude(sw, cols))
 
 
 def map_axes(sw: Sweep) -> "tuple | None":
@@ -196,33 +205,34 @@ def _span(vals) -> str:
 def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
     px, py = axes
     xs, ys = np.array(px.points()), np.array(py.points())
-    res: dict = {"x": px.name, "y": py.name, "xs": xs.tolist(), "ys": ys.tolist(), "fly": {}, "abc": {}, "pi_vs_pd": {}}
+    res: dict = {"x": px.name, "y": py.name, "xs": xs.tolist(), "ys": ys.tolist(), "fly": {}, "abc": {}, "versus": {}}
     grids = {}
     cols = dict(cols, _tracks=tracks(sw, cols))
     tr_grid = {key: _grid(cols, mask, px, py, "_tracks") for key, mask in groups(cols)}
     for key, mask in groups(cols):
         fly = _grid(cols, mask, px, py, "diverged") == 0
-        rms = _grid(cols, mask, px, py, RMS)
+        rms = _grid(cols, mask, px, py, RMS_AVG)
         grids[key] = (fly, rms)
         res["fly"][gname(key)] = {
             "flies": int(fly.sum()), "of": int(fly.size),
             "by_y": [{"y": float(y), "x_flies": _intervals(xs, fly[j]), "x_tracks": _intervals(xs, tr_grid[key][j] > 0.5)}
                      for j, y in enumerate(ys)],
             "tracks": int((tr_grid[key] > 0.5).sum())}
-    for m in ("pi", "pd"):
+    modes = modes_of(cols)
+    for m in modes:
         if (m, False) in grids and (m, True) in grids:
             f0, r0 = grids[(m, False)]
             f1, r1 = grids[(m, True)]
             both = f0 & f1
             d = r0 - r1
-            helps = both & (r1 < r0 * (1 - ABC_REDUCES_MARGIN))
-            hurts = both & (r1 > r0 * (1 + ABC_REDUCES_MARGIN))
+            helps = both & V.helps_mask(r0, r1)
+            hurts = both & V.hurts_mask(r0, r1)
             saves = ~f0 & f1
             breaks = f0 & ~f1
             X, Y = np.meshgrid(xs, ys)
             best = np.unravel_index(np.nanargmax(np.where(both, d, -np.inf)), d.shape) if both.any() else None
             worst = np.unravel_index(np.nanargmin(np.where(both, d, np.inf)), d.shape) if both.any() else None
-            res["abc"][MODE_TEXT[m]] = {
+            res["abc"][mode_text(m)] = {
                 "both_fly": int(both.sum()), "helps": int(helps.sum()), "hurts": int(hurts.sum()),
                 "neutral": int((both & ~helps & ~hurts).sum()), "saves": int(saves.sum()), "breaks": int(breaks.sum()),
                 "median_benefit_radps": float(np.median(d[both])) if both.any() else None,
@@ -238,15 +248,18 @@ def _analyse_map(sw: Sweep, cols: dict, axes) -> dict:
                                                      "benefit_radps": float(d[worst]), "off_radps": float(r0[worst]),
                                                      "on_radps": float(r1[worst])},
             }
-    for a in (False, True):
-        if ("pi", a) in grids and ("pd", a) in grids:
-            fi, ri = grids[("pi", a)]
-            fd, rd = grids[("pd", a)]
-            both = fi & fd
-            res["pi_vs_pd"][f"ABC {'on' if a else 'off'}"] = {
-                "only_pi_flies": int((fi & ~fd).sum()), "only_pd_flies": int((fd & ~fi).sum()),
-                "both_fly": int(both.sum()), "pi_lower_rms": int((both & (ri < rd)).sum()),
-                "pd_lower_rms": int((both & (rd < ri)).sum())}
+    for i, ma in enumerate(modes):
+        for mb in modes[i + 1:]:
+            for a in (False, True):
+                if (ma, a) in grids and (mb, a) in grids:
+                    fa, ra = grids[(ma, a)]
+                    fb, rb = grids[(mb, a)]
+                    both = fa & fb
+                    res["versus"][f"{mode_text(ma)} against {mode_text(mb)}, ABC {'on' if a else 'off'}"] = {
+                        "a": mode_text(ma), "b": mode_text(mb),
+                        "only_a_flies": int((fa & ~fb).sum()), "only_b_flies": int((fb & ~fa).sum()),
+                        "both_fly": int(both.sum()), "a_lower_rms": int((both & (ra < rb)).sum()),
+                        "b_lower_rms": int((both & (rb < ra)).sum())}
     return res
 
 
@@ -258,12 +271,12 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
     dx, dy = (xs[1] - xs[0]) / 2, (ys[1] - ys[0]) / 2
     extent = (xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy)
     gs = dict(groups(cols))
-    modes = [m for m in ("pi", "pd") if any(k[0] == m for k in gs)]
+    modes = [m for m in modes_of(cols) if any(k[0] == m for k in gs)]
     abcs = [a for a in (False, True) if any(k[1] == a for k in gs)]
     figs = []
 
     # -- stability / RMS map ------------------------------------------------------------------
-    fly_rms = cols[RMS][~cols["diverged"] & np.isfinite(cols[RMS])]
+    fly_rms = cols[RMS_AVG][~cols["diverged"] & np.isfinite(cols[RMS_AVG])]
     vmin = max(float(np.min(fly_rms)), 1e-4) if len(fly_rms) else 1e-3
     vmax = max(float(np.max(fly_rms)), vmin * 10) if len(fly_rms) else 1.0
     norm = LogNorm(vmin=vmin, vmax=vmax)
@@ -279,21 +292,21 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                 ax.set_visible(False)
                 continue
             div = _grid(cols, mask, px, py, "diverged") > 0.5
-            rms = np.ma.masked_where(div | ~np.isfinite(_grid(cols, mask, px, py, RMS)),
-                                     _grid(cols, mask, px, py, RMS))
+            rms = np.ma.masked_where(div | ~np.isfinite(_grid(cols, mask, px, py, RMS_AVG)),
+                                     _grid(cols, mask, px, py, RMS_AVG))
             im = ax.imshow(rms, origin="lower", extent=extent, aspect="auto", cmap=cmap, norm=norm,
                            interpolation="nearest")
             _boundary(ax, xs, ys, div, color="white", lw=1.8)
             ax.axvline(1.0, color="w", ls=":", lw=0.8)
             nf = int((~div).sum())
-            ax.set_title(f"{MODE_TEXT[m]}, ABC {'on' if a else 'off'}: flies at {nf} of {div.size}", fontsize=10)
+            ax.set_title(f"{mode_text(m)}, ABC {'on' if a else 'off'}: flies at {nf} of {div.size}", fontsize=10)
             if i == len(abcs) - 1:
                 ax.set_xlabel(label(px.name))
             if j == 0:
                 ax.set_ylabel(label(py.name))
     fig.subplots_adjust(left=0.08, right=0.86, bottom=0.14, top=0.9, wspace=0.08, hspace=0.22)
     cb = fig.colorbar(im, cax=fig.add_axes((0.88, 0.14, 0.018, 0.76)))
-    cb.set_label("RMS of q − q_model over the doublet window (rad/s, log scale)")
+    cb.set_label("cycle-averaged RMS of q − q_model over the doublet window (rad/s, log scale)")
     handles = [Patch(color="0.55", label="diverged (left the envelope)"),
                Line2D([], [], color="white", lw=1.6, label="stability boundary"),
                Line2D([], [], color="white", ls=":", lw=0.8, label="Cm_α scale 1 (no modelling error)")]
@@ -311,8 +324,8 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
         ds = {}
         for m in modes:
             if (m, False) in gs and (m, True) in gs:
-                r0 = _grid(cols, gs[(m, False)], px, py, RMS)
-                r1 = _grid(cols, gs[(m, True)], px, py, RMS)
+                r0 = _grid(cols, gs[(m, False)], px, py, RMS_AVG)
+                r1 = _grid(cols, gs[(m, True)], px, py, RMS_AVG)
                 f0 = _grid(cols, gs[(m, False)], px, py, "diverged") < 0.5
                 f1 = _grid(cols, gs[(m, True)], px, py, "diverged") < 0.5
                 ds[m] = (r0 - r1, f0, f1, r0)
@@ -337,20 +350,20 @@ def plot_maps(sw: Sweep, table: pa.Table, out: Path, dpi: int = 90) -> list:
                     ax.plot(X[br], Y[br], "X", ms=6, mfc="#b2182b", mec="white", mew=0.6, ls="none")
                 ax.axvline(1.0, color="k", ls=":", lw=0.8)
                 both = f0 & f1
-                helps = int((both & (d > ABC_REDUCES_MARGIN * r0)).sum())
-                ax.set_title(f"{MODE_TEXT[m]}: ABC benefit (RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
+                helps = int((both & V.helps_mask(r0, r0 - d)).sum())
+                ax.set_title(f"{mode_text(m)}: ABC benefit (cycle-avg RMS off − on)\nhelps at {helps}, saves {int(sv.sum())}, "
                              f"breaks {int(br.sum())} of {d.size} points", fontsize=10)
                 ax.set_xlabel(label(px.name))
                 if j == 0:
                     ax.set_ylabel(label(py.name))
             fig.subplots_adjust(left=0.08, right=0.85, bottom=0.22, top=0.84, wspace=0.08)
             cb = fig.colorbar(im, cax=fig.add_axes((0.87, 0.22, 0.018, 0.62)))
-            cb.set_label(f"RMS without − with ABC (rad/s), symlog (linear within ±{lin:g})", fontsize=9)
+            cb.set_label(f"cycle-avg RMS without − with ABC (rad/s), symlog (linear within ±{lin:g})", fontsize=9)
             handles = [Patch(color="0.55", label="diverged with and without"),
                        Line2D([], [], marker="P", color="#1b7837", ls="none", label="ABC saves: diverges without, flies with"),
                        Line2D([], [], marker="X", color="#b2182b", ls="none", label="ABC breaks: flies without, diverges with")]
             fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8)
-            fig.suptitle(f"{sw.name}: where the Adaptive Bias Corrector helps (blue) and hurts (red), PI against PD",
+            fig.suptitle(f"{sw.name}: where the Adaptive Bias Corrector helps (blue) and hurts (red), by controller",
                          fontsize=12)
             p = out / "map_abc_benefit.png"
             fig.savefig(p, dpi=dpi)
@@ -473,8 +486,8 @@ def report_markdown(sw: Sweep, a: dict, figures: list, summary: "dict | None" = 
         L.append(f"| (every sample) | `{t}` = `{v}` |")
     L += ["", f"Verdicts: *flies* = the run completes without leaving the divergence envelope; *tracks* = flies "
               f"and the cycle-averaged RMS of q − q_model is below {TRACK_FRACTION:.0%} of the doublet amplitude; "
-              f"the ABC *helps* / *hurts* = the doublet-window RMS of q − q_model is lower / higher with it by at "
-              f"least {ABC_REDUCES_MARGIN:.0%} (orni/campaign.py).", ""]
+              f"the ABC *helps* / *hurts* = the cycle-averaged RMS of q − q_model is lower / higher with it by at "
+              f"least {ABC_REDUCES_MARGIN:.0%} (orni/verdicts.py).", ""]
     for f in figures:
         L += [f"![{Path(f).stem}]({Path(f).name})", ""]
     if "map" in a:
@@ -547,11 +560,12 @@ def _map_text(m: dict) -> list:
                     + (f" ({s['breaks_x']}, {s['breaks_y']})" if s["breaks"] else "") + ".")
             L.append(txt)
         L.append("")
-    if m["pi_vs_pd"]:
-        L += ["## PI against PD", ""]
-        for k, s in m["pi_vs_pd"].items():
-            L.append(f"- {k}: only PI flies at {s['only_pi_flies']} points, only PD at {s['only_pd_flies']}; where both fly "
-                     f"({s['both_fly']}), PI has the lower RMS at {s['pi_lower_rms']} and PD at {s['pd_lower_rms']}.")
+    if m["versus"]:
+        L += ["## The controllers against each other", ""]
+        for k, s in m["versus"].items():
+            L.append(f"- {k}: only {s['a']} flies at {s['only_a_flies']} points, only {s['b']} at {s['only_b_flies']}; "
+                     f"where both fly ({s['both_fly']}), {s['a']} has the lower RMS at {s['a_lower_rms']} and "
+                     f"{s['b']} at {s['b_lower_rms']}.")
         L.append("")
     return L
 

@@ -30,7 +30,7 @@ from orni_sim.ros.runner import SPIN_POLL_S, cpu_s, declare_parameters, format_p
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
 from orni_control.core.lockstep import LockstepPairing
-from orni_control.core.mrac import controller_input_from_model
+from orni_control.core.controller import controller_input_from_model
 from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, resolve
 
 PROG = "mrac"
@@ -49,7 +49,7 @@ class MracNode(Node):
         self.sub_state = None
         self.sub_pilot = self.create_subscription(PilotCommand, T.TOPIC_PILOT_CMD, self._on_pilot, qos)
         self.pub_status = self.create_publisher(ControllerStatus, T.TOPIC_STATUS, qos)
-        self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.config.mode})
+        self.status_wire = WirePublisher(self.pub_status, ControllerStatus, {"mode": self.ctrl.mode})
         self.pub_cmd = self.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, qos) if not self.lockstep else None
         self.cmd_wire = WirePublisher(self.pub_cmd, TailCommand) if self.pub_cmd else None
         self.pairing = LockstepPairing(p["pilot_timeout_s"], p["pilot_startup_timeout_s"])
@@ -110,7 +110,7 @@ class MracNode(Node):
         self.pairing.answered(k, (cmd.tail_pitch_rad, cmd.tail_roll_rad))
         self.counts["answers"] += 1
         if cmd.status.mode != self.status_wire.codec.strings["mode"]:
-            raise OrniError(f"controller mode {cmd.status.mode!r} is not the node's {self.ctrl.config.mode!r}")
+            raise OrniError(f"controller mode {cmd.status.mode!r} is not the node's {self.ctrl.mode!r}")
         d = frames.status_to_wire(cmd.status)
         d["header.stamp.sec"], d["header.stamp.nanosec"], d["step"], d["run_id"] = stamp[0], stamp[1], k, self.run_id
         vals = [d[n] for n in self.status_wire.names]
@@ -151,7 +151,7 @@ class MracNode(Node):
               f"{c['foreign_states']}, pilot commands {c['foreign_pilot_commands']}; first pilot command "
               f"{'-' if w is None else f'{w:.3f} s'} after state 0; cpu {cpu_s():.2f} s", file=sys.stderr, flush=True)
         if self.log is not None:
-            self.log.save(self.params["status_file"], {**c, "mode": self.ctrl.config.mode, "run_id": self.run_id})
+            self.log.save(self.params["status_file"], {**c, "mode": self.ctrl.mode, "run_id": self.run_id})
             self.log.close()
 
 
