@@ -159,3 +159,21 @@ def test_episode_plant_error_ends_without_a_new_state():
     r = ep.advance(float("inf"), 0.0)              # the core rejects it (the gate would have)
     assert r is StepResult.ENDED and ep.end.diverged and ep.end.divergence_reason.startswith("plant:")
     assert math.isclose(ep.end.divergence_time_s, 0.005)
+
+
+def test_set_failure_request_checked():
+    """The set_failure service's rule (FailureSchedule.request_checked): NaN = unchanged, clear = 1, 1,
+    a value not finite or outside [-10, 10] refused with one line naming it, nothing requested."""
+    import math
+
+    from orni_sim.episode import FailureSchedule
+
+    fs = FailureSchedule()
+    assert fs.request_checked((0.5, 1.0), False, math.nan, 0.7) == ((0.5, 0.7), "") and fs.requested == (0.5, 0.7)
+    fs.requested = None
+    for bad in (math.inf, -math.inf, 10.0000001, -11.0):
+        active, why = fs.request_checked((0.5, 1.0), False, bad, math.nan)
+        assert active == (0.5, 1.0) and why.startswith("cm_alpha_scale: ") and "[-10, 10]" in why
+        assert fs.requested is None
+    assert fs.request_checked((0.5, 0.7), True, 3.0, math.inf) == ((1.0, 1.0), "") and fs.requested == (1.0, 1.0)
+    assert fs.request_checked((1.0, 1.0), False, -10.0, 10.0) == ((-10.0, 10.0), "")

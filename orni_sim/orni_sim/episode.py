@@ -186,6 +186,21 @@ class FailureSchedule:
     def request(self, cm_alpha_scale: "float | None", tail_effectiveness: "float | None") -> None:
         self.requested = (cm_alpha_scale, tail_effectiveness)
 
+    def request_checked(self, current: tuple, clear: bool, cm_alpha_scale: float,
+                        tail_effectiveness: float) -> "tuple[tuple, str]":
+        """A set_failure request (orni_msgs/srv/SetFailure: NaN leaves a value as it is, ``clear`` asks
+        for 1, 1): ((the settings asked for), "") and requested; or, when a value is not finite or
+        outside [-10, 10], (``current``, the one-line reason) and nothing requested."""
+        new = [1.0, 1.0] if clear else list(current)
+        for i, (name, val) in enumerate((("cm_alpha_scale", cm_alpha_scale), ("tail_effectiveness", tail_effectiveness))):
+            if clear or math.isnan(val):
+                continue
+            if not math.isfinite(val) or abs(val) > 10.0:
+                return tuple(current), f"{name}: {val!r} out of range [-10, 10]; nothing changed"
+            new[i] = float(val)
+        self.request(*new)
+        return tuple(new), ""
+
     def apply_due(self, plant: Plant, t_s: float) -> list:
         """Apply every failure due at t_s (then a pending request); returns what was applied."""
         done = []

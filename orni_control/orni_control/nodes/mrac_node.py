@@ -18,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-from rclpy.duration import Duration
 from rclpy.node import Node
 
 from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
@@ -26,7 +25,8 @@ from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
 from orni_sim.base.errors import OrniError
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested
+from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested,
+                               wait_acked)
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
 from orni_control.core.lockstep import LockstepPairing
@@ -139,12 +139,7 @@ class MracNode(Node):
         return 0
 
     def on_shutdown(self):
-        for pub in (self.pub_cmd, self.pub_status):           # a lagging recorder gets the last messages
-            try:
-                if pub is not None:
-                    pub.wait_for_all_acked(Duration(seconds=5.0))   # > one heartbeat period (3 s)
-            except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
-                pass
+        wait_acked((self.pub_cmd, self.pub_status), 5.0)     # a lagging recorder gets the last messages
         c, w = {**self.counts, **self.pairing.counters()}, self.pairing.first_pilot_wait_s
         print(f"{PROG}: answered {c['answers']} states; pilot fallbacks {c['pilot_fallbacks']}; pilot time mismatches "
               f"{c['pilot_time_mismatches']}; pilot commands rejected {c['pilot_rejected']}; foreign states "

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import sys
 
-from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.subscription_content_filter_options import ContentFilterOptions
@@ -33,7 +32,7 @@ from orni_msgs.msg import PilotCommand, State
 
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, run_node
+from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, run_node, wait_acked
 from orni_sim.ros.wire import WirePublisher, WireReader, stamp_ns
 
 from orni_control.core.pilot import CommandSchedule, make_pilot
@@ -158,10 +157,7 @@ class PilotNode(Node):
         self._publish(int(round(t / self.params["control_dt_s"])), (sec, nsec), t)
 
     def on_shutdown(self):
-        try:   # a lagging recorder gets the last commands
-            self.pub.wait_for_all_acked(Duration(seconds=5.0))  # > one heartbeat period (3 s)
-        except Exception:  # noqa: BLE001 -- shutting down anyway (context may be gone)
-            pass
+        wait_acked((self.pub,), 5.0)      # a lagging recorder gets the last commands
         print(f"{PROG}: published {self.n} pilot commands ({self.republished} re-sent to late subscribers); "
               f"foreign states {self.foreign}; cpu {cpu_s():.2f} s", file=sys.stderr, flush=True)
 

@@ -1,48 +1,37 @@
 """``ros2 run orni_sim plant`` -- the plant node: the flight model on ROS, lockstep or real time.
 
-Publishes ``/orni/state`` (orni_msgs/State) and ``/clock`` (rosgraph_msgs/Clock, sim time) once per
-control step, subscribes ``/orni/tail_cmd`` (orni_msgs/TailCommand), serves
-``/orni/plant/set_failure`` (orni_msgs/SetFailure).  QoS: :mod:`orni_sim.ros.topics`.
+Publishes ``/orni/state`` and ``/clock`` once per control step, subscribes ``/orni/tail_cmd``, serves
+``/orni/plant/set_failure`` (QoS :mod:`orni_sim.ros.topics`).  It converts messages, keeps time and
+calls the core: the step, the failure schedule, the command gate with its failsafe, divergence and
+the end of the run are :class:`orni_sim.episode.PlantEpisode` -- the object the batch runner drives --
+built from the run spec or the scenario parameters (:mod:`orni_sim.nodes.plant_params`, the
+parameter table).  Every state goes out through ``frames.plant_output_to_ros``: a lockstep run
+publishes bit for bit the states ``orni sim`` computes.  Tail commands of another run (``run_id``)
+are counted (``commands_foreign``) and ignored.
 
-The node converts messages, keeps time and calls the core: the step, the failure schedule, the
-command gate with its failsafe state machine, divergence and the end of the run are
-:class:`orni_sim.episode.PlantEpisode` -- the object the batch runner drives -- built from the run
-spec (``run_spec``, written by ``orni run``) or from the scenario parameters
-(:mod:`orni_sim.nodes.plant_params`, which also holds the parameter table).  Every state goes out
-through ``orni_sim.ros.frames.plant_output_to_ros``: a lockstep run publishes bit for bit the states
-``orni sim`` computes.
-
-Timing (``timing``)
 * ``lockstep`` (default): state k is published; the plant advances only once the TailCommand with
-  ``step == k`` is here.  No valid answer within ``command_timeout_s`` (wall): the step goes late
-  into the failsafe (``CommandGate.missed``); in failsafe a step waits only ``failsafe_step_wait_s``
-  (default one control period).  Start-up waits until ``/orni/tail_cmd`` has a publisher,
-  ``/orni/state`` ``min_state_subscribers``, ``/clock`` ``min_clock_subscribers`` and the command
-  topics ``min_recorders`` extra subscriptions, then ``startup_settle_s`` (else one error line, exit 2).
-  State 0 then waits for its answer up to ``startup_timeout_s``, not ``command_timeout_s`` (the
-  controller's own start-up -- its first pilot commands -- can take seconds on a loaded machine: no
-  failsafe at t = 0), and is published again every ``STARTUP_REPUBLISH_S`` meanwhile (a subscriber
-  whose match the writer saw late gets it too); no answer by then: one error line, exit 2.
-* ``realtime``: a wall-clock grid t0 + k dt (sleep in ``spin_once`` until ``spin_margin_s`` before
-  the deadline, then spin without blocking) with the latest valid command; late commands, overruns
-  (a tick a full period late: ``step_overruns_late_wakeup``; a step past the next deadline:
-  ``step_overruns_past_deadline``), period jitter and state->command latency are counted.
+  ``step == k`` is here; none valid within ``command_timeout_s`` (wall): the step goes late into the
+  failsafe (``CommandGate.missed``), where a step waits only ``failsafe_step_wait_s``.  Start-up waits
+  until ``/orni/tail_cmd`` has a publisher, ``/orni/state`` ``min_state_subscribers``, ``/clock``
+  ``min_clock_subscribers`` and the command topics ``min_recorders`` extra subscriptions, then
+  ``startup_settle_s``; state 0 then waits for its answer up to ``startup_timeout_s`` (the
+  controller's own start-up can take seconds on a loaded machine: no failsafe at t = 0), published
+  again every ``STARTUP_REPUBLISH_S`` (a reader matched late gets it too).  Else one line, exit 2.
+* ``realtime``: a wall-clock grid t0 + k dt (sleep until ``spin_margin_s`` before the deadline, then
+  spin without blocking) with the latest valid command; late commands, overruns, period jitter and
+  state->command latency are counted.
 
-Tail commands of another run (``run_id``) are counted (``commands_foreign``) and ignored.
-
-Exit: 0 at the end of the scenario or on a divergence (a result); 3 when the failsafe ended the
-run; 2 on bad parameters or a start-up timeout; 128+N when stopped by signal N.  ``result_file``: every published State as columns (.npz) plus a JSON
-summary, written at exit, also on SIGINT/SIGTERM; memory stays flat (rows spill to disk).
+Exit: 0 at the end of the scenario or on a divergence (a result); 3 when the failsafe ended the run;
+2 on bad parameters or a start-up timeout; 128+N when stopped by signal N.  ``result_file``: every
+published State (.npz) plus a JSON summary, written at exit, also when stopped; memory stays flat.
 """
 from __future__ import annotations
 
-import math
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -53,7 +42,8 @@ from orni_sim.episode import Offer, StepResult
 from orni_sim.nodes.plant_params import PARAMETERS, plant_run, resolve
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested
+from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested,
+                               wait_acked)
 from orni_sim.ros.timing import RunTiming
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader, stamp_ns
 
@@ -96,10 +86,8 @@ class PlantNode(Node):
         self.timing = RunTiming(spill)
         self.last_valid_wall = None
         self._n_logged = 0          # gate events (failsafe enter / leave) logged so far
-        self.run_id = p["run_id"]
-        self.foreign = 0            # tail commands of another run
-        self.first_answer_wait_s = None
-        self._last_state = None     # the values of the state last published (lockstep start-up: again)
+        self.run_id, self.foreign = p["run_id"], 0      # this run's id; tail commands of another run
+        self.first_answer_wait_s = self._last_state = None
         n = self.ep.n_steps
         self.get_logger().info(f"scenario {run.spec.scenario}: {n if n is not None else 'unlimited'} steps of "
                                f"{self.dt * 1e3:g} ms, timing {p['timing']}; waiting for the controller")
@@ -136,23 +124,13 @@ class PlantNode(Node):
     def _on_set_failure(self, req, resp):
         f = self.ep.plant.failures
         cur = self.ep.schedule.requested or (f["cm_alpha_scale"], f["tail_effectiveness"])
-        new = [1.0, 1.0] if req.clear else list(cur)
-        for i, (name, val) in enumerate((("cm_alpha_scale", req.cm_alpha_scale),
-                                         ("tail_effectiveness", req.tail_effectiveness))):
-            if req.clear or math.isnan(val):
-                continue
-            if not math.isfinite(val) or abs(val) > 10.0:
-                resp.success = False
-                resp.message = f"{name}: {val!r} out of range [-10, 10]; nothing changed"
-                resp.active.cm_alpha_scale, resp.active.tail_effectiveness = cur
-                return resp
-            new[i] = float(val)
-        self.ep.schedule.request(*new)
-        resp.success = True
-        resp.message = (f"cm_alpha_scale={new[0]:g} tail_effectiveness={new[1]:g} from the next step "
-                        f"(after t={self.ep.out.t_s:.3f} s)")
-        resp.active.cm_alpha_scale, resp.active.tail_effectiveness = new
-        self.get_logger().info(f"set_failure: {resp.message}")
+        active, why = self.ep.schedule.request_checked(cur, req.clear, req.cm_alpha_scale, req.tail_effectiveness)
+        resp.success = not why
+        resp.message = why or (f"cm_alpha_scale={active[0]:g} tail_effectiveness={active[1]:g} from the next step "
+                               f"(after t={self.ep.out.t_s:.3f} s)")
+        resp.active.cm_alpha_scale, resp.active.tail_effectiveness = active
+        if not why:
+            self.get_logger().info(f"set_failure: {resp.message}")
         return resp
 
     # -- stepping ---------------------------------------------------------------------------------
@@ -201,15 +179,18 @@ class PlantNode(Node):
             else:
                 ready_at = None
             if now > t_end:
-                print(f"{PROG}: error: startup: after {p['startup_timeout_s']:g} s /orni/tail_cmd has "
-                      f"{self.sub_cmd.get_publisher_count()} publishers (need 1: the mrac node), /orni/state "
-                      f"{self.pub_state.get_subscription_count()} subscriptions (need {p['min_state_subscribers']}: "
-                      f"min_state_subscribers), /clock {self.pub_clock.get_subscription_count()} (need "
-                      f"{p['min_clock_subscribers']}), min_recorders {p['min_recorders']}", file=sys.stderr, flush=True)
-                self.exit_status = 2
-                self.ep.end.ended_by = "startup timeout"
-                return False
+                return self._startup_failed(
+                    f"after {p['startup_timeout_s']:g} s /orni/tail_cmd has {self.sub_cmd.get_publisher_count()} "
+                    f"publishers (need 1: the mrac node), /orni/state {self.pub_state.get_subscription_count()} "
+                    f"subscriptions (need {p['min_state_subscribers']}: min_state_subscribers), /clock "
+                    f"{self.pub_clock.get_subscription_count()} (need {p['min_clock_subscribers']}), min_recorders "
+                    f"{p['min_recorders']}")
             ex.spin_once(timeout_sec=0.01)
+        return False
+
+    def _startup_failed(self, why: str) -> bool:
+        print(f"{PROG}: error: startup: {why}", file=sys.stderr, flush=True)
+        self.exit_status, self.ep.end.ended_by = 2, "startup timeout"
         return False
 
     def spin_loop(self, ex) -> int:
@@ -223,52 +204,30 @@ class PlantNode(Node):
         else:
             self.loop_realtime(ex)
         self.timing.stop()
-        for pub in (self.pub_state, self.pub_clock):
-            # a lagging reader's dropped sample is re-sent only at the writer's next heartbeat (3 s):
-            # wait (returns at once when everyone is up to date) before the writers go
-            try:
-                pub.wait_for_all_acked(Duration(seconds=10.0))
-            except Exception:  # noqa: BLE001 -- shutting down anyway
-                pass
+        wait_acked((self.pub_state, self.pub_clock), 10.0)    # a lagging reader gets the last states
         return self.exit_status or 0
-
-    def wait_first_answer(self, ex) -> bool:
-        """Lockstep: state 0 waits up to startup_timeout_s for its answer, published again every
-        STARTUP_REPUBLISH_S (see the module docstring); False (error line, exit 2) if none came."""
-        p, clock = self.params, time.perf_counter
-        t0 = clock()
-        again = t0 + STARTUP_REPUBLISH_S
-        while not stop_requested():
-            now = clock()
-            if self.gate.answer is not None:
-                self.first_answer_wait_s = now - t0
-                return True
-            if now - t0 > p["startup_timeout_s"]:
-                print(f"{PROG}: error: startup: no answer to state 0 within {p['startup_timeout_s']:g} s "
-                      "(startup_timeout_s)", file=sys.stderr, flush=True)
-                self.exit_status = 2
-                self.ep.end.ended_by = "startup timeout"
-                return False
-            if now >= again:
-                again = now + STARTUP_REPUBLISH_S
-                self.state_wire.publish(self._last_state)
-            ex.spin_once(timeout_sec=min(SPIN_POLL_S, max(0.0, again - now)))
-        return False
 
     def loop_lockstep(self, ex):
         p, g, clock, spin = self.params, self.gate, time.perf_counter, ex.spin_once
         fs_wait = p["failsafe_step_wait_s"] or self.dt
-        if not self.wait_first_answer(ex):
-            return
-        deadline = clock() + p["command_timeout_s"]
+        t0 = clock()       # state 0 waits startup_timeout_s, published again meanwhile (module docstring)
+        deadline, again = t0 + p["startup_timeout_s"], t0 + STARTUP_REPUBLISH_S
         while not stop_requested():
             cmd = g.take_answer(self.ep.out.t_s)
             now = clock()
+            first = self.first_answer_wait_s is None
             if cmd is None and now >= deadline:
+                if first:
+                    return self._startup_failed(f"no answer to state 0 within {p['startup_timeout_s']:g} s")
                 cmd = g.missed(self.ep.out.t_s)
             if cmd is None:
+                if first and now >= again:
+                    again = now + STARTUP_REPUBLISH_S
+                    self.state_wire.publish(self._last_state)
                 spin(timeout_sec=min(deadline - now, SPIN_POLL_S))
                 continue
+            if first:
+                self.first_answer_wait_s = now - t0
             if not self.advance(*cmd):
                 return
             deadline = clock() + (fs_wait if g.failsafe else p["command_timeout_s"])

@@ -323,6 +323,20 @@ def run_node(prog: str, factory: Callable[[], Any], argv: "list[str] | None" = N
     return status
 
 
+def wait_acked(publishers, seconds: float) -> None:
+    """Before a node's writers go: wait, at most ``seconds`` each, until every reader has acknowledged
+    what they sent (at once when all are up to date) -- a lagging reader's lost sample is re-sent only
+    at the writer's next heartbeat (3 s), so ``seconds`` > 3.  None entries are skipped."""
+    from rclpy.duration import Duration
+
+    for pub in publishers:
+        try:
+            if pub is not None:
+                pub.wait_for_all_acked(Duration(seconds=seconds))
+        except Exception:  # noqa: BLE001 -- shutting down anyway (the context may be gone)
+            pass
+
+
 def cpu_s() -> float:
     """CPU time (user + system, s) this process has used so far (for the nodes' exit summaries)."""
     import resource
