@@ -130,7 +130,7 @@ def test_ros2_run_from_the_colcon_install(colcon_install, ros2_exe, ros_env, ven
     time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
     rest, _ = proc.communicate(timeout=15)
-    assert proc.returncode == 0, out + rest
+    assert proc.returncode == 130, out + rest          # stopped cleanly by SIGINT: 128 + 2
     assert "duration_s=7.0" in out
     # the installed copy closed itself (the shim applied the policy first) with the installed profile
     prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"

@@ -386,7 +386,7 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
                     p.kill()
                     p.wait()
     plant_log = logs["plant"].read_text()
-    assert procs["plant"].returncode == 0, plant_log
+    assert procs["plant"].returncode == 130, plant_log      # stopped by the SIGINT above: 128 + 2
     meta, st = load_series(tmp_path / "state.npz")
     steps = len(st["step"])
     assert steps > 400, plant_log                        # A really ran: > 2 s at 200 Hz

@@ -87,7 +87,8 @@ def test_rrd_verify_rejects_junk(tmp_path):
 
 def _feed_live_viewer(rrd, ready, n, env, *viewer_args) -> str:
     """Run the viewer node saving ``rrd``, publish ``n`` synthetic steps to it (pubtool, 400 Hz),
-    stop it with SIGINT; asserts both exit 0 and returns the viewer's stderr."""
+    stop it with SIGINT; asserts the publisher exits 0 and the viewer 130 (128 + SIGINT, its file
+    finished) and returns the viewer's stderr."""
     v = subprocess.Popen([sys.executable, "-m", "orni.nodes.viewer_node", "--no-connect", "--save", str(rrd),
                           *viewer_args, "--ready-file", str(ready)], env=env, stderr=subprocess.PIPE, text=True)
     try:
@@ -99,7 +100,7 @@ def _feed_live_viewer(rrd, ready, n, env, *viewer_args) -> str:
     finally:
         v.send_signal(signal.SIGINT)
         _, err = v.communicate(timeout=60)
-    assert v.returncode == 0, err
+    assert v.returncode == 130, err
     return err
 
 

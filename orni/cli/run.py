@@ -226,9 +226,10 @@ def _split_p(extra: dict) -> tuple:
 
 
 def _set_key(d: dict, dotted: str, value) -> None:
+    """``d["a"]["b"] = value`` for ``dotted`` "a.b" (the sections made as needed)."""
     *path, last = dotted.split(".")
     for k in path:
-        d = d.setdefault(k, {}) if isinstance(d.get(k, {}), dict) else d
+        d = d.setdefault(k, {})
     d[last] = value
 
 
