@@ -311,8 +311,8 @@ def _peer_main(argv) -> int:
                 topics.add(t)
         if t_in is None and topics and got["states"] and sent_matched:
             t_in = time.monotonic() - t0
-        if stop_when_in and t_in is not None and sent_matched >= 100:
-            break
+        if stop_when_in and t_in is not None and sent_matched >= 100 and set(ORNI_TOPICS) <= topics:
+            break           # in: and every node of A seen (they are discovered one participant at a time)
     print("PEER " + json.dumps({"topics": sorted(topics), "states": got["states"], "tail_cmd_matched": max_matched,
                                 "sent_while_matched": sent_matched, "in_after_s": t_in,
                                 "window_s": time.monotonic() - t0}), flush=True)
