@@ -403,8 +403,9 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
         assert ss_addrs == {"127.0.0.1"}, ss_addrs
         # shared memory carries the data between A's nodes: each step is a State, a /clock, a
         # ControllerStatus and a TailCommand (+ the pilot's commands); over UDP that would be more
-        # than 4 datagrams per step, but A's UDP (loopback: discovery only) saw far fewer
-        assert udp_in < steps / 4, (udp_in, steps)
+        # than 4 datagrams per step, but A's UDP (loopback: discovery only) saw far fewer -- about
+        # 0.15 a step since the profile announces every 0.5 s (61-77 in 8 s with 3 s, 305-372 now)
+        assert udp_in < steps, (udp_in, steps)
     else:
         assert "plant: DDS: OPEN (ORNI_DDS=open)" in plant_log
         assert set(ORNI_TOPICS) <= set(res["topics"]) and res["states"] > 0 and res["tail_cmd_matched"] >= 1, res
