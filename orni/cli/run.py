@@ -38,8 +38,9 @@ a second run on the same ``-o`` is refused): ``run.mcap``, ``run.rrd``,
 
 Exit status (:data:`EXIT_STATUS`): 0 when the scenario ran to its end (or diverged: that is a
 result); 1 when a node crashed or the start-up failed (one line naming the node; whatever was
-recorded is kept); 2 for bad input or a shared domain (nothing is started); 3 when the plant ended
-the run in failsafe; 4 when a lockstep run was not clean -- a late or rejected tail command, a
+recorded is kept); 2 for bad input or a shared domain (nothing is started), or when the run ended
+but its recording is damaged (one line naming the chunk; the metrics then come from the result
+files); 3 when the plant ended the run in failsafe; 4 when a lockstep run was not clean -- a late or rejected tail command, a
 failsafe step, a pilot fallback, a rejected or mis-stamped pilot command: its result may differ
 from ``orni sim`` (one line says which; the metrics are still written); 128+N when stopped by
 signal N (SIGINT 130, SIGTERM 143, SIGHUP 129): the nodes are stopped in order, the recording is
@@ -78,13 +79,15 @@ from orni_control.nodes import mrac_params, pilot_params
 from orni.launch import (DomainProbe, Launcher, claim_domain_id, claim_run_domain, find_executable,
                          foreign_orni_nodes)
 from orni.metrics import compute_metrics, format_metric
-from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, Recording, read_recording, to_series
+from orni.recording.mcap_reader import (STATE_TOPIC, STATUS_TOPIC, DamagedRecording, Recording, read_recording,
+                                        to_series)
 from orni.report import plot_run
 from orni.runspec import resolve_run
 from orni.scenario import load_scenario, make_pilot, parse_scenario, resolve_scenario_path
 
 #: exit status of ``orni run``, by cause (module docstring)
-EXIT_STATUS = {"ok": 0, "node failed": 1, "bad input": 2, "failsafe": 3, "lockstep not clean": 4}
+EXIT_STATUS = {"ok": 0, "node failed": 1, "bad input": 2, "recording damaged": 2, "failsafe": 3,
+               "lockstep not clean": 4}
 EXIT_NOT_CLEAN = EXIT_STATUS["lockstep not clean"]
 #: -p names that belong to the run spec (the rest are node parameters)
 SPEC_PARAMS = {"plant": ("physics_dt_s", "substeps", "duration_s", "cm_alpha_scale", "tail_effectiveness"),
@@ -525,6 +528,9 @@ def metrics_series(plan: Plan, summary: dict) -> tuple:
             else:
                 _log(f"the recording holds {n_st} states and {n_cs} controller status of {want} published; "
                      f"metrics from the nodes' result files")
+        except DamagedRecording as err:   # one line naming the chunk and the way out; exit 2
+            summary["recording"] = {"file": str(mcap), "damaged": str(err)}
+            print(f"orni run: error: {err}; metrics from the nodes' result files", file=sys.stderr, flush=True)
         except OrniError as err:
             _log(f"recording unreadable: {err}")
     return series, source, plant_meta
@@ -539,6 +545,8 @@ def summarize(plan: Plan, args, status, failure, rcs, wall) -> dict:
                "nodes": {n: {"exit_status": rc, "stopped_by": how} for n, (rc, how) in rcs.items()}}
     summary["run_id"] = plan.run_id
     series, source, plant_meta = metrics_series(plan, summary)
+    if status == 0 and summary.get("recording", {}).get("damaged"):
+        summary["exit_status"] = 2          # the run ended, but its recording is damaged
     if plan.view and plan.files["rrd"].is_file():
         summary["rerun_file"] = str(plan.files["rrd"])
     if plant_meta:
