@@ -60,9 +60,10 @@ def claim_domain_id(lo: int = 1, hi: int = 101) -> int:
     raise OrniError(f"no free ROS_DOMAIN_ID in {lo}..{hi}; set ROS_DOMAIN_ID yourself")
 
 
-def claim_run_domain(dom: int) -> "int | None":
-    """Hold this machine's run lock of ROS_DOMAIN_ID ``dom`` for the life of the process; None when
-    taken, else the pid of the ``orni run`` that holds it (0 if unknown)."""
+def claim_run_domain(dom: int) -> tuple:
+    """This machine's run lock of ROS_DOMAIN_ID ``dom``: (the open lock file, None) -- the lock lasts
+    while the file is open, so the caller keeps it for the life of its run -- or (None, the pid of the
+    ``orni run`` that holds it; 0 if unknown)."""
     path = Path(tempfile.gettempdir()) / f"orni-run-domain-{int(dom)}.lock"
     fh = open(path, "a+")
     try:
@@ -71,13 +72,12 @@ def claim_run_domain(dom: int) -> "int | None":
         fh.seek(0)
         txt = fh.read().strip()
         fh.close()
-        return int(txt) if txt.isdigit() else 0
+        return None, (int(txt) if txt.isdigit() else 0)
     fh.seek(0)
     fh.truncate()
     fh.write(f"{os.getpid()}\n")
     fh.flush()
-    _DOMAIN_LOCKS.append(fh)
-    return None
+    return fh, None
 
 
 class DomainProbe:

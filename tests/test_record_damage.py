@@ -144,6 +144,12 @@ def flip_in_chunk(batch, seed: int) -> "tuple[bytes, int]":
 def zeroed(batch, frac: float) -> "tuple[bytes, int]":
     d = bytearray(batch["data"])
     a = int(len(d) * frac)
+    # into a chunk's data: the file alternates chunks (~17 KB) and their message indexes (~6 KB), so where
+    # a fraction of the file falls moves with the message sizes; a window in an index alone would not hit
+    # the chunk this test is about (then: a quarter into the next chunk)
+    nxt = next((c for c in batch["chunks"] if c["offset"] + c["length"] > a), None)
+    if nxt is not None and a < nxt["offset"]:
+        a = nxt["offset"] + nxt["length"] // 4
     d[a:a + 4096] = bytes(4096)
     return bytes(d), a
 

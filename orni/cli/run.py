@@ -191,6 +191,7 @@ class Plan:
     window_s: tuple
     run_id: int = 0
     files: dict = field(default_factory=dict)
+    locks: list = field(default_factory=list)     # the run's domain and directory locks: held while it lives
 
 
 def _parse_p(items) -> dict:
@@ -305,14 +306,14 @@ def check_node_params(params: dict, given: dict, spec) -> None:
                 raise ConfigError(f"-p {bad}: node '{node}' {why}") from None
 
 
-def _domain(args) -> int:
+def _domain(args) -> tuple:
     """This run's ROS_DOMAIN_ID (kept if set, else a free one), its run lock, and what is already on
-    it (module docstring): ConfigError unless --allow-shared-domain."""
+    it (module docstring): (the id, the lock file or None), ConfigError unless --allow-shared-domain."""
     if not os.environ.get("ROS_DOMAIN_ID", "").strip():
         os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     dom = int(os.environ["ROS_DOMAIN_ID"])
     hint = ("set another ROS_DOMAIN_ID (or none: orni run then picks a free one), or pass --allow-shared-domain")
-    holder = claim_run_domain(dom)
+    lock, holder = claim_run_domain(dom)
     if holder is not None and not args.allow_shared_domain:
         raise ConfigError(f"ROS_DOMAIN_ID={dom}: another orni run (pid {holder or '?'}) uses this domain on this "
                           f"machine; {hint}")
@@ -323,12 +324,12 @@ def _domain(args) -> int:
     if names:
         _log(f"ROS_DOMAIN_ID={dom} already has {len(names)} node(s): {', '.join(names)}"
              + ("; going ahead (--allow-shared-domain): their run's messages are counted and ignored" if orni else ""))
-    return dom
+    return dom, lock
 
 
-def _run_dir(args, sc_name: str) -> Path:
+def _run_dir(args, sc_name: str) -> tuple:
     """The run directory, created exclusively (the next free name when two runs start in the same
-    second) and locked for the life of this process (``.orni-run.lock``)."""
+    second), and its lock (``.orni-run.lock``, held while the returned file is open)."""
     if args.output_dir:
         out = Path(args.output_dir)
         if out.exists() and any(out.iterdir()) and not (out / "params.yaml").exists():
@@ -357,11 +358,7 @@ def _run_dir(args, sc_name: str) -> Path:
     fh.truncate()
     fh.write(f"{os.getpid()}\n")
     fh.flush()
-    _RUN_DIR_LOCKS.append(fh)
-    return out
-
-
-_RUN_DIR_LOCKS: list = []
+    return out, fh
 
 
 def prepare(args) -> Plan:
@@ -395,8 +392,8 @@ def prepare(args) -> Plan:
     for n, kv in node_p.items():
         params[n].update(kv)
     check_node_params(params, node_p, spec)
-    _domain(args)
-    out = _run_dir(args, sc.name)
+    _dom, dom_lock = _domain(args)
+    out, dir_lock = _run_dir(args, sc.name)
     (out / "logs").mkdir(exist_ok=True)
     for stale in ("run.mcap", "run.rrd", "state.npz", "status.npz", "metrics.json"):
         (out / stale).unlink(missing_ok=True)
@@ -415,7 +412,7 @@ def prepare(args) -> Plan:
     window = make_pilot(spec.pilot.pilot, "run spec").window_s()
     return Plan(sc, src, out, record, view, pfile, spec_file, window, run_id,
                 {"mcap": out / "run.mcap", "rrd": out / "run.rrd", "state": out / "state.npz",
-                 "status": out / "status.npz"})
+                 "status": out / "status.npz"}, [lk for lk in (dom_lock, dir_lock) if lk is not None])
 
 
 def launch(plan: Plan, args) -> tuple:
