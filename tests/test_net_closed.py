@@ -311,8 +311,8 @@ def _peer_main(argv) -> int:
                 topics.add(t)
         if t_in is None and topics and got["states"] and sent_matched:
             t_in = time.monotonic() - t0
-        if stop_when_in and t_in is not None and sent_matched >= 100:
-            break
+        if stop_when_in and t_in is not None and sent_matched >= 100 and set(ORNI_TOPICS) <= topics:
+            break           # in: and every node of A seen (they are discovered one participant at a time)
     print("PEER " + json.dumps({"topics": sorted(topics), "states": got["states"], "tail_cmd_matched": max_matched,
                                 "sent_while_matched": sent_matched, "in_after_s": t_in,
                                 "window_s": time.monotonic() - t0}), flush=True)
@@ -386,7 +386,7 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
                     p.kill()
                     p.wait()
     plant_log = logs["plant"].read_text()
-    assert procs["plant"].returncode == 0, plant_log
+    assert procs["plant"].returncode == 130, plant_log      # stopped by the SIGINT above: 128 + 2
     meta, st = load_series(tmp_path / "state.npz")
     steps = len(st["step"])
     assert steps > 400, plant_log                        # A really ran: > 2 s at 200 Hz
@@ -403,8 +403,9 @@ def test_second_host_cannot_reach_the_stack(mode, netns_ok, tmp_path, ros_env, v
         assert ss_addrs == {"127.0.0.1"}, ss_addrs
         # shared memory carries the data between A's nodes: each step is a State, a /clock, a
         # ControllerStatus and a TailCommand (+ the pilot's commands); over UDP that would be more
-        # than 4 datagrams per step, but A's UDP (loopback: discovery only) saw far fewer
-        assert udp_in < steps / 4, (udp_in, steps)
+        # than 4 datagrams per step, but A's UDP (loopback: discovery only) saw far fewer -- about
+        # 0.15 a step since the profile announces every 0.5 s (61-77 in 8 s with 3 s, 305-372 now)
+        assert udp_in < steps, (udp_in, steps)
     else:
         assert "plant: DDS: OPEN (ORNI_DDS=open)" in plant_log
         assert set(ORNI_TOPICS) <= set(res["topics"]) and res["states"] > 0 and res["tail_cmd_matched"] >= 1, res
