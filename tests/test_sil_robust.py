@@ -232,7 +232,7 @@ def test_orni_nodes_on_the_domain_refuse_a_run(tmp_path, venv_prefix, ros_env):
 def test_two_runs_forced_onto_one_domain_stay_apart(tmp_path, venv_prefix, ros_env):
     """--allow-shared-domain: both runs on one domain at once; each node takes only its run's
     messages (run_id) and counts the other's, so each result is the batch run's, bit for bit."""
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
     from orni.launch import claim_domain_id
 
     sc = write_scenario(tmp_path, duration_s=2.0)

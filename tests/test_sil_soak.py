@@ -19,7 +19,7 @@ BUSY_LOOPS = 2
 
 
 def test_soak_20_runs_2_at_a_time_under_load_bit_identical(tmp_path, venv_prefix, ros_env):
-    from orni.episode import run_scenario
+    from orni.lanes import run_scenario
 
     sc = write_scenario(tmp_path, duration_s=2.0)
     S = run_scenario(sc).series
