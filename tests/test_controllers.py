@@ -256,3 +256,44 @@ def test_rate_p_runs_in_orni_sweep(outside, tmp_path):
     summary = json.loads(r.stdout)
     assert summary["samples"] == 2
     assert "python lane" in json.dumps(summary.get("engines", summary))
+
+
+def test_rate_p_runs_in_orni_run_bit_identical_to_orni_sim(outside, tmp_path, venv_prefix, ros_env, monkeypatch):
+    """The same outside controller in the ROS graph: `orni run` (lockstep, five nodes) with PYTHONPATH alone
+    gives the batch lane's numbers bit for bit."""
+    from sil_util import assert_bit_identical_to_batch, load_run, orni_run
+
+    d, _env = outside
+    sc = tmp_path / "rp_run.yaml"
+    sc.write_text(json.dumps({"controller": {"mode": "rate_p:RateP"}, "duration_s": 2.0, "pilot": DOUBLET}))
+    monkeypatch.syspath_prepend(str(d))
+    S = L.run_scenario(sc).series
+    env = {k: v for k, v in ros_env.items() if k != "ROS_DOMAIN_ID"}
+    env["PYTHONPATH"] = str(d)
+    r = orni_run(venv_prefix, [sc, "-o", tmp_path / "run", "--no-viewer", "--no-report", "--json"], env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    st, cs = load_run(tmp_path / "run")
+    assert_bit_identical_to_batch(S, st, cs)
+    assert np.max(np.abs(cs["pitch_rate_cmd_flu_radps"])) == 0.1
+
+
+def test_mrac_node_takes_an_outside_controller_by_parameter(outside, tmp_path, ros_env):
+    """`ros2 run orni_control mrac --ros-args -p mode:=rate_p:RateP` builds the outside controller; a bad
+    name is one line and exit 2."""
+    from sil_util import start, stop, wait_log
+
+    d, _env = outside
+    env = dict(ros_env, PYTHONPATH=str(d))
+    log = tmp_path / "mrac.log"
+    proc = start("orni_control", "mrac", {"mode": "rate_p:RateP"}, env, log)
+    try:
+        text = wait_log(log, "resolved parameters", proc, timeout_s=120)
+        line = text.split("resolved parameters")[1].splitlines()[0]
+        assert "mode=rate_p:RateP" in line and line.endswith("; controller RateP defaults"), line
+    finally:
+        assert stop(proc) in (0, 130)
+    bad = tmp_path / "bad.log"
+    proc = start("orni_control", "mrac", {"mode": "no_such_mod:Ctl"}, env, bad)
+    assert proc.wait(timeout=120) == 2
+    err = [ln for ln in bad.read_text().splitlines() if ln.strip()]
+    assert any("cannot import module 'no_such_mod'" in ln for ln in err) and "Traceback" not in bad.read_text(), err
