@@ -109,8 +109,11 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
             ax.legend(loc="upper right", fontsize=7)
     for ax in axes[2]:
         ax.set_xlabel("time (s)")
-    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=10)
-    fig.tight_layout()
+    head = title + (f"\n{note}" if note else "")
+    fig.suptitle(head, fontsize=10)
+    # fixed margins, not tight_layout: that draws the figure once more to measure it (0.6 of 1.2 s a figure)
+    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.955 - 0.022 * head.count("\n"),
+                        hspace=0.08, wspace=0.2)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=dpi)
