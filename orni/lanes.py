@@ -1,6 +1,9 @@
 """The lane engine: N closed-loop runs ("lanes") per call of ONE compiled loop (issue 14 part 4).
 
     from orni.lanes import run_lanes
+    from orni.runspec import resolve_run
+    from orni_sim.scenario import load_scenario
+    specs = [resolve_run(load_scenario(n)) for n in ("pi_nominal", "pd_nominal")]   # list[RunSpec]
     results = run_lanes(specs, lanes_per_call=64)                     # list[RunResult]: metrics, no series
     results = run_lanes(specs, lanes_per_call=8, metrics_only=False)  # ... and every series (orni sim's)
     results[0].metrics, .diverged, .divergence_time_s, .sim_time_s, .wall_time_s
