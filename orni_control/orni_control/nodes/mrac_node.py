@@ -25,8 +25,8 @@ from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
 from orni_sim.base.errors import OrniError
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested,
-                               wait_acked)
+from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, log_when_publishers_leave,
+                               run_node, stop_requested, wait_acked)
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
 from orni_control.core.lockstep import LockstepPairing
@@ -59,6 +59,7 @@ class MracNode(Node):
             self.log.set_layout(self.status_wire.names, self.status_wire.kinds)
         if not self.lockstep:
             self.sub_state = self.create_subscription(State, T.TOPIC_STATE, self._on_state, qos, raw=True)
+        self._plant_watch = log_when_publishers_leave(self, T.TOPIC_STATE, "the plant")
 
     def _warn_once(self, n: int, what: str) -> None:
         if n == 1:

@@ -32,7 +32,7 @@ from orni_msgs.msg import PilotCommand, State
 
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, run_node, wait_acked
+from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, log_when_publishers_leave, run_node, wait_acked
 from orni_sim.ros.wire import WirePublisher, WireReader, stamp_ns
 
 from orni_control.core.pilot import CommandSchedule, make_pilot
@@ -66,6 +66,7 @@ class PilotNode(Node):
         self.schedule = CommandSchedule(self.pilot, p["control_dt_s"], p["lookahead_steps"])
         self._anchor_warned = False
         self.sub = None
+        self._plant_watch = log_when_publishers_leave(self, T.TOPIC_STATE, "the plant")
         if p["timing"] == "lockstep":
             # /orni/state is subscribed only once the mrac and the recorders are matched on
             # /orni/pilot_cmd: the plant waits for this subscription, so nothing is missed

@@ -343,3 +343,21 @@ def cpu_s() -> float:
 
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
+
+
+def log_when_publishers_leave(node, topic: str, what: str, period_s: float = 1.0):
+    """A timer (every ``period_s`` s) that logs ONE line when ``topic``'s publishers, seen before, are all
+    gone -- for the mrac and the pilot: ``/orni/state``, the plant has ended its run -- and says that this
+    node keeps running until it is stopped (Ctrl-C; ``orni run`` stops every node itself).  A node
+    started by hand (``ros2 run``) is a ROS server: it does not exit with its peer."""
+    seen = [False]
+
+    def check():
+        n = node.count_publishers(topic)
+        if n:
+            seen[0] = True
+        elif seen[0]:
+            seen[0] = False
+            node.get_logger().info(f"{what} has ended (no publisher on {topic} any more); this node keeps "
+                                   f"running until stopped (Ctrl-C)")
+    return node.create_timer(period_s, check)
