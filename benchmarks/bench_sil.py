@@ -348,7 +348,7 @@ def main(argv=None) -> int:
     if not a.skip_rt:
         import yaml
 
-        from orni.scenario import resolve_scenario_path
+        from orni_sim.scenario import resolve_scenario_path
 
         raw = yaml.safe_load(resolve_scenario_path("default").read_text())
         raw["duration_s"] = float(a.rt_duration_s)

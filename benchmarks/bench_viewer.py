@@ -131,7 +131,7 @@ def main(argv=None) -> int:
 
     from orni.launch import claim_domain_id
     from proc_util import disable_rerun_analytics
-    from orni.scenario import resolve_scenario_path
+    from orni_sim.scenario import resolve_scenario_path
     from orni_sim.ros.env import ensure_ros_env
 
     env = dict(os.environ)                      # DDS: orni_sim.ros.network, by ensure_ros_env(env) below

@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     import yaml
 
     from orni.launch import claim_domain_id
-    from orni.scenario import resolve_scenario_path
+    from orni_sim.scenario import resolve_scenario_path
     from orni_sim.ros.env import ensure_ros_env
 
     ensure_ros_env()

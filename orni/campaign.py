@@ -31,7 +31,7 @@ from orni import verdicts as V
 from orni.executor import Progress, run_tasks
 from orni.lanes import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
-from orni.scenario import load_scenario
+from orni_sim.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
 from orni_control.core import registry
 from orni_control.core.specs import controller_mapping

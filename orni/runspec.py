@@ -35,11 +35,9 @@ from orni_sim.base.configio import load_yaml
 from orni_sim.episode import PlantSpec
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import Aircraft
-from orni_sim.scenario import Scenario
+from orni_sim.scenario import Scenario, load_scenario  # tests patch load_scenario: no second parse
 
 from orni_control.core.specs import ControllerSpec, PilotSpec
-
-from orni.scenario import load_scenario  # noqa: F401 (tests patch it: no second parse)
 
 SPEC_VERSION = 1
 
@@ -84,7 +82,7 @@ def resolve_run(scenario, *, aircraft: "Aircraft | None" = None, aircraft_source
     plant = PlantSpec.from_scenario(sc, aircraft_source, aircraft_overrides, physics_dt_s, substeps, aircraft=aircraft)
     ctrl = ControllerSpec.from_scenario(sc, plant.control_dt_s, controller_overrides, aircraft_source,
                                         aircraft_overrides)
-    pilot = PilotSpec(pilot=dict(sc.pilot), control_dt_s=plant.control_dt_s, duration_s=float(sc.duration_s))
+    pilot = PilotSpec.from_scenario(sc, plant.control_dt_s)
     return RunSpec(name=sc.name, description=sc.description, scenario=sc.to_dict(), plant=plant,
                    controller=ctrl, pilot=pilot)
 

@@ -11,7 +11,7 @@ import numpy as np
 from orni_sim.ros import frames
 
 from orni.lanes import run_scenario
-from orni.scenario import load_scenario
+from orni_sim.scenario import load_scenario
 from orni_control.core.controller import controller_input_from_model
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,7 +7,7 @@ end below 0.005 rad (measured 0.028 max, 2e-4 at 20 s when tuned at the level tr
 import numpy as np
 
 from orni.lanes import run_scenario
-from orni.scenario import parse_scenario
+from orni_sim.scenario import parse_scenario
 
 
 def _run(enabled):

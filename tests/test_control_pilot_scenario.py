@@ -9,7 +9,7 @@ import pytest
 
 from orni_sim.base.errors import ConfigError
 
-from orni.scenario import list_scenarios, load_scenario, parse_scenario
+from orni_sim.scenario import list_scenarios, load_scenario, parse_scenario
 from orni_control.core.mrac import load_controller_config
 from orni_control.core.pilot import Doublet, Ramp, Step, TimeSeries
 

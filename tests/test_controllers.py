@@ -32,7 +32,7 @@ from orni_control.core.mrac import MRAC  # noqa: E402
 
 from orni import lanes as L  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402
-from orni.scenario import parse_scenario  # noqa: E402
+from orni_sim.scenario import parse_scenario  # noqa: E402
 
 from test_lanes import _same_series, sil_loop  # noqa: E402
 

@@ -49,7 +49,7 @@ from orni.lanes import run_scenario  # noqa: E402
 from orni.metrics import METRIC_SERIES, compute_metrics  # noqa: E402
 from orni.results import SERIES_UNITS  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402
-from orni.scenario import parse_scenario  # noqa: E402
+from orni_sim.scenario import parse_scenario  # noqa: E402
 
 DOUBLET = {"type": "doublet", "amplitude_radps": 0.1, "start_s": 1.0, "half_duration_s": 0.75}
 REPO = Path(__file__).resolve().parents[1]

@@ -73,7 +73,7 @@ def library_chunks(path: Path) -> list:
 def batch(tmp_path_factory):
     from orni.lanes import run_scenario
     from orni.recording.from_batch import write_batch_recording
-    from orni.scenario import resolve_scenario_path
+    from orni_sim.scenario import resolve_scenario_path
 
     d = tmp_path_factory.mktemp("damage")
     res = run_scenario("default")

@@ -103,7 +103,7 @@ def test_batch_run_as_recording_reports_batch_metrics(tmp_path):
 
     from orni.lanes import run_scenario
     from orni.recording.from_batch import write_batch_recording
-    from orni.scenario import resolve_scenario_path
+    from orni_sim.scenario import resolve_scenario_path
 
     env = isolated_env(tmp_path)
     res = run_scenario("default")

@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x 0.5 (50 % modelling error), ABC off.  Thesis Fig 58.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_half
 description: "PD, Cm_alpha x 0.5 (50 % modelling error), ABC off"
 case: cma_half
 thesis:

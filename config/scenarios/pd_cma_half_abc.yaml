@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x 0.5 (50 % modelling error), ABC on.  Thesis Figs 59-60.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_half_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_half_abc
 description: "PD, Cm_alpha x 0.5 (50 % modelling error), ABC on"
 case: cma_half
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x -0.5 (unstable, 50 %), ABC off.  Thesis Fig 64.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_neg_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_neg_half
 description: "PD, Cm_alpha x -0.5 (unstable, 50 %), ABC off"
 case: cma_neg_half
 thesis:

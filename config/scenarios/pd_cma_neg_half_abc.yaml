@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x -0.5 (unstable, 50 %), ABC on.  Thesis Figs 65-66.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_neg_half_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_neg_half_abc
 description: "PD, Cm_alpha x -0.5 (unstable, 50 %), ABC on"
 case: cma_neg_half
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x -1 (unstable, 100 %), ABC off.  Thesis Fig 67.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_neg_one
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_neg_one
 description: "PD, Cm_alpha x -1 (unstable, 100 %), ABC off"
 case: cma_neg_one
 thesis:

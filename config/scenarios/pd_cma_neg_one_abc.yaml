@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha x -1 (unstable, 100 %), ABC on.  Thesis Figs 68-69.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_neg_one_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_neg_one_abc
 description: "PD, Cm_alpha x -1 (unstable, 100 %), ABC on"
 case: cma_neg_one
 thesis:

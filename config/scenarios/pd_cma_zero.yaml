@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha = 0, ABC off.  Thesis Fig 61.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_zero
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_zero
 description: "PD, Cm_alpha = 0, ABC off"
 case: cma_zero
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, Cm_alpha = 0, ABC on.  Thesis Figs 62-63.
-# Schema: orni/scenario.py.  Run: orni sim pd_cma_zero_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_cma_zero_abc
 description: "PD, Cm_alpha = 0, ABC on"
 case: cma_zero
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, nominal (no failure), ABC off.  Thesis Figs 56-57.
-# Schema: orni/scenario.py.  Run: orni sim pd_nominal
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_nominal
 description: "PD, nominal (no failure), ABC off"
 case: nominal
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, nominal (no failure), ABC on.  Thesis -.
-# Schema: orni/scenario.py.  Run: orni sim pd_nominal_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_nominal_abc
 description: "PD, nominal (no failure), ABC on"
 case: nominal
 thesis:

@@ -1,5 +1,5 @@
 # PD controller, 50 % tail effectiveness, ABC off.  Thesis (no figure).
-# Schema: orni/scenario.py.  Run: orni sim pd_tail_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_tail_half
 description: "PD, 50 % tail effectiveness, ABC off"
 case: tail_half
 thesis:

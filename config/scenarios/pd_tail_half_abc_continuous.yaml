@@ -1,5 +1,5 @@
 # PD controller, 50 % tail effectiveness, ABC on.  Thesis Figs 74-75.
-# Schema: orni/scenario.py.  Run: orni sim pd_tail_half_abc_continuous
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pd_tail_half_abc_continuous
 description: "PD, 50 % tail effectiveness, ABC on, CONTINUOUS ABC update (sensitivity, not the thesis reading)"
 case: sensitivity
 controller:

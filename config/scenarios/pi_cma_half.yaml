@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha x 0.5 (50 % modelling error), ABC off.  Thesis Figs 42-43.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_half
 description: "PI, Cm_alpha x 0.5 (50 % modelling error), ABC off"
 case: cma_half
 thesis:

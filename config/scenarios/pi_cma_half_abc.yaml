@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha x 0.5 (50 % modelling error), ABC on.  Thesis Figs 44-46.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_half_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_half_abc
 description: "PI, Cm_alpha x 0.5 (50 % modelling error), ABC on"
 case: cma_half
 thesis:

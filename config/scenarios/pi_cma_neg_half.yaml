@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha x -0.5 (unstable, 50 %), ABC off.  Thesis Fig 50.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_neg_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_neg_half
 description: "PI, Cm_alpha x -0.5 (unstable, 50 %), ABC off"
 case: cma_neg_half
 thesis:

@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha x -0.5 (unstable, 50 %), ABC on.  Thesis Figs 51-52.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_neg_half_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_neg_half_abc
 description: "PI, Cm_alpha x -0.5 (unstable, 50 %), ABC on"
 case: cma_neg_half
 thesis:

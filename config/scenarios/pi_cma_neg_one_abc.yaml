@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha x -1 (unstable, 100 %), ABC on.  Thesis Figs 54-55.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_neg_one_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_neg_one_abc
 description: "PI, Cm_alpha x -1 (unstable, 100 %), ABC on"
 case: cma_neg_one
 thesis:

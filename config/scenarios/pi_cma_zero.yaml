@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha = 0, ABC off.  Thesis Fig 47.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_zero
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_zero
 description: "PI, Cm_alpha = 0, ABC off"
 case: cma_zero
 thesis:

@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha = 0, ABC on.  Thesis Figs 48-49.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_zero_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_zero_abc
 description: "PI, Cm_alpha = 0, ABC on"
 case: cma_zero
 thesis:

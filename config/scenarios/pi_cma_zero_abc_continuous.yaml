@@ -1,5 +1,5 @@
 # PI controller, Cm_alpha = 0, ABC on.  Thesis Figs 48-49.
-# Schema: orni/scenario.py.  Run: orni sim pi_cma_zero_abc_continuous
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_cma_zero_abc_continuous
 description: "PI, Cm_alpha = 0, ABC on, CONTINUOUS ABC update (sensitivity, not the thesis reading)"
 case: sensitivity
 controller:

@@ -1,5 +1,5 @@
 # PI controller, nominal (no failure), ABC off.  Thesis Figs 40-41.
-# Schema: orni/scenario.py.  Run: orni sim pi_nominal
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_nominal
 description: "PI, nominal (no failure), ABC off"
 case: nominal
 thesis:

@@ -1,5 +1,5 @@
 # PI controller, nominal (no failure), ABC on.  Thesis -.
-# Schema: orni/scenario.py.  Run: orni sim pi_nominal_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_nominal_abc
 description: "PI, nominal (no failure), ABC on"
 case: nominal
 thesis:

@@ -1,5 +1,5 @@
 # PI controller, 50 % tail effectiveness, ABC off.  Thesis Figs 70-71.
-# Schema: orni/scenario.py.  Run: orni sim pi_tail_half
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_tail_half
 description: "PI, 50 % tail effectiveness, ABC off"
 case: tail_half
 thesis:

@@ -1,5 +1,5 @@
 # PI controller, 50 % tail effectiveness, ABC on.  Thesis Figs 72-73.
-# Schema: orni/scenario.py.  Run: orni sim pi_tail_half_abc
+# Schema: orni_sim/orni_sim/scenario.py.  Run: orni sim pi_tail_half_abc
 description: "PI, 50 % tail effectiveness, ABC on"
 case: tail_half
 thesis:

@@ -6,7 +6,7 @@ import json
 import sys
 
 from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
-from orni.scenario import load_scenario
+from orni_sim.scenario import load_scenario
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.trim import TRIM_MODES
 

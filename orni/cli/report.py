@@ -28,7 +28,8 @@ from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, orni_metadata,
 from orni.recording.mcap_writer import RecordingError
 from orni.recording.recover import recovery_info
 from orni.report import plot_run
-from orni.scenario import make_pilot, parse_scenario
+from orni_control.core.pilot import make_pilot
+from orni_sim.scenario import parse_scenario
 from orni_sim.ros import frames
 
 

@@ -83,7 +83,8 @@ from orni.recording.mcap_reader import (STATE_TOPIC, STATUS_TOPIC, DamagedRecord
                                         to_series)
 from orni.report import plot_run
 from orni.runspec import resolve_run
-from orni.scenario import load_scenario, make_pilot, parse_scenario, resolve_scenario_path
+from orni_control.core.pilot import make_pilot
+from orni_sim.scenario import load_scenario, parse_scenario, resolve_scenario_path
 
 #: exit status of ``orni run``, by cause (module docstring)
 EXIT_STATUS = {"ok": 0, "node failed": 1, "bad input": 2, "recording damaged": 2, "failsafe": 3,

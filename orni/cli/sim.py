@@ -8,7 +8,7 @@ import sys
 from orni.lanes import run_scenario
 from orni.metrics import format_metric
 from orni.report import plot_run
-from orni.scenario import load_scenario
+from orni_sim.scenario import load_scenario
 from orni_sim.base.errors import ConfigError
 
 

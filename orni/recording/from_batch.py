@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from orni.lanes import run_scenario
 from orni.recording import ORNI_TOPICS
 from orni.recording.mcap_writer import RecordingWriter
-from orni.scenario import resolve_scenario_path
+from orni_sim.scenario import resolve_scenario_path
 from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
 from orni_sim.base.errors import OrniError
 from orni_sim.ros import frames

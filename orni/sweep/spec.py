@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from orni.runspec import RunSpec, resolve_run
-from orni.scenario import parse_scenario, resolve_scenario_path
+from orni_sim.scenario import parse_scenario, resolve_scenario_path
 from orni_control.core.registry import names as controller_names
 from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import Validator, deep_merge, load_yaml

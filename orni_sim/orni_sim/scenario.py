@@ -2,8 +2,8 @@
 
 This is data only (no controller or pilot objects), so that every layer -- the plant node
 included -- can read a scenario.  The pilot object is built by
-``orni_control.core.pilot.make_pilot(sc.pilot)``; ``orni.scenario`` wraps this module and
-also validates a CSV pilot file at load.
+``orni_control.core.pilot.make_pilot(sc.pilot)``; a CSV pilot's file is read when the run is
+resolved (``orni_control.core.specs.PilotSpec.from_scenario``, called by ``orni.runspec.resolve_run``).
 
 A scenario fixes everything a closed-loop run needs.  Keys (units in the names)::
 

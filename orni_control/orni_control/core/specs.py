@@ -128,6 +128,14 @@ class PilotSpec:
     def n_steps(self) -> "int | None":
         return int(round(self.duration_s / self.control_dt_s)) if self.duration_s > 0 else None
 
+    @classmethod
+    def from_scenario(cls, sc: Scenario, control_dt_s: float) -> "PilotSpec":
+        """The scenario's pilot at the run's control step; a CSV pilot's file is read now, so a missing
+        or malformed file is a one-line ConfigError before anything runs."""
+        if sc.pilot.get("type") == "csv":
+            make_pilot(sc.pilot, sc.source)
+        return cls(pilot=dict(sc.pilot), control_dt_s=float(control_dt_s), duration_s=float(sc.duration_s))
+
     def build(self):
         return make_pilot(self.pilot, "run spec")
 
