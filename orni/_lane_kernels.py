@@ -1,7 +1,7 @@
 """THE closed loop of a batch run, compiled: N lanes (scenarios) per call (``orni.lanes`` drives it).
 
 Per lane and control step k (t_k accumulated as the plant accumulates it), exactly the loop
-``orni_sim.episode.PlantEpisode`` + the mrac node + the pilot node run in lockstep:
+``orni_sim.plant_run.PlantEpisode`` + the mrac node + the pilot node run in lockstep:
 
 1. the failures due at t_k (``_episode_kernels.failure_due``; NaN = leave that scale unchanged);
 2. the controller's view of state k: every value through its ROS field and back

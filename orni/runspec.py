@@ -18,7 +18,7 @@ One way to set each value, in this override order (later wins):
    plant:physics_dt_s:=...``.
 
 A spec has three parts, each built in its own layer and each the only input of its side of the loop:
-``plant`` (:class:`orni_sim.episode.PlantSpec` -> PlantEpisode), ``controller``
+``plant`` (:class:`orni_sim.plant_run.PlantSpec` -> PlantEpisode), ``controller``
 (:class:`orni_control.core.specs.ControllerSpec` -> MRAC) and ``pilot`` (``PilotSpec`` -> the pilot).
 The batch runner (``orni.lanes.run_lane``) and the three nodes build from the same spec file, so
 no node parses the scenario or the configs again (tests/test_runspec.py).
@@ -32,7 +32,7 @@ from pathlib import Path
 import yaml
 
 from orni_sim.base.configio import load_yaml
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import Aircraft
 from orni_sim.scenario import Scenario, load_scenario  # tests patch load_scenario: no second parse

@@ -9,7 +9,7 @@
   in any grouping;
 * ``metrics_only`` gives the same metrics without series;
 * the python fallback (the same kernel code as plain Python) gives the compiled bits;
-* the command gate rejects and holds exactly as ``orni_sim.episode.CommandGate``;
+* the command gate rejects and holds exactly as ``orni_sim.plant_run.CommandGate``;
 * the controller and lane kernels are one source (the plain form is the compiled kernels' code).
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ ensure_ros_env()
 
 from orni_sim.base import kernelkit  # noqa: E402
 from orni_sim.base.errors import ConfigError  # noqa: E402
-from orni_sim.episode import CommandGate, StepResult, TailLimits  # noqa: E402
+from orni_sim.plant_run import CommandGate, StepResult, TailLimits  # noqa: E402
 from orni_sim.model.kernels import episode as EK  # noqa: E402
 from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402

@@ -146,7 +146,7 @@ def test_oracles_stay_in_the_tests():
 PACKAGES = {"orni_sim": ROOT / "orni_sim" / "orni_sim", "orni_control": ROOT / "orni_control" / "orni_control",
             "orni": ROOT / "orni"}
 #: bottom (0) to top: a module may import its own unit and the units below it, never above
-LAYERS = {"orni_sim.base": 0, "orni_sim.model": 1, "orni_sim.scenario": 2, "orni_sim.ros": 2, "orni_sim.episode": 3,
+LAYERS = {"orni_sim.base": 0, "orni_sim.model": 1, "orni_sim.scenario": 2, "orni_sim.ros": 2, "orni_sim.plant_run": 3,
           "orni_sim.nodes": 4, "orni_control.core": 5, "orni_control.nodes": 6, "orni": 7}
 _PROJECT = {"orni", "orni_sim", "orni_control"}
 

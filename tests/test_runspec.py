@@ -9,7 +9,7 @@ import pytest
 import orni.runspec as R
 from orni_sim.ros import frames
 from orni_sim.ros.env import ensure_ros_env
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.base.errors import ConfigError
 from orni_control.core import mrac as mrac_mod
 from orni_control.core.controller import controller_input_from_model

@@ -1,7 +1,7 @@
 """The controller side of a lockstep run: which State to answer, with which pilot command, and when
 to give up waiting -- plain Python, no rclpy, no clock (the caller passes the wall time ``now_s``).
 
-It is the mrac node's counterpart of the plant's :class:`orni_sim.episode.CommandGate`: the node
+It is the mrac node's counterpart of the plant's :class:`orni_sim.plant_run.CommandGate`: the node
 (:mod:`orni_control.nodes.mrac_node`) converts messages, keeps time and calls the controller; the
 pairing rules are here, unit-tested without ROS (tests/test_lockstep_pairing.py).
 

@@ -34,7 +34,7 @@ from dataclasses import fields, is_dataclass
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Rates, load_scenario
 

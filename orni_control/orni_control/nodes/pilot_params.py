@@ -32,7 +32,7 @@ from orni_control.core.specs import PilotSpec
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import as_mapping, bounds
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import DoubletPilot, RampPilot, load_scenario
 

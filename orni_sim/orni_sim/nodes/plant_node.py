@@ -3,7 +3,7 @@
 Publishes ``/orni/state`` and ``/clock`` once per control step, subscribes ``/orni/tail_cmd``, serves
 ``/orni/plant/set_failure`` (QoS :mod:`orni_sim.ros.topics`).  It converts messages, keeps time and
 calls the core: the step, the failure schedule, the command gate with its failsafe, divergence and
-the end of the run are :class:`orni_sim.episode.PlantEpisode` -- the object the batch runner drives --
+the end of the run are :class:`orni_sim.plant_run.PlantEpisode` -- the object the batch runner drives --
 built from the run spec or the scenario parameters (:mod:`orni_sim.nodes.plant_params`, the
 parameter table).  Every state goes out through ``frames.plant_output_to_ros``: a lockstep run
 publishes bit for bit the states ``orni sim`` computes.  Tail commands of another run (``run_id``)
@@ -38,7 +38,7 @@ from rosgraph_msgs.msg import Clock
 from orni_msgs.msg import State, TailCommand
 from orni_msgs.srv import SetFailure
 
-from orni_sim.episode import Offer, StepResult
+from orni_sim.plant_run import Offer, StepResult
 from orni_sim.nodes.plant_params import PARAMETERS, plant_run, resolve
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T

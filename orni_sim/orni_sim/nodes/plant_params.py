@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
-from orni_sim.episode import FailsafePolicy, PlantSpec, TailLimits
+from orni_sim.plant_run import FailsafePolicy, PlantSpec, TailLimits
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Failure, Rates, load_scenario

@@ -1,11 +1,11 @@
-"""The plant side of an episode without ROS (orni_sim.episode): failure schedule, command gate,
+"""The plant side of an episode without ROS (orni_sim.plant_run): failure schedule, command gate,
 failsafe entry and exit, rejected commands, divergence, end of scenario."""
 import math
 
 import pytest
 
 from orni_sim.ros.env import ensure_ros_env
-from orni_sim.episode import (EXIT_FAILSAFE, CommandGate, FailsafePolicy, FailureSchedule, Offer, PlantEpisode,
+from orni_sim.plant_run import (EXIT_FAILSAFE, CommandGate, FailsafePolicy, FailureSchedule, Offer, PlantEpisode,
                               StepResult, TailLimits)
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import load_aircraft
@@ -166,7 +166,7 @@ def test_set_failure_request_checked():
     a value not finite or outside [-10, 10] refused with one line naming it, nothing requested."""
     import math
 
-    from orni_sim.episode import FailureSchedule
+    from orni_sim.plant_run import FailureSchedule
 
     fs = FailureSchedule()
     assert fs.request_checked((0.5, 1.0), False, math.nan, 0.7) == ((0.5, 0.7), "") and fs.requested == (0.5, 0.7)

@@ -1,10 +1,11 @@
-"""The plant side of an episode: the step, its failure schedule, the command gate with the failsafe
-state machine, divergence and the end of the run -- plain Python, no rclpy, no clocks.
+"""The plant side of a run: its resolved input (:class:`PlantSpec`), the failure schedule, the command
+gate with the failsafe state machine, divergence and the end of the run, driven step by step by
+:class:`PlantEpisode` -- plain Python, no rclpy, no clocks.
 
 The batch runner (``orni.lanes``) and the plant node (``orni_sim.nodes.plant_node``) both
 drive a :class:`PlantEpisode`; the node adds only what a ROS graph needs (messages, wall-clock
 deadlines, statistics).  The node tells the gate *that* a deadline passed (:meth:`CommandGate.missed`);
-the gate never reads a clock, so every rule here is unit-tested without ROS (tests/test_episode.py).
+the gate never reads a clock, so every rule here is unit-tested without ROS (tests/test_plant_run.py).
 
 Per control step k (t_k = k dt; thesis units, FRD)::
 
