@@ -51,9 +51,9 @@ from orni_sim.model import kernels as SK  # noqa: E402
 from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 
-from orni_control.core import _kernels as CK  # noqa: E402
+from orni_control.core import kernels as CK  # noqa: E402
 
-from orni import _lane_kernels as LK  # noqa: E402
+from orni import lane_kernels as LK  # noqa: E402
 from orni import lanes as L  # noqa: E402
 from orni.campaign import matrix_scenarios  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402

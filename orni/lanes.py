@@ -8,7 +8,7 @@
 Each lane is a :class:`orni.runspec.RunSpec`: lanes may differ in any value of it (aircraft mass,
 inertia, cg, tail limits, trim mode ...; controller mode, gains, adaptation, every option; failures;
 pilot; duration; initial condition; physics step and substeps).  The per-step loop is
-``orni._lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
+``orni.lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
 divergence check, all compiled, every equation the one implementation in its kernel module); this
 module packs the lanes, calls it, and computes ``orni.metrics.compute_metrics`` per lane in Python.
 ``orni sim`` / :func:`run_scenario` and every campaign run are one lane of it, so there is one loop; a lane is bit-identical to the SIL graph in lockstep (the controller
@@ -52,18 +52,18 @@ from orni_control.core.pid import PDController, PIController
 from orni_control.core.pilot import TimeSeries
 from orni_control.core.reference_model import ReferenceModel
 
-from orni import _lane_kernels as LK
+from orni import lane_kernels as LK
 from orni.metrics import METRIC_SERIES, compute_metrics
 from orni.results import SERIES_UNITS, RunResult
 from orni.runspec import resolve_run
 
 SERIES_KEYS = tuple(SERIES_UNITS)
 #: which engine this module is (``orni sweep`` and benchmarks/bench_sweep.py record it)
-ENGINE = "compiled: orni._lane_kernels.run_lanes (numba; the same code as plain Python without it)"
+ENGINE = "compiled: orni.lane_kernels.run_lanes (numba; the same code as plain Python without it)"
 #: how a lane ran (``RunResult.meta["engine"]``): its controller's compiled step in the compiled loop, or
 #: a controller without one as a Python lane (the same loop as plain Python, the flight model compiled)
 ENGINES = {"compiled": "compiled lane", "python": "python lane"}
-assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
+assert len(SERIES_KEYS) == LK.N_SERIES, "orni.lane_kernels._record must follow SERIES_UNITS"
 
 DEFAULT_LANES_PER_CALL = 64
 

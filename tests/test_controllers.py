@@ -23,7 +23,7 @@ from orni_sim.model.aircraft import load_aircraft  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 
-from orni_control.core import _kernels as CK  # noqa: E402
+from orni_control.core import kernels as CK  # noqa: E402
 from orni_control.core import registry  # noqa: E402
 from orni_control.core.controller import (INPUT, STATUS, ControllerStatus, controller_input_from_model,  # noqa: E402
                                           input_from_array, pack_input)

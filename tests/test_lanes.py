@@ -39,11 +39,11 @@ from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
 
-from orni_control.core import _kernels as CK  # noqa: E402
+from orni_control.core import kernels as CK  # noqa: E402
 from orni_control.core.controller import controller_input_from_model  # noqa: E402
 from orni_control.core.pilot import CommandSchedule  # noqa: E402
 
-from orni import _lane_kernels as LK  # noqa: E402
+from orni import lane_kernels as LK  # noqa: E402
 from orni import lanes as L  # noqa: E402
 from orni.lanes import run_scenario  # noqa: E402
 from orni.metrics import METRIC_SERIES, compute_metrics  # noqa: E402
@@ -254,8 +254,8 @@ _NO_NUMBA_RUN = textwrap.dedent("""
     import dataclasses, hashlib, json
     import numpy as np
     from orni_sim.base import kernelkit
-    from orni_control.core import _kernels as CK
-    from orni import _lane_kernels as LK
+    from orni_control.core import kernels as CK
+    from orni import lane_kernels as LK
     from orni.lanes import run_lanes
     from orni.runspec import resolve_run
     assert kernelkit.NUMBA_ERROR and not hasattr(CK.mrac_step, "py_func") and not hasattr(LK.run_lane, "py_func")

@@ -485,7 +485,7 @@ def kernels_key(venv: Path) -> str:
     model = ROOT / "orni_sim" / "orni_sim" / "model"
     base = ROOT / "orni_sim" / "orni_sim" / "base"
     files = sorted(model.rglob("*.py")) + [base / "kernelkit.py", base / "layout.py",
-                                           ROOT / "orni" / "_lane_kernels.py"]
+                                           ROOT / "orni" / "lane_kernels.py"]
     files += sorted((ROOT / "orni_control" / "orni_control" / "core").glob("*.py"))
     return hash_files([f for f in files if f.is_file()], extra=lock_key(venv))
 

@@ -21,7 +21,7 @@ Optional robustness extras, ALL OFF by default so that the thesis runs reproduce
 * anti-windup ``anti_windup`` (bool): while the tail command is saturated (angle or
   rate), adaptation that would push further into the saturation is frozen.
 
-The step is the kernel ``_kernels.abc_step`` (one source with the compiled MRAC step).
+The step is the kernel ``kernels.abc_step`` (one source with the compiled MRAC step).
 """
 from __future__ import annotations
 
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
-from orni_control.core import _kernels as K
-from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core import kernels as K
+from orni_control.core.kernels import StateSlots, kernels_for
 
 ERROR_SIGNALS = ("desired", "pseudo_control")
 UPDATES = ("continuous", "discrete")

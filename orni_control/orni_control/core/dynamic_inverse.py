@@ -46,7 +46,7 @@ then angle [min, max].  Flags ``rate_limited`` and ``saturated``; ``saturation_d
 is +1 / -1 when the angle (or rate) limit held the command below / above what the inverse
 asked for, 0 otherwise (used by the optional anti-windup).
 
-The equations are the kernels ``_kernels.inverse_solve`` and ``_kernels.rigid_inertia_terms`` (one
+The equations are the kernels ``kernels.inverse_solve`` and ``kernels.rigid_inertia_terms`` (one
 source with the compiled MRAC step); this class derives their parameter block once
 (:func:`inverse_params`) and keeps the previous sample (its state).
 """
@@ -61,8 +61,8 @@ from orni_sim.model import kernels as _sk
 from orni_sim.model import tail as tail_model
 from orni_sim.model.dynamics import FlightDynamics
 
-from orni_control.core import _kernels as K
-from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core import kernels as K
+from orni_control.core.kernels import StateSlots, kernels_for
 from orni_control.core.controller import pack_input
 
 
@@ -115,7 +115,7 @@ def uses_multibody(aircraft, config: InverseConfig) -> bool:
 
 
 def inverse_params(aircraft, config: InverseConfig) -> np.ndarray:
-    """The inverse's parameter block (``_kernels.INV_PARAMS``) of a RESOLVED config and the nominal aircraft."""
+    """The inverse's parameter block (``kernels.INV_PARAMS``) of a RESOLVED config and the nominal aircraft."""
     m = aircraft.mass
     Ib, Iw = m.body_inertia_slug_ft2, m.wing_inertia_slug_ft2
     hp, hs, mw = m.hinge_port_ft, m.hinge_stbd_ft, m.wing_slug

@@ -33,7 +33,7 @@ from orni_sim.base.schema import as_mapping, param, section
 from orni_sim.model import kernels as _sk
 from orni_sim.model.backend import kernels as _physics_kernels, resolve_backend
 
-from orni_control.core import _kernels as K
+from orni_control.core import kernels as K
 from orni_control.core import controller as _controller
 from orni_control.core.adaptive_bias import ABCConfig, AdaptiveBiasCorrector
 from orni_control.core.controller import STEP_SIGNATURE, Controller, ControllerCommand, command_from_status, pack_input

@@ -6,7 +6,7 @@ clipped to +-roll_limit_rad (flag ``saturated``; the integrator is frozen while
 saturated in the direction of the error: clamping anti-windup).  The thesis auto-tuned
 this PI in Simulink and gives no gains; the (signed) gains come from
 config/control_*.yaml, where the tuning procedure and the measured response are recorded.
-The step is the kernel ``_kernels.lateral_step`` (one source with the compiled MRAC step).
+The step is the kernel ``kernels.lateral_step`` (one source with the compiled MRAC step).
 """
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
-from orni_control.core import _kernels as K
-from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core import kernels as K
+from orni_control.core.kernels import StateSlots, kernels_for
 
 
 @dataclass(frozen=True, kw_only=True)

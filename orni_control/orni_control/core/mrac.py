@@ -38,7 +38,7 @@ The input is a ``controller.ControllerInput`` built by ``controller.controller_i
 from whatever ``orni_sim.ros.frames.ros_to_model()`` reconstructs from a State message, so
 the batch runner and the SIL mrac node feed the controller identical numbers.
 
-One source: the step is the kernel ``_kernels.mrac_step`` (compiled by numba, or the same code as
+One source: the step is the kernel ``kernels.mrac_step`` (compiled by numba, or the same code as
 plain Python), on the parameter vector :func:`pack_controller` builds -- the ONE place that reads the
 fields of a :class:`ControllerConfig` -- and a state vector the parts' attributes are views of.  The
 lane engine (``orni.lanes``) runs the same kernel for every lane.
@@ -55,7 +55,7 @@ from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_file
 from orni_sim.base.schema import as_mapping, load, param, section
 
-from orni_control.core import _kernels as K
+from orni_control.core import kernels as K
 from orni_control.core.adaptive_bias import ABCConfig, AdaptiveBiasCorrector
 from orni_control.core.controller import (Controller, ControllerCommand, ControllerInput, command_from_status,
                                           pack_input)
@@ -158,7 +158,7 @@ def config_from_mapping(raw: dict, source: str = "controller config", *,
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class ControllerParts:
-    """The MRAC's parts built from a config, and its parameter vector (``_kernels.CP_*``)."""
+    """The MRAC's parts built from a config, and its parameter vector (``kernels.CP_*``)."""
     mode: str
     ref: ReferenceModel
     pid: "PIController | PDController"
@@ -171,7 +171,7 @@ class ControllerParts:
 def pack_controller(config: ControllerConfig, aircraft, dt_s: float, backend: "str | None" = None) -> ControllerParts:
     """THE one place that reads the fields of a ControllerConfig: builds the parts (reference model,
     PI or PD, ABC, dynamic inverse, lateral PI) and packs their parameter blocks into ``cp`` by name
-    (``_kernels.MRAC_PARAMS``)."""
+    (``kernels.MRAC_PARAMS``)."""
     c = config
     dt = float(dt_s)
     ref = ReferenceModel(c.reference_model.omega_m_radps, dt, backend=backend)
@@ -202,7 +202,7 @@ def pack_controller(config: ControllerConfig, aircraft, dt_s: float, backend: "s
 class MRAC(Controller):
     """The pitch-rate MRAC with lateral sideslip hold.  Deterministic: same inputs -> same outputs.
 
-    ``update`` is one call of the kernel ``_kernels.mrac_step``; the parts (``ref``, ``pid``, ``abc``,
+    ``update`` is one call of the kernel ``kernels.mrac_step``; the parts (``ref``, ``pid``, ``abc``,
     ``inverse``, ``lateral``) show its state (their state attributes are views of the MRAC's state
     vector).  Their gains are fixed at construction (they are packed once).  ``backend``: numba |
     python (``orni_sim.model.backend``; default ``$ORNI_BACKEND`` or numba).
@@ -210,7 +210,7 @@ class MRAC(Controller):
 
     Config = None                      # set below (ControllerConfig)
     config_file = "control_{name}.yaml"
-    step_kernel = None                 # set below (_kernels.mrac_step)
+    step_kernel = None                 # set below (kernels.mrac_step)
     supports_adaptation = True
 
     def __init__(self, config: "ControllerConfig", aircraft, dt_s: float, *, backend: "str | None" = None):
@@ -269,7 +269,7 @@ class MRAC(Controller):
 
     def kernel_arrays(self) -> tuple:
         """Copies of (cp, cs, Pc): the parameters, the current state and the nominal flight-model vector,
-        as ``_kernels.mrac_step`` takes them (the lane engine packs a lane from these)."""
+        as ``kernels.mrac_step`` takes them (the lane engine packs a lane from these)."""
         return self._cp.copy(), self._cs.copy(), self._Pc.copy()
 
     @property

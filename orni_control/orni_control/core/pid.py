@@ -39,7 +39,7 @@ For the first two the derivative then passes a first-order low-pass filter with 
 y[k] = b y[k-1] + (1 - b) x[k], b = exp(-2 pi f_c dt).  With the one-step delay the
 filtered loop is stable while b > (Kd - 1)/(Kd + 1), i.e. f_c < ~68 Hz at dt = 5 ms.
 
-The steps are the kernels ``_kernels.pi_step`` and ``_kernels.pd_step`` (one source with the compiled
+The steps are the kernels ``kernels.pi_step`` and ``kernels.pd_step`` (one source with the compiled
 MRAC step); these classes hold the gains and their state (a view of the MRAC's state array when
 they are its parts).
 """
@@ -50,10 +50,10 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
-from orni_control.core import _kernels as K
-from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core import kernels as K
+from orni_control.core.kernels import StateSlots, kernels_for
 
-DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")   # index = _kernels.SRC_*
+DERIVATIVE_SOURCES = ("measured_accel", "difference", "measurement", "implicit")   # index = kernels.SRC_*
 
 
 def pi_gains(zeta: float, omega_n_radps: float) -> tuple[float, float]:
@@ -86,8 +86,8 @@ _PD_E, _PD_HAS_E, _PD_Y, _PD_HAS_Y = (K.PD_STATE.offset(n) for n in ("e_prev_rad
 
 
 class PIController(StateSlots):
-    """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2.  Blocks: ``_kernels.PI_PARAMS``,
-    ``_kernels.PI_STATE``."""
+    """u = Kp e + Ki I,  I[k] = I[k-1] + e[k] dt.  e in rad/s, u in rad/s^2.  Blocks: ``kernels.PI_PARAMS``,
+    ``kernels.PI_STATE``."""
 
     PARAMS, STATE = K.PI_PARAMS, K.PI_STATE
     N_STATE = STATE.size
@@ -132,7 +132,7 @@ class PIController(StateSlots):
 
 class PDController(StateSlots):
     """u = Kp e + Kd de/dt, de/dt formed per ``derivative_source`` (see module docstring).  Blocks:
-    ``_kernels.PD_PARAMS``, ``_kernels.PD_STATE``."""
+    ``kernels.PD_PARAMS``, ``kernels.PD_STATE``."""
 
     PARAMS, STATE = K.PD_PARAMS, K.PD_STATE
     N_STATE = STATE.size

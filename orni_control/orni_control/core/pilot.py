@@ -16,7 +16,7 @@ Every pilot has ``command(t_s) -> q_cmd_radps``.
 
 Times are compared as ``t >= start`` so each edge lands on a well-defined control step.
 
-``command`` is the kernel ``_kernels.pilot_command`` on the pilot's parameters (:meth:`kernel_args`:
+``command`` is the kernel ``kernels.pilot_command`` on the pilot's parameters (:meth:`kernel_args`:
 the ``PP_*`` vector and the CSV table), the same function the lane loop runs compiled.
 """
 from __future__ import annotations
@@ -29,24 +29,24 @@ import numpy as np
 
 from orni_sim.base.errors import ConfigError
 
-from orni_control.core import _kernels as K
+from orni_control.core import kernels as K
 
 
 class _Pilot:
-    """A pilot's command is the kernel ``pilot_command`` on its parameter vector (``_kernels.PILOT_PARAMS``)
+    """A pilot's command is the kernel ``pilot_command`` on its parameter vector (``kernels.PILOT_PARAMS``)
     and table."""
 
     kind = "none"
     _code = K.PILOT_NONE
 
     def _pack(self, **fields) -> None:
-        """The parameter vector by field name (``_kernels.PILOT_PARAMS``; unnamed fields 0)."""
+        """The parameter vector by field name (``kernels.PILOT_PARAMS``; unnamed fields 0)."""
         self._pp = K.PILOT_PARAMS.pack({"kind": self._code, **fields}, complete=False)
         self._tab = K.NO_TABLE
         self._K = K.default_kernels()
 
     def kernel_args(self) -> tuple:
-        """(pp, tab): the arguments of ``_kernels.pilot_command`` (the lane loop packs these)."""
+        """(pp, tab): the arguments of ``kernels.pilot_command`` (the lane loop packs these)."""
         return self._pp, self._tab
 
     def command(self, t_s: float) -> float:

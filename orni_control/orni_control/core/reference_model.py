@@ -9,7 +9,7 @@ Discretised EXACTLY for a command held constant over each control step (zero-ord
 so the sampled step response equals the continuous one, 1 - exp(-t w_m), at every
 sample.  The derivative dq_m/dt = w_m (q_cmd[k] - q_m[k]) at the sample instant is fed
 forward (never obtained by differencing a noisy signal).  Pure arithmetic on floats:
-bit-reproducible.  The step is the kernel ``_kernels.reference_step`` (one source with the
+bit-reproducible.  The step is the kernel ``kernels.reference_step`` (one source with the
 compiled MRAC step).
 """
 from __future__ import annotations
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 from orni_sim.base.schema import param
 
-from orni_control.core import _kernels as K
-from orni_control.core._kernels import StateSlots, kernels_for
+from orni_control.core import kernels as K
+from orni_control.core.kernels import StateSlots, kernels_for
 
 #: rise-time factor of a first-order lag (10 % -> 90 %): t_r = 2.2 / w_m  (eq 78)
 RISE_TIME_FACTOR = 2.2

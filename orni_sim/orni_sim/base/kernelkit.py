@@ -1,8 +1,8 @@
 """The one-source pattern of every kernel module (docs/model.md sec 7).
 
 A kernel module (the flight model's ``orni_sim.model.kernels.{wing, tail, multibody, dynamics}``, the
-episode rules ``orni_sim.model.kernels.episode``, the controller ``orni_control.core._kernels``, the lane
-loop ``orni._lane_kernels``) writes every equation once as a numba-compilable function and decorates it
+episode rules ``orni_sim.model.kernels.episode``, the controller ``orni_control.core.kernels``, the lane
+loop ``orni.lane_kernels``) writes every equation once as a numba-compilable function and decorates it
 with its :class:`KernelSet`::
 
     kernel = KernelSet(__name__, __file__, depends_on=(physics_module,))

@@ -9,7 +9,7 @@
 
 The actuator rule (``command_within_limits``) and the attitude (``quat_to_euler``) are flight-model
 kernels (:mod:`orni_sim.model.kernels`; this module is not part of that namespace).  Python callers use
-the plain form (:data:`plain`, the same code objects); the lane loop (``orni._lane_kernels``) calls them
+the plain form (:data:`plain`, the same code objects); the lane loop (``orni.lane_kernels``) calls them
 compiled.
 """
 from __future__ import annotations

@@ -1,21 +1,24 @@
 """THE closed loop of a batch run, compiled: N lanes (scenarios) per call (``orni.lanes`` drives it).
 
-Per lane and control step k (t_k accumulated as the plant accumulates it), exactly the loop
-``orni_sim.plant_run.PlantEpisode`` + the mrac node + the pilot node run in lockstep:
+Per lane and control step k (t_k accumulated as the plant accumulates it), :func:`run_lane` runs exactly
+the loop ``orni_sim.plant_run.PlantEpisode`` + the mrac node + the pilot node run in lockstep:
 
-1. the failures due at t_k (``_episode_kernels.failure_due``; NaN = leave that scale unchanged);
-2. the controller's view of state k: every value through its ROS field and back
-   (``_episode_kernels.ros_round_trip`` with the ``orni_sim.ros.frames`` factors: the bits the mrac node
-   reads), the Euler angles of the quaternion (``model._kernels.quat_to_euler``, as ``Plant``);
-3. the pilot's q_cmd(t_k) (``core._kernels.pilot_command``) and the MRAC step (``core._kernels.mrac_step``);
-4. the sample recorded (columns of ``orni.results.SERIES_UNITS``; ``col`` maps each series to its
-   column, -1 = not kept);
+1. the failures due at t_k (``orni_sim.model.kernels.episode.failure_due``, alias ``_ek``; NaN = leave
+   that scale unchanged);
+2. the controller's view of state k (:func:`_view`): every value through its ROS field and back
+   (``_ek.ros_round_trip`` with the ``orni_sim.ros.frames`` factors: the bits the mrac node reads), the
+   Euler angles of the quaternion (``orni_sim.model.kernels.quat_to_euler``, alias ``_sk``, as ``Plant``);
+3. the pilot's q_cmd(t_k) (``orni_control.core.kernels.pilot_command``, alias ``_ck``) and ONE call of the
+   lane's controller step ``step`` (a function of ``orni_control.core.controller.STEP_SIGNATURE``: the
+   MRAC's ``mrac_step``, INDI's step, or a controller's Python ``update`` in :func:`python_lanes`);
+4. the sample recorded (:func:`_record`; columns of ``orni.results.SERIES_UNITS``; ``col`` maps each
+   series to its column, -1 = not kept);
 5. unless the run ends here (state k = n_steps, or a divergence at state k): the command gate (a
    command outside the actuator limits, NaN or inf, is rejected and counted, the last valid one is
-   held: ``model._kernels.command_within_limits``), then ONE control step of the plant
-   (``model._kernels.step_eval``: the substeps' RK4 with stall location and the outputs) and the
-   divergence check (``_episode_kernels.divergence_code``); a departed state is recorded (step 1-4)
-   and the lane stops -- the other lanes go on.
+   held: ``_sk.command_within_limits``), then ONE control step of the plant (``_sk.step_eval_cached``:
+   the substeps' RK4 with stall location, the outputs and the wing cache) and the divergence check
+   (``_ek.divergence_code``); a departed state is recorded (steps 1-4) and the lane stops -- the
+   other lanes of the call (:func:`run_lanes`) go on.
 
 Every function called here is the one implementation of its equation; this file holds only the
 loop and the packing layout.  The plain-Python form (:func:`kernels` ``("python")``) is the same code
@@ -44,7 +47,7 @@ from orni_sim.model.kernels import episode as _ek
 from orni_sim.ros import frames
 from orni_sim.ros.frames import FT_TO_M, LBFFT_TO_NM, M_TO_FT, NM_TO_LBFFT, STATUS_FLAGS, STATUS_SCHEMA
 
-from orni_control.core import _kernels as _ck
+from orni_control.core import kernels as _ck
 from orni_control.core import controller as _controller
 from orni_control.core.controller import STATUS, STEP_SIGNATURE
 
@@ -248,7 +251,7 @@ def run_lane(step, lf, P, Pc, cp, cs, x0, pp, tab, fail, col, rows, row0, res):
                 res[LR_DIV_T] = t
     res[LR_END] = end
     res[LR_REJECTED] = rejected
-    # the samples never reached (a lane that ended early) are NaN, as the former batch loop left them
+    # the samples never reached (a lane that ended early) are NaN
     for r in range(written, nsteps + 1):
         for c in range(rows.shape[1]):
             rows[row0 + r, c] = np.nan

@@ -6,7 +6,7 @@ prediction, the rigid / multibody inertia terms, the authority guard and the rat
 (eq 81), the lateral PI, the MRAC step that chains them, and the pilot command.  The classes of
 ``orni_control.core`` (``ReferenceModel``, ``PIController``, ``PDController``, ``AdaptiveBiasCorrector``,
 ``DynamicInverse``, ``LateralPI``, ``MRAC``, the pilots) only pack parameters and call these functions;
-the lane loop (``orni._lane_kernels``) calls :func:`mrac_step` and :func:`pilot_command` compiled.
+the lane loop (``orni.lane_kernels``) calls :func:`mrac_step` and :func:`pilot_command` compiled.
 
 One source, run two ways (``orni_sim.base.kernelkit``, as the flight model): ``njit(cache=True,
 fastmath=False)`` when numba is importable, and :func:`kernels` ``("python")`` -- the same functions'
@@ -22,7 +22,7 @@ Flat arrays (float64; flags are 0.0 / 1.0):
 * ``cs`` -- its state, layout :data:`MRAC_STATE` (``CS_*``; the parts' attributes are views of their blocks);
 * ``inp`` -- the controller input of one step, layout ``controller.INPUT`` (``IN_*``);
 * ``st`` -- the step's status, layout ``controller.STATUS`` (``ST_*``; ``ControllerStatus``'s numbers);
-* ``Pc`` -- the NOMINAL flight-model parameter vector (``orni_sim.model._kernels.pack_params`` of the
+* ``Pc`` -- the NOMINAL flight-model parameter vector (``orni_sim.model.kernels.pack_params`` of the
   controller's aircraft): the tail model the inverse inverts and the multibody inertia;
 * pilot ``pp`` (layout :data:`PILOT_PARAMS`, ``PP_*``) and ``tab`` (2 x n: times, commands of a CSV pilot).
 
