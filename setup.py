@@ -26,10 +26,11 @@ EXECUTABLES = {
 
 
 def config_data_files():
-    """config/**  ->  share/orni/config/** (orni_sim.base.resources.config_dir() finds it there)."""
+    """config/**  ->  share/orni/config/** (orni_sim.base.resources.config_dir() finds it there).  A link
+    (config/slowhawk.yaml -> orni_sim's package data) is not copied: its file ships with its package."""
     out = {}
     for path in sorted(glob(os.path.join("config", "**", "*"), recursive=True)):
-        if os.path.isfile(path) and "__pycache__" not in path:
+        if os.path.isfile(path) and not os.path.islink(path) and "__pycache__" not in path:
             out.setdefault(os.path.join("share", package_name, os.path.dirname(path)), []).append(path)
     return sorted(out.items())
 

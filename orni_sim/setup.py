@@ -15,9 +15,11 @@ setup(
     description="Slow Hawk ornithopter plant: pure numpy flight model and thin rclpy nodes",
     license="Apache-2.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
-    # the loopback Fast DDS profile (orni_sim.ros.network): inside the package, so that it is found from
-    # an editable install, the venv and a colcon install alike; a copy in share/ for FASTDDS_DEFAULT_PROFILES_FILE
-    package_data={package_name: ["config/*.xml"]},
+    # the loopback Fast DDS profile (orni_sim.ros.network) and the aircraft file slowhawk.yaml
+    # (orni_sim.base.resources.aircraft_file): inside the package, so that they are found from an editable
+    # install, the venv and a colcon install alike; a copy of the profile in share/ for
+    # FASTDDS_DEFAULT_PROFILES_FILE
+    package_data={package_name: ["config/*.xml", "config/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

@@ -87,8 +87,13 @@ def test_colcon_build_installs_each_package_once(colcon_install):
     assert (inst / "orni_control" / "lib" / "orni_control" / "pilot").is_file()
     assert (inst / "orni" / "bin" / "orni").is_file()  # the CLI on PATH after sourcing
     assert (inst / "orni" / "lib" / "orni" / "orni").is_file()
-    assert (inst / "orni" / "share" / "orni" / "config" / "slowhawk.yaml").is_file()
     site = "lib/python%d.%d/site-packages" % sys.version_info[:2]
+    # the run configuration in orni's share/; the aircraft file is orni_sim's package data, once
+    assert (inst / "orni" / "share" / "orni" / "config" / "scenarios" / "default.yaml").is_file()
+    assert not (inst / "orni" / "share" / "orni" / "config" / "slowhawk.yaml").exists()
+    ac = inst / "orni_sim" / site / "orni_sim" / "config" / "slowhawk.yaml"
+    assert ac.is_file() and ac.read_bytes() == (Path(__file__).resolve().parents[1] / "config" /
+                                                "slowhawk.yaml").read_bytes()
     assert (inst / "orni_msgs" / site / "orni_msgs" / "msg" / "__init__.py").is_file()
     # the loopback Fast DDS profile (orni_sim.ros.network): package data, and a copy in share/
     prof = inst / "orni_sim" / site / "orni_sim" / "config" / "fastdds_loopback.xml"

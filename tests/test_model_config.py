@@ -9,13 +9,13 @@ import yaml
 from orni_sim.ros.env import ensure_ros_env
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import LBM_PER_SLUG, load_aircraft
-from orni_sim.base.resources import config_file
+from orni_sim.base.resources import aircraft_file
 
 ensure_ros_env()
 
 
 def _write(tmp_path, mutate):
-    raw = yaml.safe_load(config_file("slowhawk.yaml").read_text())
+    raw = yaml.safe_load(aircraft_file().read_text())
     mutate(raw)
     p = tmp_path / "ac.yaml"
     p.write_text(yaml.safe_dump(raw))
@@ -77,3 +77,24 @@ def test_cli_bad_flag_one_line_exit_2():
         r = subprocess.run([sys.executable, "-m", "orni", *args], capture_output=True, text=True, env=env, cwd=root)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and "error" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_one_aircraft_file_shipped_with_orni_sim(monkeypatch, tmp_path):
+    """The aircraft file is orni_sim's package data; config/slowhawk.yaml is a link to it (one file), and
+    $ORNI_CONFIG_DIR/slowhawk.yaml, when there, is the one read."""
+    from pathlib import Path
+
+    import orni_sim
+
+    root = Path(__file__).resolve().parents[1]
+    pkg = Path(orni_sim.__file__).resolve().parent / "config" / "slowhawk.yaml"
+    monkeypatch.delenv("ORNI_CONFIG_DIR", raising=False)
+    assert aircraft_file().resolve() == pkg and pkg.is_file() and not pkg.is_symlink()
+    link = root / "config" / "slowhawk.yaml"
+    assert link.is_symlink() and link.resolve() == pkg
+    (tmp_path / "scenarios").mkdir()
+    monkeypatch.setenv("ORNI_CONFIG_DIR", str(tmp_path))
+    assert aircraft_file().resolve() == pkg                      # no aircraft there: the shipped one
+    (tmp_path / "slowhawk.yaml").write_text(pkg.read_text().replace("  substeps: 1 ", "  substeps: 4 ", 1))
+    assert aircraft_file() == tmp_path / "slowhawk.yaml"
+    assert load_aircraft().sim.substeps == 4 and load_aircraft(pkg).sim.substeps == 1

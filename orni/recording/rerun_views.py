@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, read_recording
-from orni_sim.base.resources import config_file
+from orni_sim.base.resources import aircraft_file
 from orni_sim.ros.frames import FT_TO_M as FT_M
 from orni_sim.ros.frames import state_series, status_series
 
@@ -75,7 +75,7 @@ def geometry() -> dict:
     try:
         import yaml
 
-        cfg = yaml.safe_load(config_file("slowhawk.yaml").read_text())
+        cfg = yaml.safe_load(aircraft_file().read_text())
         w = cfg.get("wing", {})
         if "semi_span_ft" in w:
             g["semi_span_m"] = float(w["semi_span_ft"]) * FT_M

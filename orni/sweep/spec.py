@@ -62,7 +62,7 @@ from orni_control.core.registry import names as controller_names
 from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import Validator, deep_merge, load_yaml
 from orni_sim.base.errors import ConfigError
-from orni_sim.base.resources import config_dir, config_file
+from orni_sim.base.resources import aircraft_file, config_dir, config_file
 from orni_sim.model.aircraft import Aircraft, aircraft_from_mapping
 
 ROOTS = ("scenario", "aircraft", "controller")
@@ -597,7 +597,7 @@ def parse_sweep(raw: dict, source: str = "sweep", name: str = "sweep") -> Sweep:
     _mark_tree(v, "set", v.raw("set", {}))
     v.no_unknown_keys()
 
-    ac_path = config_file("slowhawk.yaml")
+    ac_path = aircraft_file()
     sw = Sweep(name=nm, description=description, source=source, raw=raw, base_name=base_path.stem,
                base_source=str(base_path), scenario_raw=scenario_raw, aircraft_raw=load_yaml(ac_path),
                aircraft_source=str(ac_path), seed=seed, n_draws=n_draws, fixed=tuple(fixed), parameters=tuple(params))

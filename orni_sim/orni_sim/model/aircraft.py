@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 from orni_sim.base.configio import Validator, load_yaml
 from orni_sim.base.errors import ConfigError
-from orni_sim.base.resources import config_file
+from orni_sim.base.resources import aircraft_file
 
 LBM_PER_SLUG = 32.174  #: lbm per slug (standard gravity in ft/s^2)
 #: readings of Table 13's masses (``mass.reading``; docs/model.md sec 3)
@@ -275,7 +275,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
 def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
     """Load and validate the aircraft yaml (default: the embedded ``config/slowhawk.yaml``)."""
     if path is None:
-        path = config_file("slowhawk.yaml")
+        path = aircraft_file()
     raw = load_yaml(path)
     return aircraft_from_mapping(raw, source=str(path))
 
