@@ -9,8 +9,8 @@ For each of PI and PD: nominal, the four Cm_alpha errors (x0.5, 0, -0.5, -1) and
 effectiveness, each without and with the ABC; plus the open loop (inverse only) and extra runs
 beyond the thesis.  Each run is ``orni.lanes.run_scenario`` on the embedded scenario file.
 
-A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. the trim mode
-``sim.trim_mode`` or the actuator limits ``tail.pitch_max_rad``) and/or the controller (nested
+A :class:`Variant` changes the aircraft (dotted keys of ``config/slowhawk.yaml`` in its units, e.g. the
+trim mode ``simulation.trim_mode`` or the actuator limits ``tail.actuator.pitch_max_rad``) and/or the controller (nested
 overrides per mode) for every run of a campaign: that is how the operating point and the design
 choices are compared on the whole matrix (:data:`SENSITIVITY`, ``orni campaign --sensitivity``).
 
@@ -38,7 +38,7 @@ from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import deep_merge
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_file
-from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft
+from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft, resolve_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
 
@@ -81,16 +81,15 @@ class Variant:
     key: str                                   # short id, e.g. "trim=level"
     group: str = "default"                     # what is varied: "trim mode", "PD derivative", ...
     label: str = "the default"                 # for people
-    aircraft: dict = field(default_factory=dict)     # Aircraft.replace(**aircraft) keys
+    aircraft: dict = field(default_factory=dict)     # aircraft YAML keys (resolve_aircraft's overrides)
     controller: dict = field(default_factory=dict)   # {"pi"|"pd"|"*": nested controller-config overrides}
     scenarios: "tuple | None" = None           # restrict the campaign to these (None = all)
 
-    def build_aircraft(self, base: "Aircraft | None" = None) -> Aircraft:
-        ac = base or load_aircraft()
+    def build_aircraft(self) -> Aircraft:
         try:
-            return ac.replace(**self.aircraft) if self.aircraft else ac
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"variant {self.key}: aircraft override: {exc}") from None
+            return resolve_aircraft("", self.aircraft)
+        except ConfigError as exc:
+            raise ConfigError(f"variant {self.key}: {exc}") from None
 
     def scenario(self, name: str):
         sc = load_scenario(name)
@@ -114,7 +113,7 @@ def variant_for_trim_mode(mode: "str | None") -> Variant:
         return DEFAULT
     if mode not in TRIM_MODES:
         raise ConfigError(f"--trim-mode: {mode!r} is not one of {', '.join(TRIM_MODES)}")
-    return Variant(f"trim={mode}", "trim mode", f"trim mode {mode}", aircraft={"sim.trim_mode": mode})
+    return Variant(f"trim={mode}", "trim mode", f"trim mode {mode}", aircraft={"simulation.trim_mode": mode})
 
 
 _PD = tuple(n for n in matrix_scenarios() if n.startswith("pd_"))
@@ -135,18 +134,18 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
     out = [DEFAULT]
     for m in TRIM_MODES:
         if m != ac.sim.trim_mode:
-            out.append(Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={"sim.trim_mode": m}))
+            out.append(Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={"simulation.trim_mode": m}))
     lim = (ac.tail.pitch_min_rad, ac.tail.pitch_max_rad)
     for lo, hi, why in ((-1.57, 1.57, "+-90 deg stop (the previous default)"),
                         (-0.8, 0.8, "+-0.8 rad (Fig 41's span, the tail's stall)"),
                         (-0.8, 1.4, "the envelope of the thesis's tail-input figures (Figs 41, 71)")):
         if (lo, hi) != lim:
             out.append(Variant(f"limits={lo:g}..{hi:g}", "tail limits", f"i_t limits {lo:g} .. {hi:g} rad: {why}",
-                               aircraft={"tail.pitch_min_rad": lo, "tail.pitch_max_rad": hi}))
+                               aircraft={"tail.actuator.pitch_min_rad": lo, "tail.actuator.pitch_max_rad": hi}))
     for rate in (60.0, 1000.0):
         if rate != ac.tail.pitch_rate_max_radps:
             out.append(Variant(f"rate_limit={rate:g}", "tail limits", f"i_t rate limit {rate:g} rad/s",
-                               aircraft={"tail.pitch_rate_max_radps": rate}))
+                               aircraft={"tail.actuator.pitch_rate_max_radps": rate}))
     out.append(Variant("pi_anti_windup=" + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"), "PI anti-windup",
                        "PI integrator anti-windup " + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"),
                        controller={"pi": {"pi": {"anti_windup": not _cfg_bool("pi", "pi.anti_windup")}}},
@@ -288,7 +287,7 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
     others = []
     if trim_sensitivity:
         cur = variant.build_aircraft().sim.trim_mode
-        others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
+        others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "simulation.trim_mode": m},
                           controller=variant.controller) for m in TRIM_MODES if m != cur]
     plan = [(variant, names, out, png)]
     for v in others:

@@ -3,7 +3,7 @@ the controller config and the rates.
 
     from orni.runspec import resolve_run, load_spec
     spec = resolve_run("pi_cma_half_abc")                         # name, path or Scenario
-    spec = resolve_run(sc, aircraft_overrides={"sim.trim_mode": "frequency"},
+    spec = resolve_run(sc, aircraft_overrides={"simulation.trim_mode": "frequency"},
                        controller_overrides={"pi": {"kp_per_s": 8.0}})
     spec.save("spec.yaml");  load_spec("spec.yaml") == spec        # what `orni run` hands the nodes
 
@@ -13,7 +13,8 @@ One way to set each value, in this override order (later wins):
    ``substeps``, the trim mode and the actuator limits) and ``config/control_<mode>.yaml`` (gains);
 2. the scenario: ``rates``, ``controller.mode`` / ``adaptation`` / ``feedback`` / ``config`` /
    ``overrides``, ``failures``, ``pilot``, ``duration_s``, ``initial_condition``;
-3. the run's overrides given to :func:`resolve_run`: a campaign variant, or ``orni run -p
+3. the run's overrides given to :func:`resolve_run`: a campaign variant or a sweep sample (aircraft keys
+   as in the aircraft file, ``simulation.trim_mode``), or ``orni run -p
    mrac:pi.kp_per_s:=8`` (the same dotted key as in the controller file) and ``-p
    plant:physics_dt_s:=...``.
 
@@ -76,7 +77,8 @@ def resolve_run(scenario, *, aircraft: "Aircraft | None" = None, aircraft_source
     """Resolve a run; ConfigError (one line, naming the key) on any bad value.
 
     ``aircraft``: an already built Aircraft to use as is (a campaign variant's, with its overrides);
-    otherwise ``aircraft_source`` ("" = embedded) with ``aircraft_overrides`` (dotted Aircraft.replace keys).
+    otherwise ``aircraft_source`` ("" = embedded) with ``aircraft_overrides`` (dotted keys of the aircraft
+    YAML, in its units: ``orni_sim.model.aircraft.resolve_aircraft``).
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     plant = PlantSpec.from_scenario(sc, aircraft_source, aircraft_overrides, physics_dt_s, substeps, aircraft=aircraft)

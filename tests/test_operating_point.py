@@ -277,7 +277,7 @@ def test_sensitivity_variants_cover_every_choice_of_the_issue():
             "Cm_alpha error", "PI anti-windup", "ABC update", "tail authority guard"} <= groups
     keys = [v.key for v in vs]
     assert len(keys) == len(set(keys)) and keys[0] == "default"
-    trims = {v.aircraft.get("sim.trim_mode") for v in vs if v.group == "trim mode"}
+    trims = {v.aircraft.get("simulation.trim_mode") for v in vs if v.group == "trim mode"}
     assert trims == set(TRIM_MODES) - {AC.sim.trim_mode}
     # a variant really changes what it says: the PD derivative variant reaches the controller config
     v = next(v for v in vs if v.key == "pd=meas_2hz")

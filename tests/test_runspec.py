@@ -37,8 +37,30 @@ def test_override_order_file_scenario_run(tmp_path):
         R.resolve_run("pi_nominal", aircraft_overrides={"sim.no_such_field": 1})
 
 
+@pytest.mark.parametrize("old,new", [("sim.trim_mode", "simulation.trim_mode"),
+                                     ("tail.pitch_max_rad", "tail.actuator.pitch_max_rad"),
+                                     ("mass.body_inertia_slug_ft2", "mass.body_inertia"),
+                                     ("wing.flap_amplitude_rad", "wing.flap_amplitude_deg")])
+def test_aircraft_overrides_are_the_yaml_keys(old, new):
+    """One key space: an override is the aircraft file's own dotted key, in its units; any other key is one
+    line naming it and the file's key."""
+    with pytest.raises(ConfigError) as ei:
+        R.resolve_run("pi_nominal", aircraft_overrides={old: 1.0})
+    msg = str(ei.value)
+    assert f"'{old}': not a key of slowhawk.yaml (the YAML key is '{new}')" in msg and "\n" not in msg
+    s = R.resolve_run("pi_nominal", aircraft_overrides={"simulation.trim_mode": "frequency",
+                                                        "wing.flap_amplitude_deg": 30.0,
+                                                        "tail.actuator.pitch_max_rad": 1.0,
+                                                        "mass.body_inertia": [0.003, 0.09, 0.09]})
+    ac = s.plant.aircraft()
+    assert ac.sim.trim_mode == "frequency" and ac.wing.flap_amplitude_rad == 30.0 * math.pi / 180.0
+    assert ac.tail.pitch_max_rad == 1.0 and ac.mass.body_inertia_slug_ft2[1][1] == 0.09
+    assert s.plant.aircraft_overrides == s.controller.aircraft_overrides
+    assert dict(s.plant.aircraft_overrides)["mass.body_inertia"] == (0.003, 0.09, 0.09)
+
+
 def test_the_spec_file_round_trips_and_loading_parses_nothing_else(tmp_path, monkeypatch):
-    spec = R.resolve_run("pi_tail_half_midflight_abc", aircraft_overrides={"tail.pitch_rate_max_radps": 25.0},
+    spec = R.resolve_run("pi_tail_half_midflight_abc", aircraft_overrides={"tail.actuator.pitch_rate_max_radps": 25.0},
                          controller_overrides={"adaptive_bias": {"learning_rate": 0.03}})
     path = spec.save(tmp_path / "spec.yaml")
 

@@ -127,7 +127,7 @@ def test_each_sample_resolves_to_the_runspec_it_names():
         assert over == dict(spec.controller.aircraft_overrides)
         assert over["mass.body_lbm"] == pytest.approx(ac.mass.body_lbm * vals["mass_scale"], rel=1e-12)
         assert over["mass.wing_lbm"] == pytest.approx(ac.mass.wing_lbm * vals["mass_scale"], rel=1e-12)
-        assert over["mass.body_inertia_slug_ft2"][1][1] == pytest.approx(
+        assert over["mass.body_inertia"][1] == pytest.approx(                 # the YAML's keys and units
             ac.mass.body_inertia_slug_ft2[1][1] * vals["inertia"], rel=1e-12)
         assert spec.scenario["pilot"]["amplitude_radps"] == vals["amp"]
         assert spec.plant.initial_condition == {"type": "explicit", "u_fts": vals["u0"]}

@@ -358,6 +358,7 @@ class Sweep:
         """The RunSpec of one sample ({parameter name: value}); ConfigError (one line) on a bad value."""
         sc_raw = copy.deepcopy(self.scenario_raw)
         ac_raw = None
+        ac_keys: dict = {}                   # aircraft YAML key -> its path in ac_raw (an element: its vector)
         ctrl_items = []
         for root, parts, text, val, op, where in self.assignments(values):
             if root == "scenario":
@@ -366,6 +367,8 @@ class Sweep:
                 if ac_raw is None:
                     ac_raw = copy.deepcopy(self.aircraft_raw)
                 assign(ac_raw, parts, val, op, where)
+                whole = parts[:next((i for i, q in enumerate(parts) if isinstance(q, int)), len(parts))]
+                ac_keys[".".join(whole)] = whole
             else:
                 ctrl_items.append((parts, val, op, where))
         try:
@@ -389,7 +392,7 @@ class Sweep:
                 ac = aircraft_from_mapping(ac_raw, source=self.aircraft_source)
             except ConfigError as exc:
                 raise ConfigError(f"{self._culprit(values, 'aircraft', exc)}: {exc}") from None
-            overrides = aircraft_diff(self.base_aircraft(), ac) or None
+            overrides = {k: copy.deepcopy(_get(ac_raw, q)) for k, q in ac_keys.items()}
         try:
             return resolve_run(sc, aircraft=ac, aircraft_overrides=overrides, controller_overrides=ctrl or None)
         except ConfigError as exc:
@@ -434,24 +437,6 @@ class Sweep:
                 "fingerprint": self.fingerprint,
                 "parameters": {p.name: p.describe() for p in self.parameters},
                 "set": {t: v for _, _, t, v in self.fixed}}
-
-
-def aircraft_diff(base: Aircraft, new: Aircraft) -> dict:
-    """The dotted ``Aircraft.replace`` keys that turn ``base`` into ``new`` (``{"mass.body_lbm": ...}``)."""
-    import dataclasses
-
-    out = {}
-    for f in dataclasses.fields(Aircraft):
-        if f.name == "source":
-            continue
-        a, b = getattr(base, f.name), getattr(new, f.name)
-        if a == b:
-            continue
-        for g in dataclasses.fields(a):
-            va, vb = getattr(a, g.name), getattr(b, g.name)
-            if va != vb:
-                out[f"{f.name}.{g.name}"] = vb
-    return out
 
 
 def _scalar(v):

@@ -38,7 +38,7 @@ from orni_sim.model.kernels import episode as _ek
 from orni_sim.base.configio import Validator
 from orni_sim.base.errors import ConfigError, OrniError
 from orni_sim.base.schema import as_mapping
-from orni_sim.model.aircraft import resolve_aircraft
+from orni_sim.model.aircraft import freeze_overrides, resolve_aircraft, thaw
 from orni_sim.model.plant import Plant, PlantOutput
 from orni_sim.model.tail import command_within_limits
 from orni_sim.scenario import (DIVERGENCE_LIMITS, EXPLICIT_IC_KEYS, Failure, Scenario, diverged_reason,
@@ -92,7 +92,7 @@ class PlantSpec:
     """
     scenario: str                       # the scenario's name (for logs)
     aircraft_source: str                # aircraft YAML ("" = embedded)
-    aircraft_overrides: tuple           # ((dotted Aircraft.replace key, value), ...)
+    aircraft_overrides: tuple           # ((dotted aircraft YAML key, value), ...): model.aircraft.resolve_aircraft
     physics_dt_s: float
     substeps: int
     duration_s: float                   # 0 = until stopped
@@ -115,13 +115,13 @@ class PlantSpec:
                                                             else ac.sim.physics_dt_s)
         ns = substeps if substeps is not None else (sc.substeps if sc.substeps is not None else ac.sim.substeps)
         return cls(scenario=sc.name, aircraft_source=aircraft_source,
-                   aircraft_overrides=tuple(sorted(dict(aircraft_overrides or {}).items())),
+                   aircraft_overrides=freeze_overrides(aircraft_overrides),
                    physics_dt_s=float(dt), substeps=int(ns), duration_s=float(sc.duration_s),
                    failures=tuple(sc.failures), initial_condition=dict(sc.initial_condition))
 
     def to_dict(self) -> dict:
         return {"scenario": self.scenario, "aircraft_source": self.aircraft_source,
-                "aircraft_overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.aircraft_overrides},
+                "aircraft_overrides": {k: thaw(v) for k, v in self.aircraft_overrides},
                 "physics_dt_s": self.physics_dt_s, "substeps": self.substeps, "duration_s": self.duration_s,
                 "failures": [as_mapping(f) for f in self.failures],
                 "initial_condition": dict(self.initial_condition)}
@@ -138,7 +138,7 @@ class PlantSpec:
             raise ConfigError(f"{source}: 'plant.initial_condition': not a resolved initial condition ({ic!r})")
         over = v.mapping("plant.aircraft_overrides", {})
         out = cls(scenario=v.string("plant.scenario"), aircraft_source=v.string("plant.aircraft_source", ""),
-                  aircraft_overrides=tuple(sorted(over.items())),
+                  aircraft_overrides=freeze_overrides(over),
                   physics_dt_s=v.number("plant.physics_dt_s", min=1e-5, max=0.05),
                   substeps=v.integer("plant.substeps", min=1, max=1000),
                   duration_s=v.number("plant.duration_s", min=0.0, max=1e6), failures=tuple(fl),

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from orni_sim.base.configio import Validator, deep_merge
 from orni_sim.base.errors import ConfigError
-from orni_sim.model.aircraft import resolve_aircraft
+from orni_sim.model.aircraft import freeze_overrides, resolve_aircraft, thaw
 from orni_sim.scenario import PILOT_TYPES, Scenario
 
 from orni_control.core.pilot import make_pilot
@@ -69,7 +69,7 @@ class ControllerSpec:
             raw = deep_merge(raw, overrides)
             src += " (+ run overrides)"
         spec = cls(mapping=raw, source=src, adaptation=sc.adaptation, feedback=sc.feedback,
-                   aircraft_source=aircraft_source, aircraft_overrides=tuple(sorted(dict(aircraft_overrides or {}).items())),
+                   aircraft_source=aircraft_source, aircraft_overrides=freeze_overrides(aircraft_overrides),
                    control_dt_s=float(control_dt_s))
         cfg = spec.config()
         if getattr(cfg, "mode", sc.mode) != sc.mode:
@@ -101,7 +101,7 @@ class ControllerSpec:
     def to_dict(self) -> dict:
         return {"mapping": copy.deepcopy(self.mapping), "source": self.source, "adaptation": self.adaptation,
                 "feedback": self.feedback, "aircraft_source": self.aircraft_source,
-                "aircraft_overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.aircraft_overrides},
+                "aircraft_overrides": {k: thaw(v) for k, v in self.aircraft_overrides},
                 "control_dt_s": self.control_dt_s}
 
     @classmethod
@@ -111,7 +111,7 @@ class ControllerSpec:
                    adaptation=v.optional("controller.adaptation", v.boolean),
                    feedback=v.optional("controller.feedback", v.boolean),
                    aircraft_source=v.string("controller.aircraft_source", ""),
-                   aircraft_overrides=tuple(sorted(v.mapping("controller.aircraft_overrides", {}).items())),
+                   aircraft_overrides=freeze_overrides(v.mapping("controller.aircraft_overrides", {})),
                    control_dt_s=v.number("controller.control_dt_s", min=1e-5, max=1.0))
         spec.config()                      # validates the mapping now: one line naming the key
         return spec

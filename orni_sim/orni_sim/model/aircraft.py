@@ -8,11 +8,13 @@ degrees (``*_deg``) are converted to rad here (``*_rad`` attributes).
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from orni_sim.base.configio import Validator, load_yaml
 from orni_sim.base.errors import ConfigError
@@ -186,6 +188,11 @@ def _diag(v) -> tuple:
 
 def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
     """Validate a parsed yaml mapping; ConfigError names the first bad key."""
+    return _parse(raw, source)[0]
+
+
+def _parse(raw: Mapping, source: str) -> "tuple[Aircraft, set]":
+    """(the Aircraft, the dotted YAML keys it read)."""
     v = Validator(dict(raw), source=source)
     air = AirParams(
         density_slug_ft3=v.number("air.density_slug_ft3", min=0.0, exclusive_min=True, max=0.01),
@@ -269,7 +276,7 @@ def aircraft_from_mapping(raw: Mapping, source: str = "config") -> Aircraft:
         trim_mode=v.choice("simulation.trim_mode", ["airspeed", "level", "frequency"]),
     )
     v.no_unknown_keys()
-    return Aircraft(air=air, wing=wing, tail=tail, mass=mass, sim=sim, source=source)
+    return Aircraft(air=air, wing=wing, tail=tail, mass=mass, sim=sim, source=source), set(v.read)
 
 
 def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
@@ -280,13 +287,55 @@ def load_aircraft(path: "str | Path | None" = None) -> Aircraft:
     return aircraft_from_mapping(raw, source=str(path))
 
 
-def resolve_aircraft(source: str = "", overrides: "Mapping | None" = None) -> Aircraft:
-    """The aircraft of a run: the YAML at ``source`` ("" = embedded) with dotted ``Aircraft.replace``
-    overrides applied (lists become tuples).  ConfigError (one line) on a bad override."""
-    ac = load_aircraft(source or None)
-    if not overrides:
-        return ac
+def resolve_aircraft(source: str = "", overrides: "Mapping | Iterable | None" = None) -> Aircraft:
+    """The aircraft of a run: the YAML at ``source`` ("" = embedded) with ``overrides`` applied.
+
+    An override is a dotted key of the aircraft YAML with a value in the YAML's own units -- the key the
+    file has, e.g. ``{"simulation.trim_mode": "frequency", "tail.actuator.pitch_max_rad": 1.0,
+    "mass.body_inertia": [0.003, 0.09, 0.09], "wing.flap_amplitude_deg": 30.0}`` -- and the result is
+    the file with those values, validated as the file is.  ConfigError (one line naming the key) on a
+    key the file does not have or a bad value."""
+    path = Path(source) if source else aircraft_file()
+    raw = load_yaml(path)
+    base, keys = _parse(raw, str(path))
+    over = dict(overrides or {})
+    if not over:
+        return base
+    for key in over:
+        if key not in keys or "[" in key:
+            near = difflib.get_close_matches(str(key), sorted(k for k in keys if "[" not in k), n=1, cutoff=0.6)
+            hint = f" (the YAML key is '{near[0]}')" if near else ""
+            raise ConfigError(f"aircraft override: '{key}': not a key of {path.name}{hint}")
     try:
-        return ac.replace(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in dict(overrides).items()})
-    except (TypeError, ValueError, KeyError) as exc:
+        return aircraft_from_mapping(apply_overrides(raw, over), source=str(path))
+    except ConfigError as exc:
         raise ConfigError(f"aircraft override: {exc}") from None
+
+
+def apply_overrides(raw: Mapping, overrides: Mapping) -> dict:
+    """A copy of an aircraft YAML mapping with the dotted keys of ``overrides`` set (tuples as lists)."""
+    out = copy.deepcopy(dict(raw))
+    for key, val in overrides.items():
+        parts = str(key).split(".")
+        node = out
+        for p in parts[:-1]:
+            if not isinstance(node.get(p), dict):
+                node[p] = {}
+            node = node[p]
+        node[parts[-1]] = thaw(val)
+    return out
+
+
+def freeze_overrides(overrides: "Mapping | Iterable | None") -> tuple:
+    """Aircraft overrides as a run spec holds them: ((YAML key, value), ...) sorted, lists as tuples
+    (hashable, so a batch can key its aircraft by them)."""
+    return tuple(sorted((str(k), _freeze(v)) for k, v in dict(overrides or {}).items()))
+
+
+def _freeze(v):
+    return tuple(_freeze(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+def thaw(v):
+    """An override value as YAML holds it (tuples as lists)."""
+    return [thaw(x) for x in v] if isinstance(v, (list, tuple)) else v
