@@ -31,7 +31,8 @@ A controller key under ``pi.`` / ``pd.`` applies only to the samples of that mod
 against the real files when the spec is loaded: an unknown key, a bad value or a value out of range
 stops it with one line naming the parameter and the key.
 
-Values: ``values: [...]`` (a list), ``grid: {min, max, n}`` (n evenly spaced, ends included),
+Values (one :class:`Sampling` class per kind, :data:`SAMPLINGS`): ``values: [...]`` (a list),
+``grid: {min, max, n}`` (n evenly spaced, ends included),
 ``uniform: {min, max}``, ``normal: {mean, std[, min, max]}`` (truncated to [min, max] when given),
 ``lhs: {min, max}`` (one Latin-hypercube design over every ``lhs`` parameter).  ``values`` and ``grid``
 are crossed (full factorial); the random ones are drawn ``samples`` times, and every draw is crossed
@@ -66,9 +67,6 @@ from orni_sim.base.resources import aircraft_file, config_dir, config_file
 from orni_sim.model.aircraft import Aircraft, aircraft_from_mapping
 
 ROOTS = ("scenario", "aircraft", "controller")
-KINDS = ("values", "grid", "uniform", "normal", "lhs")
-GRID_KINDS = ("values", "grid")
-RANDOM_KINDS = ("uniform", "normal", "lhs")
 OPS = ("set", "scale", "add")
 #: columns every result table has; a parameter may not take these names
 RESERVED = ("sample", "draw", "seed", "controller_mode", "abc", "sim_time_s")
@@ -182,41 +180,237 @@ def _norm_cdf(x: float) -> float:
 
 
 # ---------------------------------------------------------------------------------------------
+# sampling kinds: one class each (the key of a parameter's spec names it: KINDS)
+@dataclass(frozen=True)
+class Sampling:
+    """How one parameter's values are given or drawn; ``args`` are its numbers as the spec states them.
+
+    A grid kind (``random`` False) has :meth:`points`, crossed with the other grid parameters; a random
+    kind has :meth:`draw`, one value per draw."""
+    args: dict
+    name = ""                    # the spec key (values | grid | uniform | normal | lhs)
+    random = False
+
+    @classmethod
+    def parse(cls, v: Validator, kk: str, source: str) -> "Sampling":
+        """Read and check the spec's ``kk`` (``parameters.<name>.<kind>``); ConfigError naming the key."""
+        raise NotImplementedError
+
+    def numbers(self) -> list:
+        """Values an op other than ``set`` must find numeric."""
+        return [0.0]
+
+    def describe(self) -> str:
+        raise NotImplementedError
+
+    def probes(self, column: np.ndarray) -> list:
+        """The values ``validate`` resolves (``column``: this parameter's values in the probe table)."""
+        return [float(np.min(column)), float(np.max(column))]
+
+    # grid kinds
+    def points(self) -> list:
+        raise NotImplementedError
+
+    @property
+    def size(self) -> int:
+        return len(self.points())
+
+    # random kinds
+    def draw(self, sw: "Sweep", p: "Parameter", seeds: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """The values of draws ``r`` (their seeds ``seeds``)."""
+        raise NotImplementedError
+
+
+def _min_max(v: Validator, kk: str, source: str) -> dict:
+    args = {"min": _num(v, f"{kk}.min"), "max": _num(v, f"{kk}.max")}
+    if not args["max"] > args["min"]:
+        raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
+    return args
+
+
+class Values(Sampling):
+    """``values: [...]``: the listed values (numbers, true/false or strings), crossed."""
+    name = "values"
+
+    @classmethod
+    def parse(cls, v, kk, source):
+        vals = v.raw(kk)
+        if not isinstance(vals, list) or not vals:
+            raise ConfigError(f"{source}: '{kk}': must be a non-empty list")
+        for j, x in enumerate(vals):
+            if not isinstance(x, (bool, int, float, str)):
+                raise ConfigError(f"{source}: '{kk}[{j}]': must be a number, true/false or a string, got {x!r}")
+            if isinstance(x, float) and not math.isfinite(x):
+                raise ConfigError(f"{source}: '{kk}[{j}]': must be finite, got {x!r}")
+        if len({json.dumps(x) for x in vals}) != len(vals):
+            raise ConfigError(f"{source}: '{kk}': a value is listed twice")
+        return cls({"values": list(vals)})
+
+    def numbers(self):
+        return self.args["values"]
+
+    def describe(self):
+        return f"values {self.args['values']}"
+
+    def probes(self, column):
+        return list(self.args["values"])
+
+    def points(self):
+        return list(self.args["values"])
+
+
+class Grid(Sampling):
+    """``grid: {min, max, n}``: n evenly spaced values, ends included, crossed."""
+    name = "grid"
+
+    @classmethod
+    def parse(cls, v, kk, source):
+        v.mapping(kk)
+        args = {"min": _num(v, f"{kk}.min"), "max": _num(v, f"{kk}.max"), "n": v.integer(f"{kk}.n", min=1, max=1_000_000)}
+        if args["n"] > 1 and not args["max"] > args["min"]:
+            raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
+        return cls(args)
+
+    def describe(self):
+        a = self.args
+        return f"grid {a['min']:g} .. {a['max']:g}, {a['n']} points"
+
+    def probes(self, column):
+        return [self.args["min"], self.args["max"]]
+
+    def points(self):
+        a = self.args
+        return [float(x) for x in np.linspace(a["min"], a["max"], int(a["n"]))]
+
+    @property
+    def size(self):
+        return int(self.args["n"])
+
+
+class Uniform(Sampling):
+    """``uniform: {min, max}``: one value per draw, U[min, max)."""
+    name = "uniform"
+    random = True
+
+    @classmethod
+    def parse(cls, v, kk, source):
+        v.mapping(kk)
+        return cls(_min_max(v, kk, source))
+
+    def describe(self):
+        return f"uniform {self.args['min']:g} .. {self.args['max']:g}"
+
+    def draw(self, sw, p, seeds, r):
+        a = self.args
+        u = _uniform01(seeds, p.index * 1024)
+        return a["min"] + u * (a["max"] - a["min"])
+
+
+class Normal(Sampling):
+    """``normal: {mean, std[, min, max]}``: one value per draw, truncated to [min, max] by redrawing."""
+    name = "normal"
+    random = True
+
+    @classmethod
+    def parse(cls, v, kk, source):
+        v.mapping(kk)
+        args = {"mean": _num(v, f"{kk}.mean"), "std": _num(v, f"{kk}.std", min=0.0, exclusive_min=True)}
+        for b in ("min", "max"):
+            if v.has(f"{kk}.{b}"):
+                args[b] = _num(v, f"{kk}.{b}")
+        lo, hi = args.get("min", -math.inf), args.get("max", math.inf)
+        if not hi > lo:
+            raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
+        mass = _norm_cdf((hi - args["mean"]) / args["std"]) - _norm_cdf((lo - args["mean"]) / args["std"])
+        if mass < 1e-3:
+            raise ConfigError(f"{source}: '{kk}': [min, max] holds {mass:.1e} of the distribution (< 1e-3)")
+        return cls(args)
+
+    def describe(self):
+        a = self.args
+        return (f"normal mean {a['mean']:g}, std {a['std']:g}"
+                + (f", truncated to [{a.get('min', -math.inf):g}, {a.get('max', math.inf):g}]"
+                   if "min" in a or "max" in a else ""))
+
+    def draw(self, sw, p, seeds, r):
+        a = self.args
+        lo, hi = a.get("min", -math.inf), a.get("max", math.inf)
+        out = np.full(len(seeds), np.nan)
+        todo = np.arange(len(seeds))
+        for attempt in range(256):
+            if not len(todo):
+                break
+            s = seeds[todo]
+            u1 = _uniform01(s, p.index * 1024 + 2 * attempt)
+            u2 = _uniform01(s, p.index * 1024 + 2 * attempt + 1)
+            z = np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * math.pi * u2)
+            x = a["mean"] + a["std"] * z
+            ok = (x >= lo) & (x <= hi)
+            out[todo[ok]] = x[ok]
+            todo = todo[~ok]
+        if len(todo):   # cannot happen for the bounds load_sweep accepts (>= 1e-3 of the mass)
+            raise ConfigError(f"parameters.{p.name}: truncated normal: no value inside [{lo}, {hi}] in 256 draws")
+        return out
+
+
+class Lhs(Sampling):
+    """``lhs: {min, max}``: one Latin-hypercube design over every ``lhs`` parameter (draw r in its stratum
+    of this dimension, the strata from the sweep seed)."""
+    name = "lhs"
+    random = True
+
+    @classmethod
+    def parse(cls, v, kk, source):
+        v.mapping(kk)
+        return cls(_min_max(v, kk, source))
+
+    def describe(self):
+        return f"Latin hypercube {self.args['min']:g} .. {self.args['max']:g}"
+
+    def draw(self, sw, p, seeds, r):
+        a = self.args
+        j = [q for q in sw.random_parameters if isinstance(q.sampling, Lhs)].index(p)
+        perm = sw._lhs_strata(j)
+        u = _uniform01(seeds, p.index * 1024)
+        return a["min"] + (perm[r] + u) / sw.n_draws * (a["max"] - a["min"])
+
+
+#: the sampling kinds by spec key, in the order the errors list them
+SAMPLINGS = {c.name: c for c in (Values, Grid, Uniform, Normal, Lhs)}
+KINDS = tuple(SAMPLINGS)
+
+
 @dataclass(frozen=True)
 class Parameter:
     name: str
     paths: tuple                 # ((root, parts, text), ...)
     op: str
-    kind: str                    # values | grid | uniform | normal | lhs
-    args: dict                   # the distribution's numbers (or {"values": [...]})
+    sampling: Sampling           # its kind and numbers (Values, Grid, Uniform, Normal, Lhs)
     index: int                   # position among the parameters (the random stream)
 
     @property
+    def kind(self) -> str:
+        return self.sampling.name
+
+    @property
+    def args(self) -> dict:
+        return self.sampling.args
+
+    @property
     def random(self) -> bool:
-        return self.kind in RANDOM_KINDS
+        return self.sampling.random
 
     @property
     def size(self) -> int:
         """Number of points of a grid parameter."""
-        return len(self.args["values"]) if self.kind == "values" else int(self.args["n"])
+        return self.sampling.size
 
     def points(self) -> list:
-        if self.kind == "values":
-            return list(self.args["values"])
-        a = self.args
-        return [float(x) for x in np.linspace(a["min"], a["max"], int(a["n"]))]
+        return self.sampling.points()
 
     def describe(self) -> str:
-        a = self.args
-        d = {"values": lambda: f"values {a['values']}",
-             "grid": lambda: f"grid {a['min']:g} .. {a['max']:g}, {a['n']} points",
-             "uniform": lambda: f"uniform {a['min']:g} .. {a['max']:g}",
-             "normal": lambda: f"normal mean {a['mean']:g}, std {a['std']:g}"
-                               + (f", truncated to [{a.get('min', -math.inf):g}, {a.get('max', math.inf):g}]"
-                                  if "min" in a or "max" in a else ""),
-             "lhs": lambda: f"Latin hypercube {a['min']:g} .. {a['max']:g}"}[self.kind]()
         op = {"set": "", "scale": " (x the base value)", "add": " (+ the base value)"}[self.op]
-        return f"{', '.join(p[2] for p in self.paths)}: {d}{op}"
+        return f"{', '.join(p[2] for p in self.paths)}: {self.sampling.describe()}{op}"
 
 
 @dataclass
@@ -276,19 +470,8 @@ class Sweep:
             for p, c in zip(grid, coords):
                 pts = p.points()
                 out[p.name] = _column([pts[int(k)] for k in c])
-        lhs = [p for p in self.random_parameters if p.kind == "lhs"]
         for p in self.random_parameters:
-            a = p.args
-            if p.kind == "uniform":
-                u = _uniform01(seeds_all[r], p.index * 1024)
-                out[p.name] = a["min"] + u * (a["max"] - a["min"])
-            elif p.kind == "normal":
-                out[p.name] = self._normal(p, seeds_all[r])
-            else:
-                j = lhs.index(p)
-                perm = self._lhs_strata(j)
-                u = _uniform01(seeds_all[r], p.index * 1024)
-                out[p.name] = a["min"] + (perm[r] + u) / self.n_draws * (a["max"] - a["min"])
+            out[p.name] = p.sampling.draw(self, p, seeds_all[r], r)
         return out
 
     def _lhs_strata(self, j: int) -> np.ndarray:
@@ -303,27 +486,6 @@ class Sweep:
             strata[order] = np.arange(self.n_draws)
             self._cache[key] = strata
         return self._cache[key]
-
-    @staticmethod
-    def _normal(p: Parameter, seeds: np.ndarray) -> np.ndarray:
-        a = p.args
-        lo, hi = a.get("min", -math.inf), a.get("max", math.inf)
-        out = np.full(len(seeds), np.nan)
-        todo = np.arange(len(seeds))
-        for attempt in range(256):
-            if not len(todo):
-                break
-            s = seeds[todo]
-            u1 = _uniform01(s, p.index * 1024 + 2 * attempt)
-            u2 = _uniform01(s, p.index * 1024 + 2 * attempt + 1)
-            z = np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * math.pi * u2)
-            x = a["mean"] + a["std"] * z
-            ok = (x >= lo) & (x <= hi)
-            out[todo[ok]] = x[ok]
-            todo = todo[~ok]
-        if len(todo):   # cannot happen for the bounds load_sweep accepts (>= 1e-3 of the mass)
-            raise ConfigError(f"parameters.{p.name}: truncated normal: no value inside [{lo}, {hi}] in 256 draws")
-        return out
 
     @staticmethod
     def sample_values(table: dict, row: int) -> dict:
@@ -523,46 +685,10 @@ def parse_sweep(raw: dict, source: str = "sweep", name: str = "sweep") -> Sweep:
             raise ConfigError(f"{source}: '{key}': needs exactly one of {', '.join(KINDS)}"
                               + (f", got {', '.join(kinds)}" if kinds else ""))
         kind = kinds[0]
-        kk = f"{key}.{kind}"
-        if kind == "values":
-            vals = v.raw(kk)
-            if not isinstance(vals, list) or not vals:
-                raise ConfigError(f"{source}: '{kk}': must be a non-empty list")
-            for j, x in enumerate(vals):
-                if not isinstance(x, (bool, int, float, str)):
-                    raise ConfigError(f"{source}: '{kk}[{j}]': must be a number, true/false or a string, got {x!r}")
-                if isinstance(x, float) and not math.isfinite(x):
-                    raise ConfigError(f"{source}: '{kk}[{j}]': must be finite, got {x!r}")
-            if len({json.dumps(x) for x in vals}) != len(vals):
-                raise ConfigError(f"{source}: '{kk}': a value is listed twice")
-            args: dict = {"values": list(vals)}
-        else:
-            v.mapping(kk)
-            if kind == "grid":
-                args = {"min": _num(v, f"{kk}.min"), "max": _num(v, f"{kk}.max"),
-                        "n": v.integer(f"{kk}.n", min=1, max=1_000_000)}
-                if args["n"] > 1 and not args["max"] > args["min"]:
-                    raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
-            elif kind in ("uniform", "lhs"):
-                args = {"min": _num(v, f"{kk}.min"), "max": _num(v, f"{kk}.max")}
-                if not args["max"] > args["min"]:
-                    raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
-            else:
-                args = {"mean": _num(v, f"{kk}.mean"), "std": _num(v, f"{kk}.std", min=0.0, exclusive_min=True)}
-                for b in ("min", "max"):
-                    if v.has(f"{kk}.{b}"):
-                        args[b] = _num(v, f"{kk}.{b}")
-                lo, hi = args.get("min", -math.inf), args.get("max", math.inf)
-                if not hi > lo:
-                    raise ConfigError(f"{source}: '{kk}.max': must be > {kk}.min")
-                mass = _norm_cdf((hi - args["mean"]) / args["std"]) - _norm_cdf((lo - args["mean"]) / args["std"])
-                if mass < 1e-3:
-                    raise ConfigError(f"{source}: '{kk}': [min, max] holds {mass:.1e} of the distribution (< 1e-3)")
-        if op != "set":
-            nums = args["values"] if kind == "values" else [0.0]
-            if any(isinstance(x, (bool, str)) for x in nums):
-                raise ConfigError(f"{source}: '{key}.op': {op} needs numeric values")
-        params.append(Parameter(name=pname, paths=tuple(paths), op=op, kind=kind, args=args, index=i))
+        sampling = SAMPLINGS[kind].parse(v, f"{key}.{kind}", source)
+        if op != "set" and any(isinstance(x, (bool, str)) for x in sampling.numbers()):
+            raise ConfigError(f"{source}: '{key}.op': {op} needs numeric values")
+        params.append(Parameter(name=pname, paths=tuple(paths), op=op, sampling=sampling, index=i))
 
     has_random = any(p.random for p in params)
     if has_random:
@@ -635,13 +761,7 @@ def validate(sw: Sweep) -> None:
                 raise ConfigError(f"{sw.source}: 'parameters.{p.name}': {mode}.* applies only to {mode} samples, "
                                   f"and the sweep has none")
         bases = [by_mode[m] for m in sorted(scoped)] or [first]
-        if p.random:
-            col = table[p.name]
-            cands = [float(np.min(col)), float(np.max(col))]
-        elif p.kind == "grid":
-            cands = [p.args["min"], p.args["max"]]
-        else:
-            cands = list(p.args["values"])
+        cands = p.sampling.probes(table[p.name])
         for b in bases:
             for c in cands:
                 vals = dict(b)
