@@ -201,3 +201,36 @@ def test_writer_is_deterministic(tmp_path):
         outs.append(p.read_bytes())
     assert outs[0] == outs[1]
     assert w.stats.chunks >= 4  # 2 s of 200 Hz steps: several 64 KiB chunks, so boundaries are exercised
+
+
+def test_mcap_chunk_index_hook_is_pinned(tmp_path):
+    """The writer swaps mcap's private chunk-index list for a compact one (no public API exists): the
+    installed mcap is the pinned version the hook was checked against, the attribute is there and taken,
+    and the file's summary lists every chunk with the offsets and times the library's reader sees."""
+    import io
+    import re
+    from importlib.metadata import version
+
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    from orni.recording import mcap_writer as MW
+    from synthetic_msgs import write_synthetic_recording
+
+    req = (Path(__file__).resolve().parents[1] / "tools" / "requirements.in").read_text()
+    pinned = re.search(r"^mcap==(\S+)$", req, re.M).group(1)
+    assert version("mcap") == pinned == MW.MCAP_CHUNK_INDICES_VERSION
+    w = Writer(io.BytesIO())
+    assert getattr(w, MW.MCAP_CHUNK_INDICES_ATTR) == [] and MW._compact_chunk_indices(w)
+    assert isinstance(getattr(w, MW.MCAP_CHUNK_INDICES_ATTR), MW._CompactChunkIndices)
+    path = tmp_path / "x.mcap"
+    stats = write_synthetic_recording(path, 400, chunk_size_bytes=4096)
+    assert stats.chunks >= 5
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+        idx = summary.chunk_indexes
+        assert len(idx) == stats.chunks
+        assert [c.chunk_start_offset for c in idx] == sorted(c.chunk_start_offset for c in idx)
+        assert all(c.message_start_time <= c.message_end_time and c.message_index_offsets for c in idx)
+        assert idx[0].message_start_time == 0 and idx[-1].message_end_time == summary.statistics.message_end_time
+        assert sum(1 for _ in make_reader(fh).iter_messages()) == summary.statistics.message_count

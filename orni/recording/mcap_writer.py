@@ -359,11 +359,22 @@ class _CompactChunkIndices(list):
                              compressed_size=cs, uncompressed_size=us)
 
 
-def _compact_chunk_indices(w) -> None:
-    """Give an mcap Writer the compact chunk-index list (if this mcap version has the attribute)."""
-    name = "_Writer__chunk_indices"
+#: the mcap version whose private Writer attribute :func:`_compact_chunk_indices` replaces (pinned in
+#: tools/requirements.in; tests/test_record_readers.py fails when the installed mcap differs or the
+#: attribute is gone).  No public API exists: mcap's Writer keeps its ChunkIndex records in the
+#: name-mangled list ``__chunk_indices`` and takes no container, hook or overridable method for them.
+MCAP_CHUNK_INDICES_VERSION = "1.6.0"
+MCAP_CHUNK_INDICES_ATTR = "_Writer__chunk_indices"
+
+
+def _compact_chunk_indices(w) -> bool:
+    """Give an mcap Writer the compact chunk-index list; False (the library's own list kept) when this
+    mcap version has no such attribute."""
+    name = MCAP_CHUNK_INDICES_ATTR
     if isinstance(getattr(w, name, None), list) and not getattr(w, name):
         setattr(w, name, _CompactChunkIndices())
+        return True
+    return False
 
 
 class RecordingWriter:
