@@ -290,6 +290,7 @@ class Grid(Sampling):
 class Uniform(Sampling):
     """``uniform: {min, max}``: one value per draw, U[min, max)."""
     name = "uniform"
+    title = "uniform"
     random = True
 
     @classmethod
@@ -298,7 +299,7 @@ class Uniform(Sampling):
         return cls(_min_max(v, kk, source))
 
     def describe(self):
-        return f"uniform {self.args['min']:g} .. {self.args['max']:g}"
+        return f"{self.title} {self.args['min']:g} .. {self.args['max']:g}"
 
     def draw(self, sw, p, seeds, r):
         a = self.args
@@ -353,19 +354,11 @@ class Normal(Sampling):
         return out
 
 
-class Lhs(Sampling):
+class Lhs(Uniform):
     """``lhs: {min, max}``: one Latin-hypercube design over every ``lhs`` parameter (draw r in its stratum
-    of this dimension, the strata from the sweep seed)."""
+    of this dimension, the strata from the sweep seed); read and described as :class:`Uniform`."""
     name = "lhs"
-    random = True
-
-    @classmethod
-    def parse(cls, v, kk, source):
-        v.mapping(kk)
-        return cls(_min_max(v, kk, source))
-
-    def describe(self):
-        return f"Latin hypercube {self.args['min']:g} .. {self.args['max']:g}"
+    title = "Latin hypercube"
 
     def draw(self, sw, p, seeds, r):
         a = self.args
