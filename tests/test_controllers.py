@@ -23,7 +23,7 @@ from orni_sim.model.aircraft import load_aircraft  # noqa: E402
 from orni_sim.model.plant import Plant  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 
-from orni_control.core import _kernels as CK  # noqa: E402
+from orni_control.core import kernels as CK  # noqa: E402
 from orni_control.core import registry  # noqa: E402
 from orni_control.core.controller import (INPUT, STATUS, ControllerStatus, controller_input_from_model,  # noqa: E402
                                           input_from_array, pack_input)
@@ -32,7 +32,7 @@ from orni_control.core.mrac import MRAC  # noqa: E402
 
 from orni import lanes as L  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402
-from orni.scenario import parse_scenario  # noqa: E402
+from orni_sim.scenario import parse_scenario  # noqa: E402
 
 from test_lanes import _same_series, sil_loop  # noqa: E402
 
