@@ -233,7 +233,10 @@ def test_cli_progress_json_report_and_resume_of_a_finished_sweep(tmp_path, venv_
     assert r.returncode == 0, r.stderr
     bar = r.stderr.split("\r")
     assert any("samples/s" in x and "s left" in x and "sim-s/s" in x for x in bar), r.stderr
-    assert "24/24" in r.stderr and "report" in r.stderr
+    assert "24/24" in r.stderr and "samples" not in r.stdout.replace("24 samples", "")   # progress: stderr only
+    out_lines = r.stdout.splitlines()                     # the results: stdout (issue 20)
+    assert out_lines[0].startswith("sweep ") and "24 samples (24 run now, 0 from earlier chunks)" in out_lines[0], r.stdout
+    assert f"  table  {out / 'results.parquet'}" in out_lines and f"  report {out / 'report.md'}" in out_lines, r.stdout
     for name in ("results.parquet", "results.csv", "samples.parquet", "report.md", "map_stability.png",
                  "map_abc_benefit.png", "sweep.json", "summary.json"):
         assert (out / name).is_file(), name

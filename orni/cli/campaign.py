@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
 from orni.scenario import load_scenario
@@ -54,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         n = sum(1 for c in s["claims"] if c["reproduced"])
         print(f"campaign: {len(s['runs'])} runs in {s['wall_time_s']:.1f} s; {n} of {len(s['claims'])} thesis "
-              f"claims reproduced; report {s.get('report')}", file=sys.stderr)
+              f"claims reproduced; report {s.get('report')}")
         if sens is not None:
             print(f"sensitivity: {len(sens['columns'])} variants in {sens['wall_time_s']:.0f} s; "
-                  f"{args.output}/sensitivity_study/sensitivity.md", file=sys.stderr)
+                  f"{args.output}/sensitivity_study/sensitivity.md")
     return 0

@@ -55,6 +55,7 @@ import datetime as _dt
 import fcntl
 import json
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -449,6 +450,7 @@ def launch(plan: Plan, args) -> tuple:
             L.env["ORNI_RT_PRIORITY"] = str(min(99, args.rt_priority + 1))
         plant = L.start("plant", "orni_sim", "plant", ros)
         _log(f"started {', '.join(L.procs)}; logs in {plan.out / 'logs'}")
+        _log(watch_line(os.environ["ROS_DOMAIN_ID"]))
         status, failure = _watch(L, plant, t0)
     except Stopped as sig:
         stopped = sig
@@ -467,6 +469,13 @@ def launch(plan: Plan, args) -> tuple:
         for n in [n for n in ("plant", "pilot", "mrac", "viewer", "recorder") if n in L.procs and n not in rcs]:
             rcs.update(L.stop([n], grace_s=8.0 if n in ("recorder", "viewer") else 3.0))
     return status, failure, rcs, time.monotonic() - t0
+
+
+def watch_line(domain_id) -> str:
+    """The line a user types, in another terminal, to watch this run's State stream: ``ros2`` when one is
+    on PATH (a full ROS 2 install, or the activated venv's shim), else the venv's shim by its path."""
+    ros2 = "ros2" if shutil.which("ros2") else str(Path(sys.prefix) / "bin" / "ros2")
+    return f"watch: ROS_DOMAIN_ID={domain_id} {ros2} topic echo {STATE_TOPIC}"
 
 
 def _start_ready(L, plan, name, args) -> tuple:
@@ -615,22 +624,23 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(plan: Plan, summary: dict) -> None:
+    """The results on stdout (``orni run ... > file`` keeps them); progress and errors went to stderr."""
     sc = plan.scenario
-    print(f"{sc.name}: {sc.description}", file=sys.stderr)
+    print(f"{sc.name}: {sc.description}")
     for k, v in (summary.get("metrics") or {}).items():
-        print(f"  {k:45s} {format_metric(v)}", file=sys.stderr)
+        print(f"  {k:45s} {format_metric(v)}")
     pm = summary.get("plant")
     if pm:
         lat = pm.get("latency_ms", {})
         print(f"  SIL: {pm.get('steps')} steps in {pm.get('wall_time_s', 0):.2f} s wall "
               f"({pm.get('wall_per_step_ms', float('nan')):.3f} ms/step); rejected {pm.get('commands_rejected')}, "
               f"late {pm.get('commands_late')}, overruns {pm.get('step_overruns')}; state->command latency p50 "
-              f"{format_metric(lat.get('p50'))} ms, p99 {format_metric(lat.get('p99'))} ms", file=sys.stderr)
+              f"{format_metric(lat.get('p50'))} ms, p99 {format_metric(lat.get('p99'))} ms")
     f = plan.files
     print(f"  outputs in {plan.out}/ (metrics.json, spec.yaml"
           + (", run.mcap" if (plan.record and f["mcap"].is_file()) else "")
           + (", run.rrd" if (plan.view and f["rrd"].is_file()) else "")
-          + (", report.md, run.png" if "report" in summary else "") + ", logs/)", file=sys.stderr)
+          + (", report.md, run.png" if "report" in summary else "") + ", logs/)")
 
 
 def _wait_quiet(paths, quiet_s: float = 1.0, max_s: float = 30.0) -> None:

@@ -62,11 +62,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"sweep {s['sweep']}: {s['samples']} samples ({s['samples_run']} run now, {s['samples_resumed']} "
               f"from earlier chunks), {s['diverged']} diverged; {s['sim_time_s_total']:.0f} scenario-s in "
               f"{s['wall_time_s']:.1f} s" + (f" ({rate:.0f} scenario-s per wall-s on {s['executor']}, "
-                                              f"{s['jobs']} jobs)" if rate else ""), file=sys.stderr)
-        print(f"  table  {s['paths']['table']}" + (f"\n  csv    {s['paths']['csv']}" if "csv" in s["paths"] else ""),
-              file=sys.stderr)
+                                              f"{s['jobs']} jobs)" if rate else ""))
+        print(f"  table  {s['paths']['table']}" + (f"\n  csv    {s['paths']['csv']}" if "csv" in s["paths"] else ""))
         if "report" in s["paths"]:
-            print(f"  report {s['paths']['report']}", file=sys.stderr)
+            print(f"  report {s['paths']['report']}")
             for f in s["paths"]["figures"]:
-                print(f"  figure {f}", file=sys.stderr)
+                print(f"  figure {f}")
     return 0
