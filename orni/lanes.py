@@ -280,6 +280,9 @@ def _result(ln: _Lane, block: np.ndarray, r: np.ndarray, keys: tuple, backend: s
     metrics = compute_metrics(series, doublet_window_s=ln.window, diverged=diverged, divergence_time_s=div_t)
     meta = dict(ln.meta)
     meta["commands_rejected"] = int(r[LK.LR_REJECTED])
+    # the parts of wall_time_s: set-up (packing, trim), the compiled loop's stepping (this lane's share;
+    # a first call in a process also loads the kernels from the numba cache: see load_kernels), metrics
+    meta["wall_s"] = {"setup_s": ln.prep_s, "stepping_s": kernel_share_s, "metrics_s": time.perf_counter() - t0}
     wall = ln.prep_s + kernel_share_s + (time.perf_counter() - t0)
     return RunResult(scenario=dict(ln.spec.scenario), series={} if metrics_only else series,
                      metrics=metrics, diverged=diverged, divergence_time_s=div_t,
@@ -297,6 +300,17 @@ def run_scenario(scenario, **overrides) -> RunResult:
     """Resolve a scenario (name, path or Scenario; ``overrides``: see ``orni.runspec.resolve_run``) and run
     it as one lane: the closed loop in one process, bit-identical to the lockstep SIL graph."""
     return run_lane(resolve_run(scenario, **overrides))
+
+
+def load_kernels(spec, aircraft=None) -> float:
+    """Load (warm numba cache) or compile (cold) the lane loop for ``spec``'s controller by running a 0.01-s
+    copy of it; returns the wall time (s).  After it, a run of ``spec`` times its stepping alone (``orni sim``
+    reports the two apart: the load is paid once per process, not per simulated second)."""
+    t = time.perf_counter()
+    short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
+                                pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
+    run_lanes([short], aircraft=aircraft)
+    return time.perf_counter() - t
 
 
 def warm_up() -> dict:
@@ -325,11 +339,7 @@ def warm_up() -> dict:
     ctrl.inverse.pitch_inertia_terms(0.1, 0.0, 0.0, 0.0, 0.0)
     ctrl.inverse.solve(inp, 0.0, 0.1)
     times["controller_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
-                                pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
-    run_lanes([short], aircraft=ac)
-    times["lanes_s"] = time.perf_counter() - t
+    times["lanes_s"] = load_kernels(spec, aircraft=ac)
     times["total_s"] = time.perf_counter() - t0
     return {"backend": "numba", **times}
 

@@ -77,3 +77,33 @@ def test_orni_campaign_summary_on_stdout(tmp_path, venv_python):
     out = nonblank(r.stdout)
     assert len(out) == 1 and out[0].startswith("campaign: 1 runs in ") and "thesis claims reproduced" in out[0], r.stdout
     assert "campaign:" not in r.stderr.split("\r")[-1], r.stderr
+
+
+def test_orni_sim_real_time_factor_is_the_stepping_s(tmp_path, venv_python):
+    """The factor orni sim reports is simulated s per s of stepping (the compiled loop); the kernel load from
+    the numba cache, the set-up and the metrics are timed apart and do not dilute it."""
+    sc = write_scenario(tmp_path)
+    r = subprocess.run([str(venv_python), "-m", "orni", "sim", str(sc), "-o", str(tmp_path / "s.npz"), "--json"],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["sim_time_s"] == 3.0 or abs(d["sim_time_s"] - 3.0) < 1e-9
+    assert abs(d["real_time_factor"] - d["sim_time_s"] / d["stepping_wall_s"]) <= 0.06 + 1e-4 * d["real_time_factor"]
+    assert d["kernel_load_wall_s"] > 0 and d["setup_wall_s"] >= 0 and d["metrics_wall_s"] > 0
+    parts = d["stepping_wall_s"] + d["kernel_load_wall_s"] + d["setup_wall_s"] + d["metrics_wall_s"]
+    assert abs(d["wall_time_s"] - parts) < 0.01, d
+    r = subprocess.run([str(venv_python), "-m", "orni", "sim", str(sc), "-o", str(tmp_path / "s.npz")],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    last = nonblank(r.stdout)[-1]
+    assert re.search(r"3\.0 s simulated in \d+\.\d{3} s of stepping = \d+x real time \(the compiled loop alone; "
+                     r"besides: kernel load from the numba cache \d+\.\d\d s once per process", last), r.stdout
+    assert r.stderr == "", r.stderr
+
+
+def test_lane_wall_time_parts_add_up():
+    from orni.lanes import run_scenario
+
+    res = run_scenario("default")
+    p = res.meta["wall_s"]
+    assert set(p) == {"setup_s", "stepping_s", "metrics_s"} and min(p.values()) >= 0
+    assert abs(sum(p.values()) - res.wall_time_s) < 1e-3
