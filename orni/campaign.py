@@ -272,24 +272,41 @@ def operating_point(variant: Variant) -> dict:
             "tail_limits_rad": [ac.tail.pitch_min_rad, ac.tail.pitch_max_rad]}
 
 
+def other_trim_modes(variant: Variant = DEFAULT) -> list[Variant]:
+    """The variants the claims-by-trim-mode table runs the matrix under: every trim mode but ``variant``'s."""
+    cur = variant.build_aircraft().sim.trim_mode
+    return [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
+                    controller=variant.controller) for m in TRIM_MODES if m != cur]
+
+
+def campaign_run_count(names=None, trim_sensitivity: bool = True, variant: Variant = DEFAULT) -> dict:
+    """How many runs ``orni campaign`` makes: {"campaign": the scenarios, "trim_sensitivity": the matrix under
+    the other trim modes, "total"} -- the progress bar's total, the summary's count and the help's."""
+    n = len(list(names) if names is not None else campaign_scenarios())
+    t = len(other_trim_modes(variant)) * len(matrix_scenarios()) if trim_sensitivity else 0
+    return {"campaign": n, "trim_sensitivity": t, "total": n + t}
+
+
+def sensitivity_plan(base: Variant = DEFAULT, variants=None) -> list:
+    """(variant, its scenarios) of ``orni campaign --sensitivity``: every variant on its part of the matrix."""
+    variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
+    return [(v, list(v.scenarios or matrix_scenarios())) for v in variants]
+
+
 def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, names=None, *,
                  png: bool = True, report: bool = True, progress: bool = True,
                  variant: Variant = DEFAULT, trim_sensitivity: bool = False) -> dict:
     """Run the matrix; returns {"runs": {name: summary}, "rows", "claims", "wall_time_s", ...}.
 
-    ``trim_sensitivity``: also run the 24-run matrix under every other trim mode (no figures) and
-    put the claim-by-trim-mode table in the report.
+    ``trim_sensitivity``: also run the matrix (:func:`matrix_scenarios`) under every other trim mode (no
+    figures) and put the claim-by-trim-mode table in the report.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = list(names) if names is not None else campaign_scenarios()
     jobs = jobs or min(len(names), os.cpu_count() or 1)
     t0 = time.perf_counter()
-    others = []
-    if trim_sensitivity:
-        cur = variant.build_aircraft().sim.trim_mode
-        others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
-                          controller=variant.controller) for m in TRIM_MODES if m != cur]
+    others = other_trim_modes(variant) if trim_sensitivity else []
     plan = [(variant, names, out, png)]
     for v in others:
         sub = out / "sensitivity" / v.key.replace("=", "_")
@@ -306,7 +323,9 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
         for v, r in zip(others, results[1:]):
             sens_cols.append(_column(v, r))
     wall = time.perf_counter() - t0
-    summary = {"wall_time_s": wall, "jobs": jobs, "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
+    summary = {"wall_time_s": wall, "jobs": jobs, "run_count": {"campaign": len(names), "trim_sensitivity":
+                                                               bar.total - len(names), "total": bar.total},
+               "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
                "operating_point": operating_point(variant),
                "runs": runs, "rows": judge(runs), "claims": claims(runs),
                "controllers": controllers_side_by_side(runs),
@@ -346,14 +365,14 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
     jobs = jobs or (os.cpu_count() or 1)
     t0 = time.perf_counter()
     plan = []
-    for v in variants:
+    for v, names in sensitivity_plan(base, variants):
         sub = out / v.key.replace("=", "_").replace("/", "_")
         sub.mkdir(parents=True, exist_ok=True)
-        plan.append((v, list(v.scenarios or matrix_scenarios()), sub, False))
+        plan.append((v, names, sub, False))
+    variants = [p[0] for p in plan]
     bar = Progress(sum(len(p[1]) for p in plan), "sensitivity ", enabled=progress)
     results = run_matrices(plan, jobs, bar)
     base_runs = results[0]
@@ -362,7 +381,7 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
         if v.scenarios:
             runs = {**base_runs, **runs}
         cols.append(_column(v, runs))
-    res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "columns": cols}
+    res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "runs": bar.total, "columns": cols}
     (out / "sensitivity.json").write_text(json.dumps(res, indent=1, default=str))
     (out / "sensitivity.md").write_text(sensitivity_markdown(res), encoding="utf-8")
     return res

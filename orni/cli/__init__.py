@@ -23,7 +23,8 @@ from orni_sim.ros.env import ensure_ros_env
 SUBCOMMANDS = {
     "aero": ("aero", 'wing aerodynamics over one flapping cycle: mean/min/max lift, thrust, pitching moment'),
     "tail": ("tail", 'tail forces and moments (body FRD, lbf and lbf ft about the cg) at a tail angle of attack'),
-    "trim": ("trim", 'trim: tail angle and state of the periodic (limit-cycle) trim near 15.65 ft/s'),
+    "trim": ("trim", 'trim: tail angle and state of the periodic (limit-cycle) trim in the aircraft config\'s trim '
+                     'mode (orni trim --help names it)'),
     "sim": ("sim", 'run a scenario closed loop without ROS (plant + MRAC + pilot); write a result file'),
     "campaign": ("campaign", "run the thesis's experiment matrix in parallel processes and write a Markdown "
                              "report with figures"),

@@ -20,6 +20,25 @@ def finite(name, min_value=None, exclusive_min=False):
     return parse
 
 
+def default_aircraft():
+    """The embedded aircraft config (slowhawk.yaml): the help texts read their defaults from it, so that
+    a help text cannot state a default the config no longer has."""
+    from orni_sim.model.aircraft import load_aircraft
+
+    return load_aircraft(None)
+
+
+def add_airspeed(p, symbol: str) -> None:
+    """``--airspeed-fts`` (default None: the config's simulation.trim_airspeed_fts, see :func:`airspeed_of`)."""
+    p.add_argument("--airspeed-fts", type=finite("--airspeed-fts", 0.0, exclusive_min=True), default=None,
+                   help=f"airspeed {symbol} (ft/s); default: the config's simulation.trim_airspeed_fts "
+                        f"({default_aircraft().sim.trim_airspeed_fts:g} in the embedded slowhawk.yaml)")
+
+
+def airspeed_of(args, ac) -> float:
+    return ac.sim.trim_airspeed_fts if args.airspeed_fts is None else args.airspeed_fts
+
+
 def _plain(v):
     if isinstance(v, dict):
         return {k: _plain(x) for k, x in v.items()}

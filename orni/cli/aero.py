@@ -3,18 +3,21 @@ from __future__ import annotations
 
 import math
 
-from orni.cli._modelargs import dump_json, finite, print_table
+from orni.cli._modelargs import add_airspeed, airspeed_of, default_aircraft, dump_json, finite, print_table
 from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.wing_mst import WingMST
 
 
 def add_arguments(p):
-    p.add_argument("--freq-hz", type=finite("--freq-hz", 0.0), default=None, help="flapping frequency (Hz), default yaml (3.24)")
-    p.add_argument("--airspeed-fts", type=finite("--airspeed-fts", 0.0, exclusive_min=True), default=15.65,
-                   help="airspeed U (ft/s), default 15.65")
-    p.add_argument("--alpha-deg", type=finite("--alpha-deg"), default=0.0, help="body angle of attack (deg), default 0")
-    p.add_argument("--points", type=int, default=720, help="phase samples per cycle (default 720)")
+    ac = default_aircraft()
+    p.add_argument("--freq-hz", type=finite("--freq-hz", 0.0), default=None,
+                   help=f"flapping frequency (Hz); default: the config's wing.flap_frequency_hz "
+                        f"({ac.wing.flap_frequency_hz:g} in the embedded slowhawk.yaml)")
+    add_airspeed(p, "U")
+    p.add_argument("--alpha-deg", type=finite("--alpha-deg"), default=0.0,
+                   help="body angle of attack (deg), default %(default)g")
+    p.add_argument("--points", type=int, default=720, help="phase samples per cycle (default %(default)d)")
     p.add_argument("--config", default=None, help="aircraft yaml (default: embedded slowhawk.yaml)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
 
@@ -27,11 +30,12 @@ def run(args) -> int:
     ac = load_aircraft(args.config)
     w = ac.wing
     f = w.flap_frequency_hz if args.freq_hz is None else args.freq_hz
+    V = airspeed_of(args, ac)
     wing = WingMST(w, ac.air)
-    cy = wing.cycle(args.airspeed_fts, math.radians(args.alpha_deg), f, n=args.points)
+    cy = wing.cycle(V, math.radians(args.alpha_deg), f, n=args.points)
     L, T, M = cy["lift_lbf"], cy["thrust_lbf"], cy["moment_lbf_ft"]
     res = {
-        "condition": {"freq_hz": f, "airspeed_fts": args.airspeed_fts, "alpha_body_deg": args.alpha_deg,
+        "condition": {"freq_hz": f, "airspeed_fts": V, "alpha_body_deg": args.alpha_deg,
                       "phase_points": args.points},
         "lift_mean_lbf": float(L.mean()), "lift_min_lbf": float(L.min()), "lift_max_lbf": float(L.max()),
         "thrust_mean_lbf": float(T.mean()), "thrust_min_lbf": float(T.min()), "thrust_max_lbf": float(T.max()),

@@ -4,22 +4,31 @@ from __future__ import annotations
 import argparse
 import json
 
-from orni.campaign import run_campaign, run_sensitivity, variant_for_trim_mode
+from orni.campaign import (campaign_run_count, other_trim_modes, run_campaign, run_sensitivity, sensitivity_plan,
+                           variant_for_trim_mode)
 from orni.scenario import load_scenario
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.trim import TRIM_MODES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    # the counts in the help texts are computed from the matrix (orni.campaign), as the run's progress bar is
+    n = campaign_run_count()
+    modes = len(other_trim_modes())
+    sens = sensitivity_plan()
+    p.description = (f"{p.description}: {n['campaign']} runs, and {n['trim_sensitivity']} more for the "
+                     f"claims-by-trim-mode table ({n['total']} in all; --no-trim-sensitivity or --only skip those)")
     p.add_argument("-o", "--output", default="campaign", help="output directory (default ./campaign)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: number of CPUs)")
     p.add_argument("--trim-mode", choices=TRIM_MODES, default=None,
                    help="operating point: the periodic trim mode (default: the aircraft config's)")
     p.add_argument("--no-trim-sensitivity", action="store_true",
-                   help="skip the claims-by-trim-mode table (runs the 24-run matrix under the other trim modes)")
+                   help=f"skip the claims-by-trim-mode table (it runs the {n['trim_sensitivity'] // max(1, modes)}-run "
+                        f"matrix under each of the other {modes} trim modes: {n['trim_sensitivity']} runs)")
     p.add_argument("--sensitivity", action="store_true",
                    help="also run every alternative of docs/model.md (trim modes, tail limits, PD derivative, "
-                        "ABC error signal, anti-windup, wing loads); writes sensitivity.md / .json (minutes)")
+                        f"ABC error signal, anti-windup, wing loads): {len(sens)} variants, "
+                        f"{sum(len(s) for _, s in sens)} more runs; writes sensitivity.md / .json")
     p.add_argument("--json", action="store_true", help="print the verdicts and per-run metrics as JSON")
     p.add_argument("--no-png", action="store_true", help="skip the figures")
     p.add_argument("--only", nargs="+", default=None, metavar="SCENARIO", help="run only these scenarios")
@@ -38,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     if args.sensitivity:
         sens = run_sensitivity(f"{args.output}/sensitivity_study", jobs=args.jobs, progress=not args.json)
     if args.json:
-        out = {"wall_time_s": s["wall_time_s"], "jobs": s["jobs"], "report": s.get("report"),
+        out = {"wall_time_s": s["wall_time_s"], "jobs": s["jobs"], "run_count": s["run_count"], "report": s.get("report"),
                "operating_point": s["operating_point"], "claims": s["claims"], "rows": s["rows"],
                "sensitivity": [{"variant": c["variant"]["key"], "claims": {k["id"]: k["reproduced"] for k in c["claims"]}}
                                for c in s.get("sensitivity", {}).get("columns", [])],
@@ -52,9 +61,11 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(out, indent=1, default=str))
     else:
         n = sum(1 for c in s["claims"] if c["reproduced"])
-        print(f"campaign: {len(s['runs'])} runs in {s['wall_time_s']:.1f} s; {n} of {len(s['claims'])} thesis "
+        rc = s["run_count"]
+        extra = f" ({rc['campaign']} + {rc['trim_sensitivity']} under the other trim modes)" if rc["trim_sensitivity"] else ""
+        print(f"campaign: {rc['total']} runs{extra} in {s['wall_time_s']:.1f} s; {n} of {len(s['claims'])} thesis "
               f"claims reproduced; report {s.get('report')}")
         if sens is not None:
-            print(f"sensitivity: {len(sens['columns'])} variants in {sens['wall_time_s']:.0f} s; "
+            print(f"sensitivity: {len(sens['columns'])} variants, {sens['runs']} runs in {sens['wall_time_s']:.0f} s; "
                   f"{args.output}/sensitivity_study/sensitivity.md")
     return 0

@@ -19,7 +19,7 @@ from orni_sim.ros.network import log_line
 
 def add_arguments(p) -> None:
     p.add_argument("file", help="recording (.mcap)")
-    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0 = unthrottled; default 1)")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0 = unthrottled; default %(default)g)")
     p.add_argument("--topics", nargs="*", help="only these topics (default: all)")
     p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
                    help="before starting, wait until each topic of --wait-topics has N subscribers (default: "
@@ -27,7 +27,7 @@ def add_arguments(p) -> None:
     p.add_argument("--wait-topics", nargs="+", metavar="TOPIC",
                    help="the topics --wait-subscribers waits for (e.g. /orni/state)")
     p.add_argument("--wait-timeout-s", type=float, default=30.0,
-                   help="how long --wait-subscribers waits (s, default 30), then one error line, exit 2")
+                   help="how long --wait-subscribers waits (s, default %(default)g), then one error line, exit 2")
     p.add_argument("--to-rerun", metavar="OUT.rrd", help="write the rerun views to OUT.rrd instead of publishing")
     p.add_argument("--json", action="store_true", help="print what was done as JSON on stdout")
 

@@ -10,7 +10,7 @@ import sys
 
 from orni.cli import command_line
 from orni.sweep.dask_exec import DEFAULT_CONNECT_TIMEOUT_S
-from orni.sweep.run import DEFAULT_LANES_PER_CALL, run_sweep
+from orni.sweep.run import DEFAULT_LANES_PER_CALL, MAX_AUTO_CHUNK, run_sweep
 from orni.sweep.spec import load_sweep
 
 
@@ -29,8 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="complete an interrupted sweep in -o: run only the missing samples (a damaged chunk file "
                         "is set aside and run again)")
     p.add_argument("--chunk-size", type=int, default=None,
-                   help="samples per task (default: about 8 chunks per worker, at most 512)")
-    p.add_argument("--lanes-per-call", type=int, default=None, help="lanes per orni.lanes.run_lanes call (default 64)")
+                   help=f"samples per task (default: about 8 chunks per worker, at most {MAX_AUTO_CHUNK})")
+    p.add_argument("--lanes-per-call", type=int, default=None,
+                   help=f"lanes per orni.lanes.run_lanes call (default {DEFAULT_LANES_PER_CALL})")
     p.add_argument("--csv", action="store_true", help="also write results.csv")
     p.add_argument("--no-report", action="store_true", help="skip the figures and report.md")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")

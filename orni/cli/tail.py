@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from orni.cli._modelargs import dump_json, finite, print_table
+from orni.cli._modelargs import add_airspeed, airspeed_of, dump_json, finite, print_table
 from orni_sim.base.errors import OrniError
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
@@ -12,10 +12,9 @@ from orni_sim.model.tail import cm_slope, tail_loads, tail_pitch_moment
 def add_arguments(p):
     p.add_argument("--alpha-t-deg", type=finite("--alpha-t-deg"), default=0.0,
                    help="tail angle of attack alpha_body + k i_t (deg); applied as alpha_body = 0, i_t = alpha_t/k")
-    p.add_argument("--airspeed-fts", type=finite("--airspeed-fts", 0.0, exclusive_min=True), default=15.65,
-                   help="airspeed V (ft/s), default 15.65")
-    p.add_argument("--beta-deg", type=finite("--beta-deg"), default=0.0, help="sideslip (deg), default 0")
-    p.add_argument("--roll-deg", type=finite("--roll-deg"), default=0.0, help="tail roll angle (deg), default 0")
+    add_airspeed(p, "V")
+    p.add_argument("--beta-deg", type=finite("--beta-deg"), default=0.0, help="sideslip (deg), default %(default)g")
+    p.add_argument("--roll-deg", type=finite("--roll-deg"), default=0.0, help="tail roll angle (deg), default %(default)g")
     p.add_argument("--cm-alpha-scale", type=finite("--cm-alpha-scale"), default=1.0, help="failure scale s_A")
     p.add_argument("--tail-effectiveness", type=finite("--tail-effectiveness"), default=1.0, help="failure scale s_B")
     p.add_argument("--config", default=None, help="aircraft yaml (default: embedded slowhawk.yaml)")
@@ -27,7 +26,7 @@ def run(args) -> int:
         raise OrniError("--alpha-t-deg/--beta-deg: must be within +-90 deg")
     ac = load_aircraft(args.config)
     p = ac.tail
-    V = args.airspeed_fts
+    V = airspeed_of(args, ac)
     b = math.radians(args.beta_deg)
     k = p.tail_angle_gain
     it = math.radians(args.alpha_t_deg) / k if k else 0.0

@@ -1,15 +1,20 @@
 """``orni trim``: quasi-steady and periodic (limit-cycle) trim of the flapping aircraft."""
 from __future__ import annotations
 
-from orni.cli._modelargs import dump_json, print_table
+from orni.cli._modelargs import default_aircraft, dump_json, print_table
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.tail import tail_loads
-from orni_sim.model.trim import periodic_trim
+from orni_sim.model.trim import TRIM_MODES, periodic_trim
 
 
 def add_arguments(p):
-    p.add_argument("--mode", choices=["airspeed", "level", "frequency"], default=None,
-                   help="periodic trim condition (default: yaml simulation.trim_mode)")
+    sim = default_aircraft().sim
+    p.add_argument("--mode", choices=TRIM_MODES, default=None,
+                   help=f"periodic trim condition; default: the config's simulation.trim_mode ({sim.trim_mode} in "
+                        f"the embedded slowhawk.yaml). level: the config's flapping frequency, level flight, airspeed "
+                        f"free; airspeed: the frequency and a cycle-mean airspeed of simulation.trim_airspeed_fts "
+                        f"({sim.trim_airspeed_fts:g} ft/s), climb free; frequency: level at that airspeed, the "
+                        f"frequency solved")
     p.add_argument("--config", default=None, help="aircraft yaml (default: embedded slowhawk.yaml)")
     p.add_argument("--json", action="store_true", help="print JSON on stdout")
 
