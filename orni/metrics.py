@@ -1,7 +1,8 @@
 """Run metrics from plain numpy time-series dicts (the orni.results / MCAP-reader format).
 
-    m = compute_metrics(series, doublet_window_s=(20.0, 23.0))
+    m = compute_metrics(series, doublet_window_s=(20.0, 23.0))   # the pilot's command window (start, end)
     m = compute_metrics(series, doublet_window_s=None)   # window inferred from q_cmd_radps
+    m["doublet_window_start_s"], m["doublet_window_end_s"]         # the window the metrics use: 20, 25
 
 ``series`` needs at least ``t_s``, ``q_radps``, ``q_model_radps``, ``alpha_rad``,
 ``airspeed_fts`` (or ``u_fts``), ``tail_pitch_cmd_rad`` (or ``tail_pitch_rad``); uses
@@ -14,9 +15,11 @@ divergence, and the initial values are None when the start was lost (docs/record
 metric's rule).
 
 Windows
-* doublet (tracking) window: from the doublet start to its end + ``settle_s`` (2 s by
-  default), i.e. 20-25 s for the thesis doublet -- the interval the thesis discusses
-  ("tracking error between 20 and 25 s").
+* doublet (tracking) window: from the doublet start to its end + ``settle_s`` (:data:`SETTLE_S`),
+  i.e. 20-25 s for the thesis doublet (:data:`THESIS_COMMAND_WINDOW_S` + 2 s) -- the interval the thesis
+  discusses ("tracking error between 20 and 25 s").  ``doublet_window_s`` is the pilot's COMMAND window
+  (``Pilot.window_s()``); the window the metrics use is :func:`tracking_window` of it, returned as
+  ``doublet_window_start_s`` / ``doublet_window_end_s``: every report states that one.
 * the pre-doublet reference for the airspeed drop: the ``ref_s`` (1 s = 3.24 flap cycles)
   just before the doublet.
 
@@ -31,7 +34,22 @@ import math
 
 import numpy as np
 
+from orni_control.core.pilot import Doublet
+
 DEFAULT_FLAP_HZ = 3.24
+#: settling time after the pilot's command ends that the doublet (tracking) window includes (s)
+SETTLE_S = 2.0
+#: the thesis doublet's command window (s): the pilot's Doublet defaults (start 20 s, 2 x 1.5 s)
+THESIS_COMMAND_WINDOW_S = Doublet().window_s()
+
+
+def tracking_window(command_window_s, settle_s: float = SETTLE_S) -> tuple:
+    """(start, end) of the window the tracking metrics use: the pilot's command window + ``settle_s``
+    (a command without an end -- a step, a ramp -- gives start + ``settle_s``)."""
+    t0, t1 = float(command_window_s[0]), float(command_window_s[1])
+    if not math.isfinite(t1):
+        t1 = t0
+    return t0, t1 + settle_s
 
 #: every series :func:`compute_metrics` reads when the doublet window is given (``orni.lanes``'
 #: metrics-only mode records just these; tests/test_lanes.py checks the metrics are the same)
@@ -116,7 +134,13 @@ def _f(x) -> "float | None":
     return None if x is None or not math.isfinite(x) else float(x)
 
 
-def infer_command_window(series: dict, default=(20.0, 23.0)) -> tuple:
+def window_text(m: dict, settle_s: float = SETTLE_S) -> str:
+    """The doublet window of metrics ``m`` in words, as every report states it (one value, the metrics')."""
+    a, b = m["doublet_window_start_s"], m["doublet_window_end_s"]
+    return f"doublet window {a:g}-{b:g} s (the pilot's command from {a:g} s to {b - settle_s:g} s + {settle_s:g} s settling)"
+
+
+def infer_command_window(series: dict, default=THESIS_COMMAND_WINDOW_S) -> tuple:
     """(first, last) time the pilot command ``q_cmd_radps`` is non-zero; ``default`` if it never is
     (for recordings whose scenario metadata is not at hand)."""
     t = _arr(series, "t_s")
@@ -130,7 +154,7 @@ def infer_command_window(series: dict, default=(20.0, 23.0)) -> tuple:
     return (float(t[nz[0]]), float(t[last]))
 
 
-def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: float = 2.0,
+def compute_metrics(series: dict, doublet_window_s=THESIS_COMMAND_WINDOW_S, *, settle_s: float = SETTLE_S,
                     ref_s: float = 1.0, flap_freq_hz: float = DEFAULT_FLAP_HZ, plot_window_s=(10.0, 30.0),
                     diverged: "bool | None" = None, divergence_time_s: "float | None" = None) -> dict:
     t = _arr(series, "t_s")
@@ -148,10 +172,7 @@ def compute_metrics(series: dict, doublet_window_s=(20.0, 23.0), *, settle_s: fl
     uad = _arr(series, "adaptive_bias_radps2")
     th = _arr(series, "theta_rad")
     dt = float(np.median(np.diff(t[ok])))
-    t0, t1 = float(doublet_window_s[0]), float(doublet_window_s[1])
-    if not math.isfinite(t1):
-        t1 = t0
-    w_end = t1 + settle_s
+    t0, w_end = tracking_window(doublet_window_s, settle_s)
     m: dict = {"doublet_window_start_s": t0, "doublet_window_end_s": w_end}
 
     err = q - qm

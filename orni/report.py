@@ -19,7 +19,7 @@ import numpy as np
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.dynamics import FlightDynamics
 
-from orni.metrics import gaps_s
+from orni.metrics import gaps_s, window_text
 from orni.thesis_figures import thesis_figures
 
 PLOT_WINDOW_S = (10.0, 30.0)
@@ -314,6 +314,12 @@ def sensitivity_markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
+def _windows_text(runs: dict) -> str:
+    """The doublet window(s) the runs' metrics used, in words (the thesis matrix shares one)."""
+    texts = sorted({window_text(r["metrics"]) for r in runs.values() if r.get("metrics")})
+    return "; ".join(texts) if texts else "doublet window (no run)"
+
+
 def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" = None) -> Path:
     """Markdown report: the verdict table first (claim, our number, reproduced?), the claims under each
     trim mode, our numbers beside the thesis's figure ranges, the per-case metrics, the discussion,
@@ -324,8 +330,8 @@ def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" 
     op = summary.get("operating_point", {})
     L = ["# Thesis campaign: our numbers beside Chapter 6", "",
          f"{len(runs)} closed-loop runs (model-in-the-loop, `orni campaign`), {summary['jobs']} worker processes, "
-         f"wall time {summary['wall_time_s']:.1f} s.  Operating point: {op_point_text(op)}.  Doublet window for the "
-         "metrics: doublet start to end + 2 s (20-25 s).  Thesis units (ft/s, rad, rad/s).", "",
+         f"wall time {summary['wall_time_s']:.1f} s.  Operating point: {op_point_text(op)}.  Metrics over the "
+         f"{_windows_text(runs)}.  Thesis units (ft/s, rad, rad/s).", "",
          "## Verdicts at this operating point", ""]
     L += claims_table(summary.get("claims", []))
     L += ["", summary.get("thresholds_text", ""), ""]

@@ -40,10 +40,28 @@ def test_report_equals_metrics_computed_directly(original, tmp_path):
     env = isolated_env(tmp_path)
     rep = _report(original, env, tmp_path)
     direct = compute_metrics(to_series(read_recording(original)), doublet_window_s=(20.0, 23.0))
-    assert rep["doublet_window_s"] == [20.0, 23.0]
+    # the window stated is the one the metrics use (the pilot's command 20-23 s + 2 s settling), one value
+    assert rep["command_window_s"] == [20.0, 23.0] and rep["doublet_window_s"] == [20.0, 25.0]
+    assert rep["doublet_window_s"] == [direct["doublet_window_start_s"], direct["doublet_window_end_s"]]
     assert rep["metrics"] == json.loads(json.dumps(direct))
     assert rep["metrics"]["rms_tracking_error_radps"] > 0.01  # a real number, not a placeholder
     assert (tmp_path / "orig.png").stat().st_size > 20_000
+    p = subprocess.run([sys.executable, "-m", "orni", "report", str(original), "-o", str(tmp_path), "--no-plot"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    head = p.stdout.splitlines()[0]                       # the results, with the window, on stdout
+    assert "; doublet window 20-25 s (the pilot's command from 20 s to 23 s + 2 s settling);" in head, p.stdout
+    assert "rms_tracking_error_radps" in p.stdout and "rms_tracking_error_radps" not in p.stderr
+
+
+def test_campaign_report_states_the_metrics_window(tmp_path):
+    from orni.campaign import run_campaign
+
+    s = run_campaign(tmp_path / "c", names=["pi_nominal"], png=False, progress=False)
+    m = s["runs"]["pi_nominal"]["metrics"]
+    text = (tmp_path / "c" / "report.md").read_text()
+    assert (m["doublet_window_start_s"], m["doublet_window_end_s"]) == (20.0, 25.0)
+    assert "Metrics over the doublet window 20-25 s (the pilot's command from 20 s to 23 s + 2 s settling)." in text
+    assert "20-23" not in text
 
 
 def test_replay_into_recorder_gives_same_metrics(original, tmp_path):

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orni.metrics import compute_metrics, gaps_s
+from orni.metrics import THESIS_COMMAND_WINDOW_S, compute_metrics, gaps_s, window_text
 from orni.recording.mcap_reader import STATE_TOPIC, STATUS_TOPIC, orni_metadata, read_recording, to_series
 from orni.recording.mcap_writer import RecordingError
 from orni.recording.recover import recovery_info
@@ -63,7 +63,7 @@ def doublet_window(rec, series) -> "tuple[tuple[float, float], str]":
     if nz.size:
         dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
         return (float(t[nz[0]]), float(t[nz[-1]] + dt)), "recorded pilot command"
-    return (20.0, 23.0), "thesis default"
+    return THESIS_COMMAND_WINDOW_S, "thesis default"
 
 
 def report(path, output_dir=None, plot=True) -> dict:
@@ -83,7 +83,10 @@ def report(path, output_dir=None, plot=True) -> dict:
     rec_mask = series.get("recorded")
     summary = {"file": str(rec.path), "counts": rec.counts,
                "samples": int(len(series["t_s"]) if rec_mask is None else np.count_nonzero(rec_mask)),
-               "t_end_s": float(series["t_s"][-1]), "doublet_window_s": list(win), "doublet_window_from": src,
+               "t_end_s": float(series["t_s"][-1]),
+               # the window the metrics use (orni.metrics.tracking_window of the pilot's command window)
+               "doublet_window_s": [metrics["doublet_window_start_s"], metrics["doublet_window_end_s"]],
+               "command_window_s": list(win), "doublet_window_from": src,
                "gaps_s": [list(g) for g in gaps_s(series)], "metrics": metrics}
     recovered = recovery_info(rec.metadata)
     if recovered:
@@ -103,16 +106,15 @@ def run(args) -> int:
         print(json.dumps(s, indent=2, default=float))
     else:
         m = s["metrics"]
-        print(f"{s['file']}: {s['samples']} samples to t = {s['t_end_s']:.3f} s; doublet window "
-              f"{s['doublet_window_s'][0]:.2f}-{s['doublet_window_s'][1]:.2f} s ({s['doublet_window_from']})",
-              file=sys.stderr)
+        print(f"{s['file']}: {s['samples']} samples to t = {s['t_end_s']:.3f} s; {window_text(s['metrics'])}; "
+              f"command from the {s['doublet_window_from']}")
         for a, b in s["gaps_s"]:
             print(f"  gap: no samples between t = {'start' if a is None else f'{a:.3f} s'} and "
                   f"{'the end' if b is None else f'{b:.3f} s'} (lost from the recording; metrics over the "
                   f"recorded samples only, docs/recording.md)", file=sys.stderr)
         for k in sorted(m):
-            print(f"  {k:44s} {m[k]}", file=sys.stderr)
+            print(f"  {k:44s} {m[k]}")
         if "png" in s:
-            print(f"  figure: {s['png']}", file=sys.stderr)
-        print(f"  metrics: {s['metrics_json']}", file=sys.stderr)
+            print(f"  figure: {s['png']}")
+        print(f"  metrics: {s['metrics_json']}")
     return 0
