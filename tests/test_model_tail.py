@@ -70,3 +70,23 @@ def test_roll_rotates_forces():
     assert F1[1] == pytest.approx(math.sin(0.3) * F0[2])
     assert F1[2] == pytest.approx(math.cos(0.3) * F0[2])
     assert M1[2] == pytest.approx(2.0 * F1[1])
+
+
+def test_orni_trim_table10_comparison_states_its_conditions():
+    """orni trim's table10_comparison: Table 10's condition within 0.3 % (the model check) and our quasi-steady
+    trim beside it -- a different condition (a larger tail angle), whose deviation is stated, not hidden."""
+    from orni.cli.trim import table10_comparison
+    from orni_sim.model.trim import periodic_trim
+
+    qs = periodic_trim(AC).quasi_steady
+    c = table10_comparison(AC, qs)
+    at = c["at_table10_condition"]
+    for q, ref in (("x", -0.0401), ("z", 0.0385), ("m", -0.4892)):
+        key = f"tail_{q}_lbf" if q != "m" else "tail_m_lbf_ft"
+        assert at[f"deviation_{q}_pct"] == pytest.approx(100.0 * (at[key] / ref - 1.0))
+        assert abs(at[f"deviation_{q}_pct"]) < 0.35, at
+    tr = c["at_quasi_steady_trim"]
+    F, M = tail_loads((qs.u_fts, 0.0, qs.w_fts), qs.alpha_rad, 0.0, qs.it_rad, 0.0, P)
+    assert (tr["tail_x_lbf"], tr["tail_z_lbf"], tr["tail_m_lbf_ft"]) == (F[0], F[2], M[1])
+    assert 5.0 < abs(tr["deviation_m_pct"]) < 15.0 and 5.0 < abs(tr["deviation_z_pct"]) < 15.0, tr
+    assert "quasi-steady trim" in tr["condition"] and "15.65 ft/s" in at["condition"]
