@@ -34,7 +34,7 @@ from net_util import TwoHosts, children, netns_capability, sockets_of, ss_socket
 ORNI_TOPICS = ("/orni/state", "/orni/tail_cmd", "/orni/pilot_cmd", "/orni/controller_status", "/clock")
 #: what the user may have set: removed for "the user's DDS environment unset"
 USER_DDS = ("ORNI_DDS", "FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS",
-            "ROS_DISCOVERY_SERVER", "RMW_IMPLEMENTATION")
+            "ROS_DISCOVERY_SERVER", "RMW_IMPLEMENTATION", "ORNI_DDS_DECIDED")
 
 
 # =============================================================================================
@@ -107,6 +107,24 @@ def test_a_users_profile_is_used_as_it_is(tmp_path):
     # ORNI_DDS=loopback forces ours, and says what it overrides
     cfg, out = _decide(ORNI_DDS="loopback", **env2)
     assert cfg.mode == "loopback" and str(prof) in cfg.reason and out["FASTDDS_DEFAULT_PROFILES_FILE"] != str(prof)
+
+
+def test_a_child_says_why_its_parent_chose_loopback(tmp_path):
+    """A node started by an orni process (orni run, the shim) names the parent's reason -- 'default' when the
+    user set nothing -- not an inherited profile; the shipped profile exported by hand is said to be the user's."""
+    from orni_sim.ros.network import DECIDED_VAR, main, profile_path
+
+    _, parent = _decide()
+    cfg, out = _decide(**parent)
+    assert cfg.reason == "default; applied by the orni process that started this one" and out == parent
+    assert cfg.describe().startswith("loopback only (default; applied by the orni process that started this one)")
+    cfg, out = _decide(**_decide(ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")[1])        # a grandchild: the same words
+    cfg, out = _decide(**out)
+    assert cfg.reason == "your ROS_AUTOMATIC_DISCOVERY_RANGE=OFF; applied by the orni process that started this one"
+    cfg, out = _decide(FASTDDS_DEFAULT_PROFILES_FILE=str(profile_path()))
+    assert cfg.reason == "orni's profile in your FASTDDS_DEFAULT_PROFILES_FILE" and "parent" not in cfg.describe()
+    cfg, out = _decide(**parent, ORNI_DDS="open")        # another decision: the parent's reason goes
+    assert cfg.mode == "open" and DECIDED_VAR not in out
 
 
 def test_a_copy_of_the_orni_profile_counts_as_ours(tmp_path):

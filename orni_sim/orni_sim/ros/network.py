@@ -36,6 +36,7 @@ give any other ROS 2 program the same configuration.
 from __future__ import annotations
 
 import os
+import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,9 +52,12 @@ DDS_SWITCH_VALUES = ("auto", "loopback", "open")
 #: the values rcl accepts for ROS_AUTOMATIC_DISCOVERY_RANGE
 DISCOVERY_RANGES = ("OFF", "LOCALHOST", "SUBNET", "SYSTEM_DEFAULT")
 PROFILE_FILE_NAME = "fastdds_loopback.xml"
+#: environment variable: why the process that set the loopback profile chose it (its children say so, not
+#: "inherited"); set together with FASTDDS_DEFAULT_PROFILES_FILE, removed by any other decision
+DECIDED_VAR = "ORNI_DDS_DECIDED"
 #: the variables this policy reads and writes (benchmarks / tests copy them between environments)
 DDS_VARIABLES = (DDS_SWITCH, "FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE",
-                 "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "RMW_IMPLEMENTATION")
+                 "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER", "RMW_IMPLEMENTATION", DECIDED_VAR)
 _FASTDDS_RMWS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
 _PKG_CONFIG = Path(__file__).resolve().parents[1] / "config"       # orni_sim/config (package data)
@@ -141,6 +145,14 @@ def _get(env, name: str) -> str:
 def decide(env: "dict | os._Environ | None" = None) -> DdsConfig:
     """The DDS configuration for ``env`` (default ``os.environ``), without changing it."""
     env = os.environ if env is None else env
+    cfg = _decide(env)
+    if cfg.mode != "loopback" and DECIDED_VAR in env:     # a parent's reason no longer holds: removed
+        cfg = DdsConfig(cfg.mode, cfg.reason, cfg.closed, cfg.profile, cfg.discovery_range,
+                        {**cfg.sets, DECIDED_VAR: None})
+    return cfg
+
+
+def _decide(env) -> DdsConfig:
     switch = _get(env, DDS_SWITCH).lower() or "auto"
     if switch not in DDS_SWITCH_VALUES:
         raise ConfigError(f"{DDS_SWITCH}: {env.get(DDS_SWITCH)!r} is not one of {', '.join(DDS_SWITCH_VALUES)}")
@@ -151,11 +163,14 @@ def decide(env: "dict | os._Environ | None" = None) -> DdsConfig:
     user_profile = _get(env, "FASTDDS_DEFAULT_PROFILES_FILE")
     ours = bool(user_profile) and _is_shipped_profile(user_profile)
 
-    def loopback(reason: str) -> DdsConfig:
+    def loopback(reason: str, said: "str | None" = None) -> DdsConfig:
+        """``reason``: this process's decision, passed on to children as DECIDED_VAR; ``said``: the text
+        (default the reason)."""
         path = str(profile_path())
         new_rng = "OFF" if rng == "OFF" else "SYSTEM_DEFAULT"
-        return DdsConfig("loopback", reason, True, path, new_rng,
-                         {"FASTDDS_DEFAULT_PROFILES_FILE": path, "ROS_AUTOMATIC_DISCOVERY_RANGE": new_rng})
+        return DdsConfig("loopback", said or reason, True, path, new_rng,
+                         {"FASTDDS_DEFAULT_PROFILES_FILE": path, "ROS_AUTOMATIC_DISCOVERY_RANGE": new_rng,
+                          DECIDED_VAR: reason})
 
     if switch == "open":
         # plain defaults: the orni profile inherited from a parent (or exported by hand) is dropped;
@@ -173,8 +188,10 @@ def decide(env: "dict | os._Environ | None" = None) -> DdsConfig:
             raise ConfigError(f"FASTDDS_DEFAULT_PROFILES_FILE: {user_profile} does not exist")
         return DdsConfig("profile", "FASTDDS_DEFAULT_PROFILES_FILE", False, user_profile, rng or None)
     if ours:
-        # inherited from an orni parent process (or set by hand to the shipped file)
-        return loopback("orni's profile already in FASTDDS_DEFAULT_PROFILES_FILE, e.g. from the parent process")
+        decided = _get(env, DECIDED_VAR)
+        if decided:      # set by the orni process that started this one: its reason, said as such
+            return loopback(decided, f"{decided}; applied by the orni process that started this one")
+        return loopback("orni's profile in your FASTDDS_DEFAULT_PROFILES_FILE")
     if rng in ("SUBNET", "SYSTEM_DEFAULT"):
         return DdsConfig("open", f"your ROS_AUTOMATIC_DISCOVERY_RANGE={rng}", False, None, rng)
     for k in ("ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER"):
@@ -252,7 +269,8 @@ def main(argv: "list[str] | None" = None) -> int:
         return err.exit_code
     if a.exports:
         for k, v in cfg.sets.items():
-            print(f"unset {k}" if v is None else f"export {k}={v}")
+            if k != DECIDED_VAR:     # a program started from that shell was not started by an orni process
+                print(f"unset {k}" if v is None else f"export {k}={shlex.quote(v)}")
         return 0
     print(f"DDS: {cfg.describe()}")
     return 0
