@@ -107,3 +107,29 @@ def test_lane_wall_time_parts_add_up():
     p = res.meta["wall_s"]
     assert set(p) == {"setup_s", "stepping_s", "metrics_s"} and min(p.values()) >= 0
     assert abs(sum(p.values()) - res.wall_time_s) < 1e-3
+
+
+def test_node_logs_show_the_values_in_force(tmp_path, venv_prefix, ros_env):
+    """The resolved-parameter lines show the value in force (a -p gain, the run spec's scenario), never None
+    for an unset parameter; each node's DDS line gives the reason orni run chose loopback ('default' when the
+    user set nothing), not an inherited profile."""
+    from orni_sim.ros.network import DDS_VARIABLES
+
+    sc = write_scenario(tmp_path)
+    env = {k: v for k, v in ros_env.items() if k not in DDS_VARIABLES}      # the user set nothing
+    r = orni_run(venv_prefix, [sc, "-o", tmp_path / "run", "--no-viewer", "--no-record", "--no-report",
+                               "-p", "mrac:pi.kp_per_s:=9.5"], env)
+    assert r.returncode == 0, r.stderr
+    assert "orni run: DDS: loopback only (default): " in r.stderr, r.stderr
+    logs = {n: (tmp_path / "run" / "logs" / f"{n}.log").read_text() for n in ("plant", "mrac", "pilot")}
+    for n, text in logs.items():
+        line = next(ln for ln in text.splitlines() if "resolved parameters: " in ln)
+        assert "=None" not in line and " scenario=default" not in line, line
+        assert f"{n}: DDS: loopback only (default; applied by the orni process that started this one): " in text, text
+        assert "parent process" not in text
+    mrac = next(ln for ln in logs["mrac"].splitlines() if "resolved parameters: " in ln)
+    force = mrac.split("; in force (from ", 1)[1]
+    assert "(+ run overrides)): mode=pi adaptation=true " in force and " pi.kp_per_s=9.5 " in force, mrac
+    assert "pd.kp_per_s" not in mrac, mrac                   # another controller's gain is not in force
+    plant = next(ln for ln in logs["plant"].splitlines() if "resolved parameters: " in ln)
+    assert "; in force (from run_spec " in plant and " scenario=short duration_s=3.0 " in plant, plant

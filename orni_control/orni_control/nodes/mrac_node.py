@@ -25,13 +25,13 @@ from orni_msgs.msg import ControllerStatus, PilotCommand, State, TailCommand
 from orni_sim.base.errors import OrniError
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested,
+from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_resolved, run_node, stop_requested,
                                wait_acked)
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader
 
 from orni_control.core.lockstep import LockstepPairing
 from orni_control.core.controller import controller_input_from_model
-from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, resolve
+from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, in_force, resolve
 
 PROG = "mrac"
 
@@ -42,7 +42,7 @@ class MracNode(Node):
         self.params = p = resolve(declare_parameters(self, PARAMETERS))
         spec = controller_spec(p)
         self.ctrl = spec.build()
-        self.get_logger().info(f"resolved parameters: {format_params(p)}; controller {spec.source}")
+        self.get_logger().info(f"resolved parameters: {format_resolved(p, in_force(spec), spec.source)}")
         self.lockstep, self.run_id, qos = p["timing"] == "lockstep", p["run_id"], T.qos_reliable()
         self.reader = WireReader(State, {"header.frame_id": T.STATE_FRAME_ID})
         self.sv = StateValues(self.reader.names)

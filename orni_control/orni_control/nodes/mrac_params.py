@@ -121,6 +121,17 @@ def resolve(v) -> dict:
     return out
 
 
+def in_force(spec: ControllerSpec) -> dict:
+    """The controller values in force (for the log): mode, ABC switch, and every gain parameter its
+    merged config holds (``pi.kp_per_s`` ...; the other controllers' keys are not in force)."""
+    out = {"mode": spec.mode, "adaptation": spec.adaptation}
+    for k in GAIN_KEYS:
+        sec, key = k.split(".")
+        if isinstance(spec.mapping.get(sec), dict) and key in spec.mapping[sec]:
+            out[k] = spec.mapping[sec][key]
+    return {k: v for k, v in out.items() if v is not None}
+
+
 def controller_spec(p: dict) -> ControllerSpec:
     """The controller the node runs: the ``run_spec`` file's controller section as it is, or the
     scenario resolved here (standalone ``ros2 run orni_control mrac``), with the same override

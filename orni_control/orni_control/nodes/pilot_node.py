@@ -32,7 +32,7 @@ from orni_msgs.msg import PilotCommand, State
 
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import cpu_s, declare_parameters, format_params, run_node, wait_acked
+from orni_sim.ros.runner import cpu_s, declare_parameters, format_resolved, run_node, wait_acked
 from orni_sim.ros.wire import WirePublisher, WireReader, stamp_ns
 
 from orni_control.core.pilot import CommandSchedule, make_pilot
@@ -47,8 +47,8 @@ class PilotNode(Node):
         p = resolve(declare_parameters(self, PARAMETERS))
         self.params = p
         self.pilot = make_pilot(p["spec"], "parameters")
-        shown = {k: val for k, val in p.items() if k != "spec" and val is not None}
-        self.get_logger().info(f"resolved parameters: {format_params(shown)}")
+        shown = {k: val for k, val in p.items() if k != "spec"}
+        self.get_logger().info(f"resolved parameters: {format_resolved(shown)}")
         self.qos = T.qos_reliable()
         self._n_matched = 0          # subscriptions ever matched on /orni/pilot_cmd
         self.pub = self.create_publisher(PilotCommand, T.TOPIC_PILOT_CMD, self.qos,

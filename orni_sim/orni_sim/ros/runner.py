@@ -89,6 +89,20 @@ def format_params(values: "dict[str, Any]") -> str:
     return " ".join(f"{k}={fmt(v)}" for k, v in values.items())
 
 
+def format_resolved(values: "dict[str, Any]", in_force: "dict[str, Any] | None" = None, source: str = "") -> str:
+    """The resolved-parameter log line: the parameters given a value, then the values IN FORCE that came from
+    elsewhere (``source``: the run spec, the scenario, the controller config) -- an unset parameter (None) is
+    not shown as None while another value is in force.  Under ``run_spec`` the ``scenario`` parameter is not
+    used (the spec names the scenario) and is left out."""
+    in_force = dict(in_force or {})
+    given = {k: v for k, v in values.items() if v is not None and k not in in_force
+             and not (k == "scenario" and values.get("run_spec"))}
+    line = format_params(given)
+    if in_force:
+        line += f"; in force{f' (from {source})' if source else ''}: {format_params(in_force)}"
+    return line
+
+
 _STOP_REQUESTED = []
 #: the signals that stop a node like Ctrl-C does
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
