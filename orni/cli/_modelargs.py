@@ -5,6 +5,8 @@ import argparse
 import json
 import math
 
+from orni_sim.model.aircraft import load_aircraft
+
 
 def finite(name, min_value=None, exclusive_min=False):
     def parse(text):
@@ -23,8 +25,6 @@ def finite(name, min_value=None, exclusive_min=False):
 def default_aircraft():
     """The embedded aircraft config (slowhawk.yaml): the help texts read their defaults from it, so that
     a help text cannot state a default the config no longer has."""
-    from orni_sim.model.aircraft import load_aircraft
-
     return load_aircraft(None)
 
 

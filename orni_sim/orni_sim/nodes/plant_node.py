@@ -39,7 +39,7 @@ from orni_msgs.msg import State, TailCommand
 from orni_msgs.srv import SetFailure
 
 from orni_sim.episode import Offer, StepResult
-from orni_sim.nodes.plant_params import PARAMETERS, plant_run, resolve
+from orni_sim.nodes.plant_params import PARAMETERS, in_force, plant_run, resolve
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
 from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_resolved, run_node, stop_requested,
@@ -59,14 +59,7 @@ class PlantNode(Node):
         run = plant_run(p)
         self.params = p
         self.scenario_name = run.spec.scenario
-        t = run.aircraft.tail
-        force = {"scenario": run.spec.scenario, "duration_s": run.spec.duration_s,
-                 "physics_dt_s": run.spec.physics_dt_s, "substeps": run.spec.substeps,
-                 "control_rate_hz": 1.0 / run.spec.control_dt_s,     # the derived rate, for the log
-                 "tail_pitch_min_rad": t.pitch_min_rad, "tail_pitch_max_rad": t.pitch_max_rad,
-                 "tail_roll_limit_rad": t.roll_limit_rad}
-        src = f"run_spec {p['run_spec']}" if p["run_spec"] else f"scenario {run.spec.scenario}, aircraft config"
-        self.get_logger().info(f"resolved parameters: {format_resolved(p, force, src)}")
+        self.get_logger().info(f"resolved parameters: {format_resolved(p, *in_force(run, p))}")
         self.ep = run.spec.episode(run.spec.build_plant(run.aircraft), limits=run.limits, policy=run.policy,
                                    stop_on_divergence=p["stop_on_divergence"])
         self.gate = self.ep.gate

@@ -131,6 +131,17 @@ class PlantRun:
     policy: FailsafePolicy
 
 
+def in_force(run: PlantRun, p: dict) -> tuple:
+    """(the values the plant flies with, where they came from): for the resolved-parameter log line."""
+    t = run.aircraft.tail
+    force = {"scenario": run.spec.scenario, "duration_s": run.spec.duration_s,
+             "physics_dt_s": run.spec.physics_dt_s, "substeps": run.spec.substeps,
+             "control_rate_hz": 1.0 / run.spec.control_dt_s,     # the derived rate
+             "tail_pitch_min_rad": t.pitch_min_rad, "tail_pitch_max_rad": t.pitch_max_rad,
+             "tail_roll_limit_rad": t.roll_limit_rad}
+    return force, (f"run_spec {p['run_spec']}" if p["run_spec"] else f"scenario {run.spec.scenario}, aircraft config")
+
+
 def plant_run(p: dict) -> PlantRun:
     """The node's run from its parameters: the ``run_spec`` file's plant section as it is, or the
     scenario resolved here (standalone ``ros2 run orni_sim plant``)."""
