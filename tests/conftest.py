@@ -13,6 +13,10 @@ Runs before any test module is imported:
   ``~/.config/rerun``; ROS writes ``~/.ros/log``), removed at the end.
 * ``AMENT_PREFIX_PATH`` gains the venv prefix (``orni_sim.ros.env.ensure_ros_env``, as the DDS part).
 
+Markers (registered and assigned here, in ``pytest_collection_modifyitems``): every test is exactly one
+of ``unit`` (no ROS graph) and ``ros``, and maybe ``slow``; ``make test-fast`` runs ``-m "unit and not
+slow"``, ``make test`` everything.  A ``unit`` test that starts ROS fails, naming ROS_TESTS below.
+
 Fixtures: ``repo_root``, ``venv_prefix``, ``venv_python``, ``ros2_exe``,
 ``ros_env`` (a copy of the environment for subprocesses; fails -- never skips --
 with the command that repairs the venv when ROS or orni_msgs is not importable).
@@ -76,7 +80,7 @@ _TEST_HOME = _setup_env()
 MARKERS = {
     "unit": "no ROS graph (no rclpy node, no orni node process, no ros2 command): `make test-fast` runs these",
     "ros": "starts a ROS graph: rclpy nodes in the test, orni nodes, orni run / replay, the ros2 shim",
-    "slow": "a colcon build, npm / Foxglove readers, a soak, a campaign-length run, or a unit test of 5+ s here",
+    "slow": "a colcon build, npm / Foxglove readers, a soak, a campaign-length run, or a unit test of 3+ s here",
 }
 #: fixtures whose users start ROS (they give a ROS environment to subprocesses)
 ROS_FIXTURES = ("ros_env", "ros2_exe")
