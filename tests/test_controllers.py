@@ -289,7 +289,7 @@ def test_mrac_node_takes_an_outside_controller_by_parameter(outside, tmp_path, r
     try:
         text = wait_log(log, "resolved parameters", proc, timeout_s=120)
         line = text.split("resolved parameters")[1].splitlines()[0]
-        assert "mode=rate_p:RateP" in line and line.endswith("; controller RateP defaults"), line
+        assert line.endswith("; in force (from RateP defaults): mode=rate_p:RateP"), line
     finally:
         assert stop(proc) in (0, 130)
     bad = tmp_path / "bad.log"

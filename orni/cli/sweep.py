@@ -10,7 +10,7 @@ import sys
 
 from orni.cli import command_line
 from orni.sweep.dask_exec import DEFAULT_CONNECT_TIMEOUT_S
-from orni.sweep.run import DEFAULT_LANES_PER_CALL, run_sweep
+from orni.sweep.run import DEFAULT_LANES_PER_CALL, MAX_AUTO_CHUNK, run_sweep
 from orni.sweep.spec import load_sweep
 
 
@@ -29,8 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="complete an interrupted sweep in -o: run only the missing samples (a damaged chunk file "
                         "is set aside and run again)")
     p.add_argument("--chunk-size", type=int, default=None,
-                   help="samples per task (default: about 8 chunks per worker, at most 512)")
-    p.add_argument("--lanes-per-call", type=int, default=None, help="lanes per orni.lanes.run_lanes call (default 64)")
+                   help=f"samples per task (default: about 8 chunks per worker, at most {MAX_AUTO_CHUNK})")
+    p.add_argument("--lanes-per-call", type=int, default=None,
+                   help=f"lanes per orni.lanes.run_lanes call (default {DEFAULT_LANES_PER_CALL})")
     p.add_argument("--csv", action="store_true", help="also write results.csv")
     p.add_argument("--no-report", action="store_true", help="skip the figures and report.md")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
@@ -62,11 +63,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"sweep {s['sweep']}: {s['samples']} samples ({s['samples_run']} run now, {s['samples_resumed']} "
               f"from earlier chunks), {s['diverged']} diverged; {s['sim_time_s_total']:.0f} scenario-s in "
               f"{s['wall_time_s']:.1f} s" + (f" ({rate:.0f} scenario-s per wall-s on {s['executor']}, "
-                                              f"{s['jobs']} jobs)" if rate else ""), file=sys.stderr)
-        print(f"  table  {s['paths']['table']}" + (f"\n  csv    {s['paths']['csv']}" if "csv" in s["paths"] else ""),
-              file=sys.stderr)
+                                              f"{s['jobs']} jobs)" if rate else ""))
+        print(f"  table  {s['paths']['table']}" + (f"\n  csv    {s['paths']['csv']}" if "csv" in s["paths"] else ""))
         if "report" in s["paths"]:
-            print(f"  report {s['paths']['report']}", file=sys.stderr)
+            print(f"  report {s['paths']['report']}")
             for f in s["paths"]["figures"]:
-                print(f"  figure {f}", file=sys.stderr)
+                print(f"  figure {f}")
     return 0

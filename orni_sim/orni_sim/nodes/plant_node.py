@@ -39,10 +39,10 @@ from orni_msgs.msg import State, TailCommand
 from orni_msgs.srv import SetFailure
 
 from orni_sim.plant_run import Offer, StepResult
-from orni_sim.nodes.plant_params import PARAMETERS, plant_run, resolve
+from orni_sim.nodes.plant_params import PARAMETERS, in_force, plant_run, resolve
 from orni_sim.ros import frames
 from orni_sim.ros import topics as T
-from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_params, run_node, stop_requested,
+from orni_sim.ros.runner import (SPIN_POLL_S, cpu_s, declare_parameters, format_resolved, run_node, stop_requested,
                                wait_acked)
 from orni_sim.ros.timing import RunTiming
 from orni_sim.ros.wire import SeriesLog, StateValues, WirePublisher, WireReader, stamp_ns
@@ -59,9 +59,7 @@ class PlantNode(Node):
         run = plant_run(p)
         self.params = p
         self.scenario_name = run.spec.scenario
-        shown = {**p, "physics_dt_s": run.spec.physics_dt_s, "substeps": run.spec.substeps,
-                 "control_rate_hz": 1.0 / run.spec.control_dt_s}     # the derived rate, for the log
-        self.get_logger().info(f"resolved parameters: {format_params(shown)}")
+        self.get_logger().info(f"resolved parameters: {format_resolved(p, *in_force(run, p))}")
         self.ep = run.spec.episode(run.spec.build_plant(run.aircraft), limits=run.limits, policy=run.policy,
                                    stop_on_divergence=p["stop_on_divergence"])
         self.gate = self.ep.gate
