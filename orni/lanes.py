@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import time
 
 import numpy as np
@@ -205,8 +206,30 @@ def _call(lanes: list, keys: tuple, backend: str, buffer: "np.ndarray | None" = 
         K = LK.python_lanes() if backend == "numba" else LK.kernels(backend)
         step = _python_step(lanes[0].ctrl)
     t0 = time.perf_counter()
-    K.run_lanes(step, *args)
+    _holding_sigint(K.run_lanes, step, *args)
     return rows, row0, res, time.perf_counter() - t0
+
+
+def _holding_sigint(fn, *args):
+    """``fn(*args)`` with SIGINT held until it returns, then delivered (KeyboardInterrupt as before).
+
+    A compiled call cannot be interrupted anyway (no Python runs inside it), but a SIGINT that lands while numba
+    unboxes the step function (C-API calls before the loop starts) makes its unpickling of the signature fail, and
+    numba then reports ``TypeError: _get_wrapper_address() missing 1 required positional argument: 'sig'`` in
+    place of the KeyboardInterrupt (seen once in tests/test_sweep_damage.py's Ctrl-C test, 2026-12-21)."""
+    got = []
+    try:
+        prev = signal.signal(signal.SIGINT, lambda signum, frame: got.append(frame))
+    except ValueError:                     # not the main thread: signals go to the main thread anyway
+        return fn(*args)
+    try:
+        return fn(*args)
+    finally:
+        signal.signal(signal.SIGINT, prev)
+        if got and callable(prev):
+            prev(signal.SIGINT, got[0])
+        elif got and prev == signal.SIG_DFL:
+            raise KeyboardInterrupt
 
 
 def _groups(lanes: list, lanes_per_call: int) -> list:

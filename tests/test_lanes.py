@@ -404,3 +404,26 @@ def test_kernel_caches_depend_on_the_kernels_they_call():
         assert len(stamp[1]) == n and all(len(h) == 64 for _, h in stamp[1])
         assert {p for p, _ in stamp[1]} == set(kernelkit.dependency_files(k.py_func.__code__.co_filename))
     assert math.isfinite(LK.TWO_PI)
+
+
+def test_a_sigint_during_a_compiled_call_is_a_keyboard_interrupt_after_it():
+    """A SIGINT that lands while numba unboxes the step function used to surface as numba's TypeError
+    (`_get_wrapper_address() missing ... 'sig'`); the call now holds SIGINT and raises KeyboardInterrupt once it
+    has returned, and leaves the handler as it was."""
+    import os
+    import signal as _signal
+
+    done = []
+
+    def call(x):
+        os.kill(os.getpid(), _signal.SIGINT)
+        for _ in range(1000):          # Python runs here: an unheld SIGINT would raise inside
+            pass
+        done.append(x)
+        return x
+
+    before = _signal.getsignal(_signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        L._holding_sigint(call, 7)
+    assert done == [7] and _signal.getsignal(_signal.SIGINT) is before
+    assert L._holding_sigint(lambda x: x + 1, 1) == 2
