@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Every benchmark of the project, in ONE run, as ONE table (``make bench``).
 
-    python benchmarks/run_all.py [--quick] [--json] [--markdown] [--only NAME ...] [--from-json FILE]
+    python benchmarks/run_all.py [--quick] [--json] [--markdown [FILE]] [--only NAME ...] [--from-json FILE]
+    python benchmarks/run_all.py --from-json run.json --markdown docs/benchmarks.md   # re-render a saved run
 
 Runs, one after the other (never in parallel: the machine has 2 cores and every figure is a
 timing), each existing benchmark script with ``--json`` in a subprocess, and aggregates:
@@ -29,8 +30,11 @@ bench_sweep sweep throughput            scenario-s per wall-s against lanes per 
 ``--quick``: shorter runs (open loop 10 s, ping-pong 1000, real time 10 s, recorder 3 s, no
 campaign PNGs, lockstep without the recorder+viewer run, sweeps of 10-s runs on a 3x3 grid) -- for a
 smoke test, not for the README.
-``--markdown``: the README table, headed by the machine (nproc, CPU model from /proc/cpuinfo,
-python) and the date.  ``--json``: everything (the raw JSON of each script too) on stdout.
+``--markdown``: the table in Markdown, headed by the date, the machine (core count, CPU model from
+/proc/cpuinfo, Python), the commit and the load average at start and end, on stdout; ``--markdown FILE``
+writes it into FILE's generated block ``benchmarks.latest`` instead (docs/benchmarks.md; the rest of the page,
+the dated history, is kept; tools/gen_docs.py's markers).  ``--json``: everything (the raw JSON of each
+script too) on stdout.
 
 Environment: orni's DDS configuration (orni_sim.ros.network: loopback unless set); one ROS_DOMAIN_ID claimed for the
 whole run (orni.launch.claim_domain_id, the test suite's lock files) and passed to every script;
@@ -324,9 +328,21 @@ def text_table(rows: list) -> str:
     return "\n".join(out)
 
 
+def git_commit() -> str:
+    """The short commit of the tree the benchmarks ran on ('+' when it has uncommitted changes), or ''."""
+    try:
+        c = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        d = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
+                           text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return (c.stdout.strip() + ("+" if d.stdout.strip() else "")) if c.returncode == 0 else ""
+
+
 def markdown_table(rows: list, info: dict) -> str:
     m = info["machine"]
-    head = (f"Measured {info['date']} on {m['nproc']} cores, {m['cpu_model']}, Python {m['python']} "
+    commit = f", commit {info['commit']}" if info.get("commit") else ""
+    head = (f"Measured {info['date']} on {m['nproc']} cores, {m['cpu_model']}, Python {m['python']}{commit} "
             f"(`python benchmarks/run_all.py{' --quick' if info['quick'] else ''}`, {info['wall_s']:.0f} s; "
             f"load average {info['load_avg_start']:.2f} -> {info['load_avg_end']:.2f}).")
     out = [head, "", "| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
@@ -336,9 +352,11 @@ def markdown_table(rows: list, info: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="shorter runs (smoke test; not for the README)")
+    ap.add_argument("--quick", action="store_true", help="shorter runs (smoke test; not for docs/benchmarks.md)")
     ap.add_argument("--json", action="store_true", help="print everything as JSON on stdout")
-    ap.add_argument("--markdown", action="store_true", help="print the README table (machine and date) on stdout")
+    ap.add_argument("--markdown", nargs="?", const="-", metavar="FILE",
+                    help="the table in Markdown with date, machine, commit and load: on stdout, or into FILE's "
+                         "generated block (docs/benchmarks.md)")
     ap.add_argument("--only", nargs="+", choices=list(SCRIPTS), help="run only these benchmarks")
     ap.add_argument("--from-json", metavar="FILE", help="do not run anything: re-print a saved --json result")
     a = ap.parse_args(argv)
@@ -360,6 +378,7 @@ def main(argv=None) -> int:
         try:
             env = bench_env(tmp)
             info = {"date": _dt.datetime.now().strftime("%Y-%m-%d %H:%M"), "machine": machine(), "quick": a.quick,
+                    "commit": git_commit(),
                     "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "load_avg_start": os.getloadavg()[0], "results": {}}
             t0 = time.perf_counter()
             for name in (a.only or list(SCRIPTS)):
@@ -375,6 +394,15 @@ def main(argv=None) -> int:
     info["table"] = [dict(zip(HEADER, r)) for r in rows]
     if a.json:
         print(json.dumps(info, indent=2, default=str))
+    elif a.markdown and a.markdown != "-":
+        sys.path.insert(0, str(ROOT / "tools"))
+        from gen_docs import replace_block
+
+        page = Path(a.markdown)
+        old = page.read_text(encoding="utf-8") if page.exists() else "# Benchmarks\n"
+        page.write_text(replace_block(old, "benchmarks.latest", markdown_table(rows, info),
+                                      "benchmarks/run_all.py --markdown docs/benchmarks.md"), encoding="utf-8")
+        log(f"run_all: wrote {page}")
     elif a.markdown:
         print(markdown_table(rows, info))
     else:
