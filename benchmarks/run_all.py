@@ -29,7 +29,7 @@ bench_sweep sweep throughput            scenario-s per wall-s against lanes per 
 
 ``--quick``: shorter runs (open loop 10 s, ping-pong 1000, real time 10 s, recorder 3 s, no
 campaign PNGs, lockstep without the recorder+viewer run, sweeps of 10-s runs on a 3x3 grid) -- for a
-smoke test, not for the README.
+smoke test, not for docs/benchmarks.md.
 ``--markdown``: the table in Markdown, headed by the date, the machine (core count, CPU model from
 /proc/cpuinfo, Python), the commit and the load average at start and end, on stdout; ``--markdown FILE``
 writes it into FILE's generated block ``benchmarks.latest`` instead (docs/benchmarks.md; the rest of the page,
