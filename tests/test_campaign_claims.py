@@ -152,3 +152,18 @@ def test_report_and_series(camp):
     for k in ("u_fts", "alpha_rad", "theta_rad", "q_radps", "q_model_radps", "tail_pitch_cmd_rad",
               "adaptive_bias_radps2"):
         assert np.all(np.isfinite(series[k])), k
+
+
+def test_docs_results_md_is_this_campaigns_table(camp):
+    """docs/results.md's generated blocks are what this campaign gives (tools/gen_docs.py results)."""
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "tools"))
+    import gen_docs
+
+    text = (root / "docs" / "results.md").read_text(encoding="utf-8")
+    for name, body in gen_docs.results_blocks(camp).items():
+        assert gen_docs.block(text, name).strip() == body.strip(), \
+            f"docs/results.md {name} is stale: run .venv/bin/python tools/gen_docs.py results"

@@ -179,8 +179,10 @@ def results_blocks(summary: "dict | None" = None) -> dict:
     s = campaign_summary() if summary is None else summary
     # a '|' in a cell ("max |u_ad|") would split a Markdown table row
     rows = [{**c, **{k: str(c[k]).replace("|", "\\|") for k in ("claim", "figures", "ours")}} for c in s["claims"]]
-    return {"results.operating_point": op_point_text(s["operating_point"]),
-            "results.claims": "\n".join(claims_table(rows))}
+    table = claims_table(rows)              # header, rule, one row per claim in order, then the count
+    table = (["| claim id " + table[0], "|---" + table[1]]
+             + [f"| `{c['id']}` " + ln for c, ln in zip(rows, table[2:2 + len(rows)])] + table[2 + len(rows):])
+    return {"results.operating_point": op_point_text(s["operating_point"]), "results.claims": "\n".join(table)}
 
 
 # -- main ---------------------------------------------------------------------------------------------------
