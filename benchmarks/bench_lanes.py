@@ -411,7 +411,7 @@ def _flops(PK, P, lane, cmds, steps: int) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--quick", action="store_true", help="shorter throughput runs (not for the README)")
+    ap.add_argument("--quick", action="store_true", help="shorter throughput runs (not for docs/benchmarks.md)")
     ap.add_argument("--lanes-per-call", default="1,8,64,512")
     ap.add_argument("--jobs", default="1,2")
     ap.add_argument("--no-profile", action="store_true", help="skip the pieces / counts / flops")

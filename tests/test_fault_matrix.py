@@ -1,4 +1,4 @@
-"""The fault matrix (issue 7): each fault is injected and the outcome the README's "Fault matrix"
+"""The fault matrix (issue 7): each fault is injected and the outcome docs/faults.md "The matrix"
 table documents is asserted -- what the stack does, and whether data is lost.
 
 Complements tests/test_sil_faults.py and tests/test_sil_config.py (which already cover: the mrac

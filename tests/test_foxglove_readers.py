@@ -230,7 +230,7 @@ def test_layout_is_well_formed_and_mirrors_the_rerun_blueprint():
     for pid, cfg in lay["configById"].items():
         for p in cfg.get("paths", []):
             assert p["timestampMethod"] == "headerStamp", (pid, p)    # sim time, whatever the log_time is
-    # each rerun plot has a Foxglove Plot panel with the same signals (wire units, FLU sign: see README)
+    # each rerun plot has a Foxglove Plot panel with the same signals (wire units, FLU sign: see docs/recording.md, Foxglove)
     wire = {"u_fts": "/orni/state.velocity_body_flu_mps.x", "alpha_rad": "/orni/state.alpha_rad",
             "theta_rad": "/orni/state.euler_ned_frd_rad.y", "q_radps": "/orni/state.angular_velocity_body_flu_radps.y",
             "q_model_radps": "/orni/controller_status.pitch_rate_model_flu_radps",

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  orni's Fast DDS profile: the ROS 2 graph is closed to the network (README "Networking").
+  orni's Fast DDS profile: the ROS 2 graph is closed to the network (docs/networking.md).
 
   Applied by orni_sim.ros.network (FASTDDS_DEFAULT_PROFILES_FILE) to every orni process, together with
   ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, unless you chose otherwise (ORNI_DDS=open, your own

@@ -2,7 +2,7 @@
 
 Call :func:`ensure_ros_env` first thing in every executable, CLI and test
 harness, *before* ``rclpy.init``.  The DDS part is :mod:`orni_sim.ros.network`
-(closed to the network unless the user chose otherwise, README "Networking").
+(closed to the network unless the user chose otherwise, docs/networking.md).
 """
 from __future__ import annotations
 

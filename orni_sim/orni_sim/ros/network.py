@@ -1,4 +1,4 @@
-"""What orni opens to the network: the one place that decides it (README "Networking").
+"""What orni opens to the network: the one place that decides it (docs/networking.md).
 
 **DDS.**  :func:`apply_dds_policy` runs in every orni process before ``rclpy.init`` -- through
 :func:`orni_sim.ros.env.ensure_ros_env`, which the nodes (``ros2 run`` with or without the shim), the

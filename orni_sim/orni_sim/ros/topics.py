@@ -1,6 +1,7 @@
-"""Topic and service names and the QoS of the SIL graph: their one definition (README "Topics").
+"""Topic and service names and the QoS of the SIL graph: their one definition (docs/nodes.md, "Topics and QoS").
 
-Keep the README table in sync.
+docs/nodes.md is generated from it: after a change, run ``.venv/bin/python tools/gen_docs.py nodes``
+(tests/test_docs_generated.py fails until then).
 """
 from __future__ import annotations
 
