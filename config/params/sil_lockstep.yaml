@@ -2,7 +2,7 @@
 #   ros2 run orni_control pilot --ros-args --params-file config/params/sil_lockstep.yaml
 #   ros2 run orni_control mrac  --ros-args --params-file config/params/sil_lockstep.yaml
 #   ros2 run orni_sim plant     --ros-args --params-file config/params/sil_lockstep.yaml
-# Each node reads its own section.  Unset values come from the scenario (README "Nodes and parameters").
+# Each node reads its own section.  Unset values come from the scenario (docs/nodes.md).
 plant:
   ros__parameters:
     scenario: default            # name (config/scenarios/<name>.yaml) or path
@@ -11,8 +11,8 @@ plant:
     failsafe_command: hold       # hold (last valid command) | trim
     failsafe_action: end         # end (after failsafe_end_after_s of sim time, exit 3) | continue
     failsafe_end_after_s: 2.0
-    min_state_subscribers: 1     # the mrac (+1 per recorder / viewer you want to see state 0)
-    min_clock_subscribers: 1     # the pilot (+1 per recorder)
+    min_state_subscribers: 2     # the mrac and the pilot (+1 per recorder / viewer that must see state 0)
+    min_clock_subscribers: 0     # no orni node subscribes /clock (the pilot follows /orni/state)
     result_file: ""              # e.g. state.npz
 mrac:
   ros__parameters:

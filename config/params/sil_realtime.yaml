@@ -7,8 +7,8 @@ plant:
     command_timeout_s: 0.1       # 20 control steps without a command -> failsafe
     failsafe_command: hold
     failsafe_action: end
-    min_state_subscribers: 1     # the mrac (the pilot follows /clock)
-    min_clock_subscribers: 1     # the pilot
+    min_state_subscribers: 2     # the mrac and the pilot (+1 per recorder / viewer that must see state 0)
+    min_clock_subscribers: 0     # no orni node subscribes /clock (the pilot follows /orni/state)
     spin_margin_s: 0.0005        # wake 0.5 ms before each deadline, then busy-spin
 mrac:
   ros__parameters:
