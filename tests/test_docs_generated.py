@@ -3,10 +3,12 @@
 - docs/nodes.md: topics, QoS and every node's parameters, regenerated here and compared block by block;
 - docs/results.md: each claim row's verdict is the one tests/test_campaign_claims.py pins (the exact table is
   compared with a campaign run in tests/test_campaign_claims.py, on its session campaign);
-- docs/benchmarks.md: its latest-run block is the table run_all.py writes, headed by date, machine and load.
+- docs/benchmarks.md: its latest-run block is the table run_all.py writes from benchmarks/latest.json (the saved
+  raw result of that run), headed by date, machine, commit and load.
 """
 from __future__ import annotations
 
+import json
 import re
 import sys
 from pathlib import Path
@@ -79,3 +81,7 @@ def test_benchmarks_md_latest_block_is_run_alls_table():
     rows = [ln for ln in body.splitlines() if ln.startswith("| ")]
     assert rows[0] == "| " + " | ".join(run_all.HEADER) + " |"
     assert len(rows) > 15 and not any("FAILED" in r for r in rows), rows
+    # and it is the table of the saved raw result, to the letter
+    info = json.loads((ROOT / "benchmarks" / "latest.json").read_text(encoding="utf-8"))
+    assert body.strip() == run_all.markdown_table(run_all.build_rows(info["results"]), info).strip(), \
+        "docs/benchmarks.md: run benchmarks/run_all.py --from-json benchmarks/latest.json --markdown docs/benchmarks.md"
