@@ -9,8 +9,8 @@ For each of PI and PD: nominal, the four Cm_alpha errors (x0.5, 0, -0.5, -1) and
 effectiveness, each without and with the ABC; plus the open loop (inverse only) and extra runs
 beyond the thesis.  Each run is ``orni.lanes.run_scenario`` on the embedded scenario file.
 
-A :class:`Variant` changes the aircraft (dotted ``Aircraft.replace`` keys, e.g. the trim mode
-``sim.trim_mode`` or the actuator limits ``tail.pitch_max_rad``) and/or the controller (nested
+A :class:`Variant` changes the aircraft (dotted keys of ``config/slowhawk.yaml`` in its units, e.g. the
+trim mode ``simulation.trim_mode`` or the actuator limits ``tail.actuator.pitch_max_rad``) and/or the controller (nested
 overrides per mode) for every run of a campaign: that is how the operating point and the design
 choices are compared on the whole matrix (:data:`SENSITIVITY`, ``orni campaign --sensitivity``).
 
@@ -31,14 +31,14 @@ from orni import verdicts as V
 from orni.executor import Progress, run_tasks
 from orni.lanes import run_scenario
 from orni.report import discussion, plot_run, sensitivity_markdown, write_report
-from orni.scenario import load_scenario
+from orni_sim.scenario import load_scenario
 from orni.thesis_figures import thesis_figures
 from orni_control.core import registry
 from orni_control.core.specs import controller_mapping
 from orni_sim.base.configio import deep_merge
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.resources import config_file
-from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft
+from orni_sim.model.aircraft import CM_ALPHA_ERRORS, MASS_READINGS, Aircraft, load_aircraft, resolve_aircraft
 from orni_sim.model.plant import Plant
 from orni_sim.model.trim import TRIM_MODES
 
@@ -81,16 +81,15 @@ class Variant:
     key: str                                   # short id, e.g. "trim=level"
     group: str = "default"                     # what is varied: "trim mode", "PD derivative", ...
     label: str = "the default"                 # for people
-    aircraft: dict = field(default_factory=dict)     # Aircraft.replace(**aircraft) keys
+    aircraft: dict = field(default_factory=dict)     # aircraft YAML keys (resolve_aircraft's overrides)
     controller: dict = field(default_factory=dict)   # {"pi"|"pd"|"*": nested controller-config overrides}
     scenarios: "tuple | None" = None           # restrict the campaign to these (None = all)
 
-    def build_aircraft(self, base: "Aircraft | None" = None) -> Aircraft:
-        ac = base or load_aircraft()
+    def build_aircraft(self) -> Aircraft:
         try:
-            return ac.replace(**self.aircraft) if self.aircraft else ac
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"variant {self.key}: aircraft override: {exc}") from None
+            return resolve_aircraft("", self.aircraft)
+        except ConfigError as exc:
+            raise ConfigError(f"variant {self.key}: {exc}") from None
 
     def scenario(self, name: str):
         sc = load_scenario(name)
@@ -114,7 +113,7 @@ def variant_for_trim_mode(mode: "str | None") -> Variant:
         return DEFAULT
     if mode not in TRIM_MODES:
         raise ConfigError(f"--trim-mode: {mode!r} is not one of {', '.join(TRIM_MODES)}")
-    return Variant(f"trim={mode}", "trim mode", f"trim mode {mode}", aircraft={"sim.trim_mode": mode})
+    return Variant(f"trim={mode}", "trim mode", f"trim mode {mode}", aircraft={"simulation.trim_mode": mode})
 
 
 _PD = tuple(n for n in matrix_scenarios() if n.startswith("pd_"))
@@ -135,18 +134,18 @@ def sensitivity_variants(base: Variant = DEFAULT) -> list[Variant]:
     out = [DEFAULT]
     for m in TRIM_MODES:
         if m != ac.sim.trim_mode:
-            out.append(Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={"sim.trim_mode": m}))
+            out.append(Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={"simulation.trim_mode": m}))
     lim = (ac.tail.pitch_min_rad, ac.tail.pitch_max_rad)
     for lo, hi, why in ((-1.57, 1.57, "+-90 deg stop (the previous default)"),
                         (-0.8, 0.8, "+-0.8 rad (Fig 41's span, the tail's stall)"),
                         (-0.8, 1.4, "the envelope of the thesis's tail-input figures (Figs 41, 71)")):
         if (lo, hi) != lim:
             out.append(Variant(f"limits={lo:g}..{hi:g}", "tail limits", f"i_t limits {lo:g} .. {hi:g} rad: {why}",
-                               aircraft={"tail.pitch_min_rad": lo, "tail.pitch_max_rad": hi}))
+                               aircraft={"tail.actuator.pitch_min_rad": lo, "tail.actuator.pitch_max_rad": hi}))
     for rate in (60.0, 1000.0):
         if rate != ac.tail.pitch_rate_max_radps:
             out.append(Variant(f"rate_limit={rate:g}", "tail limits", f"i_t rate limit {rate:g} rad/s",
-                               aircraft={"tail.pitch_rate_max_radps": rate}))
+                               aircraft={"tail.actuator.pitch_rate_max_radps": rate}))
     out.append(Variant("pi_anti_windup=" + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"), "PI anti-windup",
                        "PI integrator anti-windup " + ("off" if _cfg_bool("pi", "pi.anti_windup") else "on"),
                        controller={"pi": {"pi": {"anti_windup": not _cfg_bool("pi", "pi.anti_windup")}}},
@@ -272,24 +271,41 @@ def operating_point(variant: Variant) -> dict:
             "tail_limits_rad": [ac.tail.pitch_min_rad, ac.tail.pitch_max_rad]}
 
 
+def other_trim_modes(variant: Variant = DEFAULT) -> list[Variant]:
+    """The variants the claims-by-trim-mode table runs the matrix under: every trim mode but ``variant``'s."""
+    cur = variant.build_aircraft().sim.trim_mode
+    return [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "simulation.trim_mode": m},
+                    controller=variant.controller) for m in TRIM_MODES if m != cur]
+
+
+def campaign_run_count(names=None, trim_sensitivity: bool = True, variant: Variant = DEFAULT) -> dict:
+    """How many runs ``orni campaign`` makes: {"campaign": the scenarios, "trim_sensitivity": the matrix under
+    the other trim modes, "total"} -- the progress bar's total, the summary's count and the help's."""
+    n = len(list(names) if names is not None else campaign_scenarios())
+    t = len(other_trim_modes(variant)) * len(matrix_scenarios()) if trim_sensitivity else 0
+    return {"campaign": n, "trim_sensitivity": t, "total": n + t}
+
+
+def sensitivity_plan(base: Variant = DEFAULT, variants=None) -> list:
+    """(variant, its scenarios) of ``orni campaign --sensitivity``: every variant on its part of the matrix."""
+    variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
+    return [(v, list(v.scenarios or matrix_scenarios())) for v in variants]
+
+
 def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, names=None, *,
                  png: bool = True, report: bool = True, progress: bool = True,
                  variant: Variant = DEFAULT, trim_sensitivity: bool = False) -> dict:
     """Run the matrix; returns {"runs": {name: summary}, "rows", "claims", "wall_time_s", ...}.
 
-    ``trim_sensitivity``: also run the 24-run matrix under every other trim mode (no figures) and
-    put the claim-by-trim-mode table in the report.
+    ``trim_sensitivity``: also run the matrix (:func:`matrix_scenarios`) under every other trim mode (no
+    figures) and put the claim-by-trim-mode table in the report.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = list(names) if names is not None else campaign_scenarios()
     jobs = jobs or min(len(names), os.cpu_count() or 1)
     t0 = time.perf_counter()
-    others = []
-    if trim_sensitivity:
-        cur = variant.build_aircraft().sim.trim_mode
-        others = [Variant(f"trim={m}", "trim mode", f"trim mode {m}", aircraft={**variant.aircraft, "sim.trim_mode": m},
-                          controller=variant.controller) for m in TRIM_MODES if m != cur]
+    others = other_trim_modes(variant) if trim_sensitivity else []
     plan = [(variant, names, out, png)]
     for v in others:
         sub = out / "sensitivity" / v.key.replace("=", "_")
@@ -306,7 +322,9 @@ def run_campaign(out_dir: "str | Path" = "campaign", jobs: "int | None" = None, 
         for v, r in zip(others, results[1:]):
             sens_cols.append(_column(v, r))
     wall = time.perf_counter() - t0
-    summary = {"wall_time_s": wall, "jobs": jobs, "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
+    summary = {"wall_time_s": wall, "jobs": jobs, "run_count": {"campaign": len(names), "trim_sensitivity":
+                                                               bar.total - len(names), "total": bar.total},
+               "variant": variant.as_dict(), "thresholds_text": THRESHOLDS_TEXT,
                "operating_point": operating_point(variant),
                "runs": runs, "rows": judge(runs), "claims": claims(runs),
                "controllers": controllers_side_by_side(runs),
@@ -346,14 +364,14 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    variants = [on_base(v, base) for v in (list(variants) if variants is not None else sensitivity_variants(base))]
     jobs = jobs or (os.cpu_count() or 1)
     t0 = time.perf_counter()
     plan = []
-    for v in variants:
+    for v, names in sensitivity_plan(base, variants):
         sub = out / v.key.replace("=", "_").replace("/", "_")
         sub.mkdir(parents=True, exist_ok=True)
-        plan.append((v, list(v.scenarios or matrix_scenarios()), sub, False))
+        plan.append((v, names, sub, False))
+    variants = [p[0] for p in plan]
     bar = Progress(sum(len(p[1]) for p in plan), "sensitivity ", enabled=progress)
     results = run_matrices(plan, jobs, bar)
     base_runs = results[0]
@@ -362,7 +380,7 @@ def run_sensitivity(out_dir: "str | Path", jobs: "int | None" = None, variants=N
         if v.scenarios:
             runs = {**base_runs, **runs}
         cols.append(_column(v, runs))
-    res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "columns": cols}
+    res = {"wall_time_s": time.perf_counter() - t0, "jobs": jobs, "runs": bar.total, "columns": cols}
     (out / "sensitivity.json").write_text(json.dumps(res, indent=1, default=str))
     (out / "sensitivity.md").write_text(sensitivity_markdown(res), encoding="utf-8")
     return res

@@ -1,6 +1,9 @@
 """The lane engine: N closed-loop runs ("lanes") per call of ONE compiled loop (issue 14 part 4).
 
     from orni.lanes import run_lanes
+    from orni.runspec import resolve_run
+    from orni_sim.scenario import load_scenario
+    specs = [resolve_run(load_scenario(n)) for n in ("pi_nominal", "pd_nominal")]   # list[RunSpec]
     results = run_lanes(specs, lanes_per_call=64)                     # list[RunResult]: metrics, no series
     results = run_lanes(specs, lanes_per_call=8, metrics_only=False)  # ... and every series (orni sim's)
     results[0].metrics, .diverged, .divergence_time_s, .sim_time_s, .wall_time_s
@@ -8,7 +11,7 @@
 Each lane is a :class:`orni.runspec.RunSpec`: lanes may differ in any value of it (aircraft mass,
 inertia, cg, tail limits, trim mode ...; controller mode, gains, adaptation, every option; failures;
 pilot; duration; initial condition; physics step and substeps).  The per-step loop is
-``orni._lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
+``orni.lane_kernels.run_lane`` (plant, controller, pilot, failure schedule, command gate and
 divergence check, all compiled, every equation the one implementation in its kernel module); this
 module packs the lanes, calls it, and computes ``orni.metrics.compute_metrics`` per lane in Python.
 ``orni sim`` / :func:`run_scenario` and every campaign run are one lane of it, so there is one loop; a lane is bit-identical to the SIL graph in lockstep (the controller
@@ -52,18 +55,18 @@ from orni_control.core.pid import PDController, PIController
 from orni_control.core.pilot import TimeSeries
 from orni_control.core.reference_model import ReferenceModel
 
-from orni import _lane_kernels as LK
+from orni import lane_kernels as LK
 from orni.metrics import METRIC_SERIES, compute_metrics
 from orni.results import SERIES_UNITS, RunResult
 from orni.runspec import resolve_run
 
 SERIES_KEYS = tuple(SERIES_UNITS)
 #: which engine this module is (``orni sweep`` and benchmarks/bench_sweep.py record it)
-ENGINE = "compiled: orni._lane_kernels.run_lanes (numba; the same code as plain Python without it)"
+ENGINE = "compiled: orni.lane_kernels.run_lanes (numba; the same code as plain Python without it)"
 #: how a lane ran (``RunResult.meta["engine"]``): its controller's compiled step in the compiled loop, or
 #: a controller without one as a Python lane (the same loop as plain Python, the flight model compiled)
 ENGINES = {"compiled": "compiled lane", "python": "python lane"}
-assert len(SERIES_KEYS) == LK.N_SERIES, "orni._lane_kernels._record must follow SERIES_UNITS"
+assert len(SERIES_KEYS) == LK.N_SERIES, "orni.lane_kernels._record must follow SERIES_UNITS"
 
 DEFAULT_LANES_PER_CALL = 64
 
@@ -280,6 +283,9 @@ def _result(ln: _Lane, block: np.ndarray, r: np.ndarray, keys: tuple, backend: s
     metrics = compute_metrics(series, doublet_window_s=ln.window, diverged=diverged, divergence_time_s=div_t)
     meta = dict(ln.meta)
     meta["commands_rejected"] = int(r[LK.LR_REJECTED])
+    # the parts of wall_time_s: set-up (packing, trim), the compiled loop's stepping (this lane's share;
+    # a first call in a process also loads the kernels from the numba cache: see load_kernels), metrics
+    meta["wall_s"] = {"setup_s": ln.prep_s, "stepping_s": kernel_share_s, "metrics_s": time.perf_counter() - t0}
     wall = ln.prep_s + kernel_share_s + (time.perf_counter() - t0)
     return RunResult(scenario=dict(ln.spec.scenario), series={} if metrics_only else series,
                      metrics=metrics, diverged=diverged, divergence_time_s=div_t,
@@ -297,6 +303,17 @@ def run_scenario(scenario, **overrides) -> RunResult:
     """Resolve a scenario (name, path or Scenario; ``overrides``: see ``orni.runspec.resolve_run``) and run
     it as one lane: the closed loop in one process, bit-identical to the lockstep SIL graph."""
     return run_lane(resolve_run(scenario, **overrides))
+
+
+def load_kernels(spec, aircraft=None) -> float:
+    """Load (warm numba cache) or compile (cold) the lane loop for ``spec``'s controller by running a 0.01-s
+    copy of it; returns the wall time (s).  After it, a run of ``spec`` times its stepping alone (``orni sim``
+    reports the two apart: the load is paid once per process, not per simulated second)."""
+    t = time.perf_counter()
+    short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
+                                pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
+    run_lanes([short], aircraft=aircraft)
+    return time.perf_counter() - t
 
 
 def warm_up() -> dict:
@@ -325,11 +342,7 @@ def warm_up() -> dict:
     ctrl.inverse.pitch_inertia_terms(0.1, 0.0, 0.0, 0.0, 0.0)
     ctrl.inverse.solve(inp, 0.0, 0.1)
     times["controller_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    short = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, duration_s=0.01),
-                                pilot=dataclasses.replace(spec.pilot, duration_s=0.01))
-    run_lanes([short], aircraft=ac)
-    times["lanes_s"] = time.perf_counter() - t
+    times["lanes_s"] = load_kernels(spec, aircraft=ac)
     times["total_s"] = time.perf_counter() - t0
     return {"backend": "numba", **times}
 

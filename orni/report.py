@@ -19,7 +19,7 @@ import numpy as np
 from orni_sim.model.aircraft import load_aircraft
 from orni_sim.model.dynamics import FlightDynamics
 
-from orni.metrics import gaps_s
+from orni.metrics import gaps_s, window_text
 from orni.thesis_figures import thesis_figures
 
 PLOT_WINDOW_S = (10.0, 30.0)
@@ -109,8 +109,11 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
             ax.legend(loc="upper right", fontsize=7)
     for ax in axes[2]:
         ax.set_xlabel("time (s)")
-    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=10)
-    fig.tight_layout()
+    head = title + (f"\n{note}" if note else "")
+    fig.suptitle(head, fontsize=10)
+    # fixed margins, not tight_layout: that draws the figure once more to measure it (0.6 of 1.2 s a figure)
+    fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.955 - 0.022 * head.count("\n"),
+                        hspace=0.08, wspace=0.2)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=dpi)
@@ -314,6 +317,12 @@ def sensitivity_markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
+def _windows_text(runs: dict) -> str:
+    """The doublet window(s) the runs' metrics used, in words (the thesis matrix shares one)."""
+    texts = sorted({window_text(r["metrics"]) for r in runs.values() if r.get("metrics")})
+    return "; ".join(texts) if texts else "doublet window (no run)"
+
+
 def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" = None) -> Path:
     """Markdown report: the verdict table first (claim, our number, reproduced?), the claims under each
     trim mode, our numbers beside the thesis's figure ranges, the per-case metrics, the discussion,
@@ -324,8 +333,8 @@ def write_report(summary: dict, out_dir: "str | Path", discussion: "str | None" 
     op = summary.get("operating_point", {})
     L = ["# Thesis campaign: our numbers beside Chapter 6", "",
          f"{len(runs)} closed-loop runs (model-in-the-loop, `orni campaign`), {summary['jobs']} worker processes, "
-         f"wall time {summary['wall_time_s']:.1f} s.  Operating point: {op_point_text(op)}.  Doublet window for the "
-         "metrics: doublet start to end + 2 s (20-25 s).  Thesis units (ft/s, rad, rad/s).", "",
+         f"wall time {summary['wall_time_s']:.1f} s.  Operating point: {op_point_text(op)}.  Metrics over the "
+         f"{_windows_text(runs)}.  Thesis units (ft/s, rad, rad/s).", "",
          "## Verdicts at this operating point", ""]
     L += claims_table(summary.get("claims", []))
     L += ["", summary.get("thresholds_text", ""), ""]

@@ -3,7 +3,7 @@ the controller config and the rates.
 
     from orni.runspec import resolve_run, load_spec
     spec = resolve_run("pi_cma_half_abc")                         # name, path or Scenario
-    spec = resolve_run(sc, aircraft_overrides={"sim.trim_mode": "frequency"},
+    spec = resolve_run(sc, aircraft_overrides={"simulation.trim_mode": "frequency"},
                        controller_overrides={"pi": {"kp_per_s": 8.0}})
     spec.save("spec.yaml");  load_spec("spec.yaml") == spec        # what `orni run` hands the nodes
 
@@ -13,12 +13,13 @@ One way to set each value, in this override order (later wins):
    ``substeps``, the trim mode and the actuator limits) and ``config/control_<mode>.yaml`` (gains);
 2. the scenario: ``rates``, ``controller.mode`` / ``adaptation`` / ``feedback`` / ``config`` /
    ``overrides``, ``failures``, ``pilot``, ``duration_s``, ``initial_condition``;
-3. the run's overrides given to :func:`resolve_run`: a campaign variant, or ``orni run -p
+3. the run's overrides given to :func:`resolve_run`: a campaign variant or a sweep sample (aircraft keys
+   as in the aircraft file, ``simulation.trim_mode``), or ``orni run -p
    mrac:pi.kp_per_s:=8`` (the same dotted key as in the controller file) and ``-p
    plant:physics_dt_s:=...``.
 
 A spec has three parts, each built in its own layer and each the only input of its side of the loop:
-``plant`` (:class:`orni_sim.episode.PlantSpec` -> PlantEpisode), ``controller``
+``plant`` (:class:`orni_sim.plant_run.PlantSpec` -> PlantEpisode), ``controller``
 (:class:`orni_control.core.specs.ControllerSpec` -> MRAC) and ``pilot`` (``PilotSpec`` -> the pilot).
 The batch runner (``orni.lanes.run_lane``) and the three nodes build from the same spec file, so
 no node parses the scenario or the configs again (tests/test_runspec.py).
@@ -32,14 +33,12 @@ from pathlib import Path
 import yaml
 
 from orni_sim.base.configio import load_yaml
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.base.errors import ConfigError
 from orni_sim.model.aircraft import Aircraft
-from orni_sim.scenario import Scenario
+from orni_sim.scenario import Scenario, load_scenario  # tests patch load_scenario: no second parse
 
 from orni_control.core.specs import ControllerSpec, PilotSpec
-
-from orni.scenario import load_scenario  # noqa: F401 (tests patch it: no second parse)
 
 SPEC_VERSION = 1
 
@@ -78,13 +77,14 @@ def resolve_run(scenario, *, aircraft: "Aircraft | None" = None, aircraft_source
     """Resolve a run; ConfigError (one line, naming the key) on any bad value.
 
     ``aircraft``: an already built Aircraft to use as is (a campaign variant's, with its overrides);
-    otherwise ``aircraft_source`` ("" = embedded) with ``aircraft_overrides`` (dotted Aircraft.replace keys).
+    otherwise ``aircraft_source`` ("" = embedded) with ``aircraft_overrides`` (dotted keys of the aircraft
+    YAML, in its units: ``orni_sim.model.aircraft.resolve_aircraft``).
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     plant = PlantSpec.from_scenario(sc, aircraft_source, aircraft_overrides, physics_dt_s, substeps, aircraft=aircraft)
     ctrl = ControllerSpec.from_scenario(sc, plant.control_dt_s, controller_overrides, aircraft_source,
                                         aircraft_overrides)
-    pilot = PilotSpec(pilot=dict(sc.pilot), control_dt_s=plant.control_dt_s, duration_s=float(sc.duration_s))
+    pilot = PilotSpec.from_scenario(sc, plant.control_dt_s)
     return RunSpec(name=sc.name, description=sc.description, scenario=sc.to_dict(), plant=plant,
                    controller=ctrl, pilot=pilot)
 

@@ -9,7 +9,7 @@
   in any grouping;
 * ``metrics_only`` gives the same metrics without series;
 * the python fallback (the same kernel code as plain Python) gives the compiled bits;
-* the command gate rejects and holds exactly as ``orni_sim.episode.CommandGate``;
+* the command gate rejects and holds exactly as ``orni_sim.plant_run.CommandGate``;
 * the controller and lane kernels are one source (the plain form is the compiled kernels' code).
 """
 from __future__ import annotations
@@ -33,23 +33,23 @@ ensure_ros_env()
 
 from orni_sim.base import kernelkit  # noqa: E402
 from orni_sim.base.errors import ConfigError  # noqa: E402
-from orni_sim.episode import CommandGate, StepResult, TailLimits  # noqa: E402
+from orni_sim.plant_run import CommandGate, StepResult, TailLimits  # noqa: E402
 from orni_sim.model.kernels import episode as EK  # noqa: E402
 from orni_sim.model.backend import kernels as physics_kernels  # noqa: E402
 from orni_sim.ros import frames  # noqa: E402
 from orni_sim.scenario import diverged_reason  # noqa: E402
 
-from orni_control.core import _kernels as CK  # noqa: E402
+from orni_control.core import kernels as CK  # noqa: E402
 from orni_control.core.controller import controller_input_from_model  # noqa: E402
 from orni_control.core.pilot import CommandSchedule  # noqa: E402
 
-from orni import _lane_kernels as LK  # noqa: E402
+from orni import lane_kernels as LK  # noqa: E402
 from orni import lanes as L  # noqa: E402
 from orni.lanes import run_scenario  # noqa: E402
 from orni.metrics import METRIC_SERIES, compute_metrics  # noqa: E402
 from orni.results import SERIES_UNITS  # noqa: E402
 from orni.runspec import resolve_run  # noqa: E402
-from orni.scenario import parse_scenario  # noqa: E402
+from orni_sim.scenario import parse_scenario  # noqa: E402
 
 DOUBLET = {"type": "doublet", "amplitude_radps": 0.1, "start_s": 1.0, "half_duration_s": 0.75}
 REPO = Path(__file__).resolve().parents[1]
@@ -254,8 +254,8 @@ _NO_NUMBA_RUN = textwrap.dedent("""
     import dataclasses, hashlib, json
     import numpy as np
     from orni_sim.base import kernelkit
-    from orni_control.core import _kernels as CK
-    from orni import _lane_kernels as LK
+    from orni_control.core import kernels as CK
+    from orni import lane_kernels as LK
     from orni.lanes import run_lanes
     from orni.runspec import resolve_run
     assert kernelkit.NUMBA_ERROR and not hasattr(CK.mrac_step, "py_func") and not hasattr(LK.run_lane, "py_func")

@@ -34,7 +34,7 @@ from dataclasses import fields, is_dataclass
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
-from orni_sim.episode import PlantSpec
+from orni_sim.plant_run import PlantSpec
 from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Rates, load_scenario
 
@@ -119,6 +119,17 @@ def resolve(v) -> dict:
         val = v.data.get(k)
         out[k] = None if val is None else v.check_number(k, val, **GAIN_RANGES[k])
     return out
+
+
+def in_force(spec: ControllerSpec) -> dict:
+    """The controller values in force (for the log): mode, ABC switch, and every gain parameter its
+    merged config holds (``pi.kp_per_s`` ...; the other controllers' keys are not in force)."""
+    out = {"mode": spec.mode, "adaptation": spec.adaptation}
+    for k in GAIN_KEYS:
+        sec, key = k.split(".")
+        if isinstance(spec.mapping.get(sec), dict) and key in spec.mapping[sec]:
+            out[k] = spec.mapping[sec][key]
+    return {k: v for k, v in out.items() if v is not None}
 
 
 def controller_spec(p: dict) -> ControllerSpec:

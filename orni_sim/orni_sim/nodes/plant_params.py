@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from orni_sim.base.configio import load_yaml
 from orni_sim.base.errors import ConfigError
 from orni_sim.base.schema import bounds
-from orni_sim.episode import FailsafePolicy, PlantSpec, TailLimits
+from orni_sim.plant_run import FailsafePolicy, PlantSpec, TailLimits
 from orni_sim.model.aircraft import resolve_aircraft
 from orni_sim.ros.topics import RUN_ID_MAX
 from orni_sim.scenario import Failure, Rates, load_scenario
@@ -129,6 +129,17 @@ class PlantRun:
     aircraft: object
     limits: TailLimits
     policy: FailsafePolicy
+
+
+def in_force(run: PlantRun, p: dict) -> tuple:
+    """(the values the plant flies with, where they came from): for the resolved-parameter log line."""
+    t = run.aircraft.tail
+    force = {"scenario": run.spec.scenario, "duration_s": run.spec.duration_s,
+             "physics_dt_s": run.spec.physics_dt_s, "substeps": run.spec.substeps,
+             "control_rate_hz": 1.0 / run.spec.control_dt_s,     # the derived rate
+             "tail_pitch_min_rad": t.pitch_min_rad, "tail_pitch_max_rad": t.pitch_max_rad,
+             "tail_roll_limit_rad": t.roll_limit_rad}
+    return force, (f"run_spec {p['run_spec']}" if p["run_spec"] else f"scenario {run.spec.scenario}, aircraft config")
 
 
 def plant_run(p: dict) -> PlantRun:

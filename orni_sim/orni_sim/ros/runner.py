@@ -89,6 +89,20 @@ def format_params(values: "dict[str, Any]") -> str:
     return " ".join(f"{k}={fmt(v)}" for k, v in values.items())
 
 
+def format_resolved(values: "dict[str, Any]", in_force: "dict[str, Any] | None" = None, source: str = "") -> str:
+    """The resolved-parameter log line: the parameters given a value, then the values IN FORCE that came from
+    elsewhere (``source``: the run spec, the scenario, the controller config) -- an unset parameter (None) is
+    not shown as None while another value is in force.  Under ``run_spec`` the ``scenario`` parameter is not
+    used (the spec names the scenario) and is left out."""
+    in_force = dict(in_force or {})
+    given = {k: v for k, v in values.items() if v is not None and k not in in_force
+             and not (k == "scenario" and values.get("run_spec"))}
+    line = format_params(given)
+    if in_force:
+        line += f"; in force{f' (from {source})' if source else ''}: {format_params(in_force)}"
+    return line
+
+
 _STOP_REQUESTED = []
 #: the signals that stop a node like Ctrl-C does
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -343,3 +357,21 @@ def cpu_s() -> float:
 
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
+
+
+def log_when_publishers_leave(node, topic: str, what: str, period_s: float = 1.0):
+    """A timer (every ``period_s`` s) that logs ONE line when ``topic``'s publishers, seen before, are all
+    gone -- for the mrac and the pilot: ``/orni/state``, the plant has ended its run -- and says that this
+    node keeps running until it is stopped (Ctrl-C; ``orni run`` stops every node itself).  A node
+    started by hand (``ros2 run``) is a ROS server: it does not exit with its peer."""
+    seen = [False]
+
+    def check():
+        n = node.count_publishers(topic)
+        if n:
+            seen[0] = True
+        elif seen[0]:
+            seen[0] = False
+            node.get_logger().info(f"{what} has ended (no publisher on {topic} any more); this node keeps "
+                                   f"running until stopped (Ctrl-C)")
+    return node.create_timer(period_s, check)
