@@ -66,7 +66,8 @@ def test_orni_help_and_the_verb_table_agree():
 
 
 @pytest.mark.parametrize("verb", readme_verbs())
-def test_each_verb_has_help(verb):
+def test_each_verb_has_help(verb, ros_env):
+    # ros_env: `orni run` / `orni replay` import the ROS side even for --help (a `ros` test, tests/conftest.py)
     r = run([prog("orni"), verb, "--help"])
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith(f"usage: orni {verb}"), r.stdout[:200]
@@ -137,7 +138,7 @@ def check_command(cmd: str, tmp: Path) -> str:
     raise AssertionError(f"README command not known to this test: {cmd!r} (add how to check it)")
 
 
-def test_every_shell_command_runs_or_exists(tmp_path):
+def test_every_shell_command_runs_or_exists(tmp_path, ros_env):
     cmds = shell_commands()
     assert "make run" in cmds and "make test" in cmds
     how = {c: check_command(c, tmp_path) for c in cmds}
