@@ -34,6 +34,8 @@ from orni_control.core.controller import controller_input_from_model
 from orni_control.nodes.mrac_params import PARAMETERS, controller_spec, in_force, resolve
 
 PROG = "mrac"
+#: lockstep start-up: a TailCommand publisher no subscriber matched within this (s) is made again
+CMD_REANNOUNCE_S = 5.0
 
 
 class MracNode(Node):
@@ -125,14 +127,31 @@ class MracNode(Node):
 
     def spin_loop(self, ex) -> int:
         p, qos = self.params, T.qos_reliable()
+        t_note = t_pub = time.monotonic()
         while self.lockstep and self.sub_state is None and not stop_requested():      # start-up gating
-            if self.pub_cmd is None and self.count_publishers(T.TOPIC_STATE) and self.sub_pilot.get_publisher_count():
-                self.pub_cmd = self.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, qos)
+            now, n_state, n_pilot = time.monotonic(), self.count_publishers(T.TOPIC_STATE), self.sub_pilot.get_publisher_count()
+            n_cmd = self.pub_cmd.get_subscription_count() if self.pub_cmd is not None else 0
+            if self.pub_cmd is None and n_state and n_pilot:
+                self.pub_cmd, t_pub = self.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, qos), now
                 self.cmd_wire = WirePublisher(self.pub_cmd, TailCommand)
-            elif (self.pub_cmd is not None and self.pub_cmd.get_subscription_count() >= p["min_cmd_subscribers"]
+            elif (self.pub_cmd is not None and n_cmd >= p["min_cmd_subscribers"]
                   and self.pub_status.get_subscription_count() >= p["min_status_subscribers"]):
                 self.sub_state = self.create_subscription(State, T.TOPIC_STATE, self._on_state, qos, raw=True)
                 self.get_logger().info("state, pilot command and subscribers matched: answering")
+            elif self.pub_cmd is not None and not n_cmd and now - t_pub > CMD_REANNOUNCE_S:
+                # a publisher that no subscriber matched in that time is made again (a new endpoint, announced
+                # afresh): an endpoint's announcement lost in Fast DDS's discovery is not repeated
+                self.get_logger().warning(f"/orni/tail_cmd: no subscriber matched in {CMD_REANNOUNCE_S:g} s "
+                                          "while the plant publishes /orni/state; creating the publisher again")
+                self.destroy_publisher(self.pub_cmd)
+                self.pub_cmd, t_pub = self.create_publisher(TailCommand, T.TOPIC_TAIL_CMD, qos), now
+                self.cmd_wire = WirePublisher(self.pub_cmd, TailCommand)
+            if now - t_note > 10.0:
+                t_note = now
+                self.get_logger().info(f"start-up: waiting: /orni/state publishers {n_state}, /orni/pilot_cmd "
+                                       f"publishers {n_pilot}, /orni/tail_cmd subscribers {n_cmd} (need "
+                                       f"{p['min_cmd_subscribers']}), /orni/controller_status subscribers "
+                                       f"{self.pub_status.get_subscription_count()} (need {p['min_status_subscribers']})")
             ex.spin_once(timeout_sec=0.01)
         while not stop_requested():
             self.try_answer()
