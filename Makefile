@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 export ORNI_VENV := $(abspath $(VENV))
 # DDS: every orni process applies orni_sim.ros.network itself (the loopback Fast DDS profile unless
-# you set your own DDS environment; ORNI_DDS=open for a multi-host run; README "Networking").
+# you set your own DDS environment; ORNI_DDS=open for a multi-host run; docs/networking.md).
 
 # `make run ARGS="config/scenarios/foo.yaml -o out"`; default: the embedded default scenario
 ARGS        ?=

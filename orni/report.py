@@ -209,7 +209,8 @@ def claim_count_text(claims: list) -> str:
 def claims_table(claims: list) -> list:
     L = ["| thesis claim | thesis | ours | margin | reproduced? |", "|---|---|---|---|---|"]
     for c in claims:
-        L.append(f"| {c['claim']} | {c['figures']} | {c['ours']} | {_margin(c)} | {_yes(c['reproduced'])} |")
+        claim, figures, ours = (str(c[k]).replace("|", "\\|") for k in ("claim", "figures", "ours"))  # "max |u_ad|"
+        L.append(f"| {claim} | {figures} | {ours} | {_margin(c)} | {_yes(c['reproduced'])} |")
     L += ["", claim_count_text(claims)]
     return L
 

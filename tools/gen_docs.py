@@ -177,8 +177,7 @@ def results_blocks(summary: "dict | None" = None) -> dict:
     from orni.report import claims_table, op_point_text
 
     s = campaign_summary() if summary is None else summary
-    # a '|' in a cell ("max |u_ad|") would split a Markdown table row
-    rows = [{**c, **{k: str(c[k]).replace("|", "\\|") for k in ("claim", "figures", "ours")}} for c in s["claims"]]
+    rows = s["claims"]                     # claims_table escapes a '|' in a cell ("max |u_ad|")
     table = claims_table(rows)              # header, rule, one row per claim in order, then the count
     table = (["| claim id " + table[0], "|---" + table[1]]
              + [f"| `{c['id']}` " + ln for c, ln in zip(rows, table[2:2 + len(rows)])] + table[2 + len(rows):])

@@ -131,7 +131,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dds", choices=["loopback", "open"], default=None,
                    help="DDS for this run: loopback (the default unless you set your own DDS environment: no other "
                         "host can reach the graph) or open (plain ROS 2 defaults, for a multi-host run: every "
-                        "interface); the same as ORNI_DDS=loopback|open (README \"Networking\")")
+                        "interface); the same as ORNI_DDS=loopback|open (docs/networking.md)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                    help="a run value or node parameter, e.g. mrac:pi.kp_per_s:=8.0, plant:command_timeout_s:=1.0")
     p.add_argument("--startup-timeout-s", type=float, default=60.0,
