@@ -275,6 +275,13 @@ def test_rate_p_runs_in_orni_run_bit_identical_to_orni_sim(outside, tmp_path, ve
     st, cs = load_run(tmp_path / "run")
     assert_bit_identical_to_batch(S, st, cs)
     assert np.max(np.abs(cs["pitch_rate_cmd_flu_radps"])) == 0.1
+    # without its folder on PYTHONPATH: the scenario file's own one-line error (no '-p' in it), nothing started
+    env.pop("PYTHONPATH")
+    r = orni_run(venv_prefix, [sc, "-o", tmp_path / "run2", "--no-viewer"], env)
+    assert r.returncode == 2 and not (tmp_path / "run2").exists(), r.stderr
+    assert r.stderr.strip() == (f"orni run: error: {sc}: 'controller.mode': 'rate_p:RateP': cannot import module "
+                                "'rate_p' (ModuleNotFoundError: No module named 'rate_p'); is its folder on "
+                                "PYTHONPATH?"), r.stderr
 
 
 def test_mrac_node_takes_an_outside_controller_by_parameter(outside, tmp_path, ros_env):

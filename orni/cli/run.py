@@ -272,12 +272,14 @@ def _resolve(sc, run_p: dict):
         sc = parse_scenario(raw, source=sc.source, name=sc.name) if run_p else sc
         return resolve_run(sc, controller_overrides=over)
     except ConfigError as exc:
+        if not run_p:                  # the scenario's own error (no -p is involved): as the loader said it
+            raise
         msg = str(exc)
         msg = msg[len(sc.source) + 2:] if msg.startswith(f"{sc.source}: ") else msg
         named = [f"{n}:{k}" for (n, k), key in _SCENARIO_KEY.items() if k in run_p.get(n, {}) and f"'{key}'" in msg]
         raise ConfigError(f"-p {', '.join(named) or names}: {msg}") from None
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"-p {names}: {exc}") from None
+        raise ConfigError(f"-p {names}: {exc}" if run_p else f"{sc.source}: {exc}") from None
 
 
 def check_node_params(params: dict, given: dict, spec) -> None:
