@@ -113,7 +113,7 @@ def plot_run(series: dict, path: "str | Path", title: str = "", t_range=PLOT_WIN
     fig.suptitle(head, fontsize=10)
     # fixed margins, not tight_layout: that draws the figure once more to measure it (0.6 of 1.2 s a figure)
     fig.subplots_adjust(left=0.08, right=0.985, bottom=0.065, top=0.955 - 0.022 * head.count("\n"),
-                        hspace=0.08, wspace=0.2)
+                        hspace=0.08, wspace=0.27)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=dpi)
