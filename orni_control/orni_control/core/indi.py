@@ -145,12 +145,8 @@ def indi_step(cp, cs, Pc, inp, q_cmd_radps, st):
     it_f = biquad_step(filt, cs[NS_FI:NS_FI + N_NS_FI], inp[K.IN_TAIL_PITCH_RAD])
     cs[NS_QDOT_F_RADPS2] = qdot_f
     # Adaptive Bias Corrector on the filtered modelling error of the last step's virtual control
-    if cs[NS_HAS_V_PREV] == 0.0:
-        e_m = 0.0
-    elif cp[NP_DESIRED_ERROR] != 0.0:
-        e_m = cs[NS_V_PREV_RADPS2] - cs[NS_U_AD_PREV_RADPS2] - qdot_f
-    else:
-        e_m = cs[NS_V_PREV_RADPS2] - qdot_f
+    e_m = K.abc_modelling_error(cs[NS_HAS_V_PREV], cp[NP_DESIRED_ERROR], cs[NS_V_PREV_RADPS2],
+                                cs[NS_U_AD_PREV_RADPS2], qdot_f)
     en = cp[NP_ABC_ENABLED]
     u_new, lim = K.abc_step(en, cp[NP_ABC_ETA], cp[NP_ABC_STEP_GAIN], cp[NP_ABC_DEAD_ZONE_RADPS2],
                             cp[NP_ABC_SIGMA_PER_S], cp[NP_ABC_LIMIT_RADPS2], cp[NP_ABC_ANTI_WINDUP],

@@ -156,6 +156,18 @@ def pd_step(kp, kd, dt_s, source, b, e_prev, has_e_prev, y_prev, has_y, e_radps,
 
 
 @kernel
+def abc_modelling_error(has_v_prev, desired_error, v_prev_radps2, u_ad_prev_radps2, qdot_radps2):
+    """The ABC's modelling error (rad/s^2) of the pseudo-control in force over the last step: v - dq/dt, or
+    (v - u_ad) - dq/dt with ``desired_error`` (the MRAC with its measured dq/dt, INDI with its filtered one);
+    0 before a first pseudo-control exists."""
+    if has_v_prev == 0.0:
+        return 0.0
+    if desired_error != 0.0:
+        return v_prev_radps2 - u_ad_prev_radps2 - qdot_radps2
+    return v_prev_radps2 - qdot_radps2
+
+
+@kernel
 def abc_step(enabled, eta, step_gain, dead_zone, sigma, limit, anti_windup, u_ad, e_m, saturation_sign):
     """Adaptive Bias Corrector (eq 82-83) one control step -> (u_ad rad/s^2, limited 0/1).
 
@@ -357,12 +369,8 @@ def mrac_step(cp, cs, Pc, inp, q_cmd_radps, st):
         cs[CS_IT_PREV_RAD] = inp[IN_TAIL_PITCH_RAD]
         cs[CS_HAS_IT_PREV] = 1.0
     # Adaptive Bias Corrector: modelling error of the pseudo-control in force over the last step
-    if cs[CS_HAS_V_PREV] == 0.0:
-        e_m = 0.0
-    elif cp[CP_DESIRED_ERROR] != 0.0:
-        e_m = cs[CS_V_PREV_RADPS2] - cs[CS_U_AD_PREV_RADPS2] - qdot_meas
-    else:
-        e_m = cs[CS_V_PREV_RADPS2] - qdot_meas
+    e_m = abc_modelling_error(cs[CS_HAS_V_PREV], cp[CP_DESIRED_ERROR], cs[CS_V_PREV_RADPS2], cs[CS_U_AD_PREV_RADPS2],
+                              qdot_meas)
     en = cp[CP_ABC_ENABLED]
     u_new, lim = abc_step(en, cp[CP_ABC_ETA], cp[CP_ABC_STEP_GAIN], cp[CP_ABC_DEAD_ZONE_RADPS2], cp[CP_ABC_SIGMA_PER_S],
                           cp[CP_ABC_LIMIT_RADPS2], cp[CP_ABC_ANTI_WINDUP], cs[CS_ABC_U_AD_RADPS2], e_m, cs[CS_SAT_SIGN])
